@@ -1,0 +1,36 @@
+"""deltatol: how manufacturing tolerances of a robot's links move its tool point."""
+
+from .description import bundled_robots, describe
+from .errors import (
+    AssemblyError,
+    DeltatolError,
+    InvalidParameterError,
+    JointLimitError,
+    ModelError,
+    NonFiniteError,
+    ShapeError,
+    UnknownParameterError,
+    UnknownRobotError,
+    UnreachableError,
+)
+from .robot import Robot, Solution, load
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AssemblyError",
+    "DeltatolError",
+    "InvalidParameterError",
+    "JointLimitError",
+    "ModelError",
+    "NonFiniteError",
+    "Robot",
+    "ShapeError",
+    "Solution",
+    "UnknownParameterError",
+    "UnknownRobotError",
+    "UnreachableError",
+    "bundled_robots",
+    "describe",
+    "load",
+]

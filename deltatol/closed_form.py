@@ -1,0 +1,166 @@
+"""Closed-form kinematics of a Delta robot with equal rods in each parallelogram.
+
+Independent of Pinocchio: the platform keeps its orientation, so its centre ``p`` satisfies
+``|B_i(q_i) - (p + r_i u_i)| = l_i`` for the three legs, the intersection of three spheres.
+Leg ``i`` lies at angle ``phi_i`` about z, ``u_i = (cos phi_i, sin phi_i, 0)``:
+
+- revolute input (hip angle ``theta_i`` downward from the base plane):
+  ``B_i = R_i u_i + L_i (cos theta_i u_i - sin theta_i e_z)``;
+- prismatic input (vertical slider height ``rho_i``): ``B_i = R_i u_i + rho_i e_z``.
+
+Everything is vectorised over poses: ``q`` is (N, 3), results (N, 3) or (N, 3, 3). Units SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidParameterError
+
+KINDS = ("revolute", "prismatic")
+
+
+@dataclass(frozen=True)
+class DeltaGeometry:
+    """Per-leg geometry [m, rad] of a Delta robot.
+
+    Attributes:
+        kind: ``revolute`` or ``prismatic`` input.
+        base_radius: (3,) base centre to hip axis (or rail) [m].
+        platform_radius: (3,) platform centre to the leg's attachment [m].
+        upper_arm: (3,) hip to elbow [m] (unused for prismatic input).
+        lower_arm: (3,) rod length [m].
+        leg_angle: (3,) leg direction about z [rad].
+    """
+
+    kind: str
+    base_radius: np.ndarray
+    platform_radius: np.ndarray
+    upper_arm: np.ndarray
+    lower_arm: np.ndarray
+    leg_angle: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise InvalidParameterError("kind", self.kind, f"valid kinds are {', '.join(KINDS)}")
+
+    @classmethod
+    def from_parameters(cls, kind: str, values: dict[str, float]) -> DeltaGeometry:
+        """Geometry from a bundled Delta's parameter values (both rods of a leg equal)."""
+        radius_key = "base_radius" if kind == "revolute" else "rail_radius"
+        legs = range(1, 4)
+        for i in legs:
+            a, b = values[f"lower_arm_{i}a"], values[f"lower_arm_{i}b"]
+            if a != b:
+                raise InvalidParameterError(
+                    f"lower_arm_{i}a", a, f"the closed form needs equal rods; lower_arm_{i}b = {b}"
+                )
+        return cls(
+            kind=kind,
+            base_radius=np.array([values[f"{radius_key}_{i}"] for i in legs]),
+            platform_radius=np.array([values[f"platform_radius_{i}"] for i in legs]),
+            upper_arm=np.array([values.get(f"upper_arm_{i}", 0.0) for i in legs]),
+            lower_arm=np.array([values[f"lower_arm_{i}a"] for i in legs]),
+            leg_angle=np.radians([0.0, 120.0, 240.0]),
+        )
+
+    @property
+    def directions(self) -> np.ndarray:
+        """(3, 3) unit vectors u_i of the legs, one per row."""
+        return np.stack([np.cos(self.leg_angle), np.sin(self.leg_angle), np.zeros(3)], axis=1)
+
+
+def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow points B (N, 3, 3) [m] and their derivatives dB_i/dq_i (N, 3, 3)."""
+    u = geom.directions[None]  # (1, 3, 3)
+    ez = np.array([0.0, 0.0, 1.0])
+    hip = geom.base_radius[None, :, None] * u
+    if geom.kind == "revolute":
+        c, s = np.cos(q)[..., None], np.sin(q)[..., None]
+        arm = geom.upper_arm[None, :, None]
+        b = hip + arm * (c * u - s * ez)
+        db = arm * (-s * u - c * ez)
+    else:
+        b = hip + q[..., None] * ez
+        db = np.broadcast_to(ez, b.shape).copy()
+    return b, db
+
+
+def sphere_centres(geom: DeltaGeometry, q: np.ndarray) -> np.ndarray:
+    """Centres (N, 3, 3) of the three spheres the platform centre lies on [m]."""
+    b, _ = elbows(geom, q)
+    return b - geom.platform_radius[None, :, None] * geom.directions[None]
+
+
+def forward(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Platform centre (N, 3) [m] and a mask (N,) of poses that assemble.
+
+    Of the two intersections of the spheres the lower one (platform below the elbows) is
+    returned; rows that do not assemble are NaN in the position and False in the mask.
+    """
+    q = np.atleast_2d(q)
+    c = sphere_centres(geom, q)
+    rad = geom.lower_arm
+    c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2]
+    ex = c2 - c1
+    d = np.linalg.norm(ex, axis=1)
+    ex = ex / d[:, None]
+    v = c3 - c1
+    i = np.einsum("ij,ij->i", ex, v)
+    ey = v - i[:, None] * ex
+    j = np.linalg.norm(ey, axis=1)
+    ey = ey / j[:, None]
+    ez = np.cross(ex, ey)
+    x = (rad[0] ** 2 - rad[1] ** 2 + d**2) / (2 * d)
+    y = (rad[0] ** 2 - rad[2] ** 2 + i**2 + j**2 - 2 * i * x) / (2 * j)
+    z2 = rad[0] ** 2 - x**2 - y**2
+    ok = z2 >= 0.0
+    z = np.sqrt(np.where(ok, z2, np.nan))
+    # ez points up or down depending on the legs' order; take the lower solution
+    sign = np.where(ez[:, 2] > 0, -1.0, 1.0)
+    p = c1 + x[:, None] * ex + y[:, None] * ey + (sign * z)[:, None] * ez
+    return p, ok
+
+
+def inverse(geom: DeltaGeometry, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Actuated joints (N, 3) [rad or m] that put the platform centre at ``p`` (N, 3), and a mask.
+
+    Revolute input: the elbow-out branch ``theta = atan2(b, a) - acos(K / hypot(a, b))``;
+    prismatic input: the carriage above the platform.
+    """
+    p = np.atleast_2d(p)
+    u = geom.directions[None]
+    d = p[:, None, :] + ((geom.platform_radius - geom.base_radius)[None, :, None] * u)  # C_i - hip_i
+    if geom.kind == "revolute":
+        arm = geom.upper_arm[None]
+        a = np.einsum("nij,nij->ni", d, np.broadcast_to(u, d.shape))
+        b = -d[..., 2]
+        k = (arm**2 + np.einsum("nij,nij->ni", d, d) - geom.lower_arm[None] ** 2) / (2 * arm)
+        rho = np.hypot(a, b)
+        ratio = k / rho
+        ok = np.abs(ratio) <= 1.0
+        q = np.arctan2(b, a) - np.arccos(np.where(ok, ratio, np.nan))
+    else:
+        horizontal = d[..., 0] ** 2 + d[..., 1] ** 2
+        h2 = geom.lower_arm[None] ** 2 - horizontal
+        ok = h2 >= 0.0
+        q = d[..., 2] + np.sqrt(np.where(ok, h2, np.nan))
+    return q, ok.all(axis=1)
+
+
+def jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """d(platform centre)/d(actuated joints) (N, 3, 3) at poses ``q`` (N, 3).
+
+    From the loop equations ``F_i = |B_i - C_i|^2 - l_i^2 = 0``: with ``A`` the rows
+    ``(B_i - C_i)^T`` and ``D = diag((B_i - C_i) . dB_i/dq_i)``, ``dp/dq = A^-1 D``.
+    """
+    q = np.atleast_2d(q)
+    if p is None:
+        p, _ = forward(geom, q)
+    b, db = elbows(geom, q)
+    cpts = p[:, None, :] + geom.platform_radius[None, :, None] * geom.directions[None]
+    a = b - cpts
+    diag = np.einsum("nij,nij->ni", a, db)
+    return np.linalg.solve(a, diag[..., None] * np.eye(3)[None])

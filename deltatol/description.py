@@ -1,0 +1,137 @@
+"""Robot descriptions: bundled models, xacro arguments and their expansion into URDF."""
+
+from __future__ import annotations
+
+import functools
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import xacro
+
+from .errors import InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
+
+_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
+_ARG_REF = "$(arg "
+
+
+def robots_dir() -> Path:
+    """Folder of the bundled robot descriptions."""
+    return Path(str(resources.files("deltatol.robots")))
+
+
+def bundled_robots() -> list[str]:
+    """Names of the bundled models (one folder each, holding ``NAME.urdf.xacro``)."""
+    root = robots_dir()
+    return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.urdf.xacro").is_file())
+
+
+def resolve(name_or_path: str | Path) -> Path:
+    """Path of a bundled model by name, or of a user's ``.urdf`` / ``.urdf.xacro`` file."""
+    text = str(name_or_path)
+    if text in bundled_robots():
+        return robots_dir() / text / f"{text}.urdf.xacro"
+    path = Path(text).expanduser()
+    if path.is_file() and (path.suffix in (".urdf", ".xacro")):
+        return path.resolve()
+    raise UnknownRobotError(text, bundled_robots())
+
+
+@dataclass(frozen=True)
+class Description:
+    """A robot description file and the numeric parameters it takes.
+
+    Attributes:
+        path: the ``.urdf`` or ``.urdf.xacro`` file.
+        defaults: parameter name -> nominal value [m], in declaration order.
+        derived: parameter name -> the parameter its default follows (``$(arg other)``).
+    """
+
+    path: Path
+    defaults: dict[str, float]
+    derived: dict[str, str]
+
+    @property
+    def name(self) -> str:
+        return self.path.name.split(".")[0]
+
+    def check_overrides(self, overrides: dict[str, float]) -> dict[str, float]:
+        """Validate parameter overrides; return them as floats [m]."""
+        checked: dict[str, float] = {}
+        for key, value in overrides.items():
+            if key not in self.defaults:
+                raise UnknownParameterError(key, list(self.defaults), self.name)
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise InvalidParameterError(key, value, "not a number") from None
+            if not math.isfinite(number):
+                raise InvalidParameterError(key, value, "must be finite")
+            if number <= 0.0:
+                raise InvalidParameterError(key, value, "a length must be positive [m]")
+            checked[key] = number
+        return checked
+
+    def values(self, overrides: dict[str, float]) -> dict[str, float]:
+        """Every parameter's value [m] once ``overrides`` are applied (derived ones follow)."""
+        values: dict[str, float] = {}
+        for key, default in self.defaults.items():
+            if key in overrides:
+                values[key] = overrides[key]
+            elif key in self.derived:
+                values[key] = values[self.derived[key]]
+            else:
+                values[key] = default
+        return values
+
+    def urdf(self, overrides: dict[str, float]) -> str:
+        """The URDF text of the model with ``overrides`` applied."""
+        checked = self.check_overrides(overrides)
+        if self.path.suffix == ".urdf":
+            return self.path.read_text()
+        key = tuple(sorted(checked.items()))
+        return _expand(str(self.path), self.path.stat().st_mtime_ns, key)
+
+
+def describe(name_or_path: str | Path) -> Description:
+    """Read a description's parameters (xacro arguments with numeric defaults)."""
+    path = resolve(name_or_path)
+    if path.suffix == ".urdf":
+        return Description(path, {}, {})
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise ModelError(f"{path}: not valid XML ({exc})") from None
+    raw = {
+        el.attrib["name"]: el.attrib.get("default", "")
+        for el in root.iter(f"{_XACRO_NS}arg")
+        if "name" in el.attrib
+    }
+    defaults: dict[str, float] = {}
+    derived: dict[str, str] = {}
+    for key, text in raw.items():
+        text = text.strip()
+        if text.startswith(_ARG_REF) and text.endswith(")"):
+            source = text[len(_ARG_REF) : -1].strip()
+            if source not in defaults:
+                raise ModelError(f"{path}: argument {key!r} follows {source!r}, declared later")
+            derived[key] = source
+            defaults[key] = defaults[source]
+            continue
+        try:
+            defaults[key] = float(text)
+        except ValueError:
+            continue  # a non-numeric argument is not a geometric parameter
+    return Description(path, defaults, derived)
+
+
+@functools.lru_cache(maxsize=256)
+def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...]) -> str:
+    del mtime_ns  # part of the cache key only
+    mappings = {k: repr(v) for k, v in overrides}
+    try:
+        return str(xacro.process_file(path, mappings=mappings).toxml())
+    except Exception as exc:  # xacro raises a variety of exception types
+        raise ModelError(f"xacro could not expand {path}: {exc}") from None

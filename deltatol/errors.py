@@ -1,0 +1,107 @@
+"""Errors raised by deltatol: one base class, subclasses that carry the bad value."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class DeltatolError(Exception):
+    """Base class of every error deltatol raises on purpose."""
+
+
+class UnknownRobotError(DeltatolError):
+    """A robot name that is neither bundled nor an existing file."""
+
+    def __init__(self, name: str, choices: Sequence[str]) -> None:
+        self.name = name
+        self.choices = list(choices)
+        super().__init__(
+            f"unknown robot {name!r}: not a bundled model and not an existing .urdf/.urdf.xacro "
+            f"file; bundled models are {', '.join(self.choices)}"
+        )
+
+
+class UnknownParameterError(DeltatolError):
+    """A parameter name the model does not have."""
+
+    def __init__(self, name: str, choices: Sequence[str], robot: str = "") -> None:
+        self.name = name
+        self.choices = list(choices)
+        where = f" of {robot}" if robot else ""
+        super().__init__(
+            f"unknown parameter {name!r}{where}; valid parameters are {', '.join(self.choices)}"
+        )
+
+
+class InvalidParameterError(DeltatolError):
+    """A parameter value that is not acceptable (NaN, non-positive length, ...)."""
+
+    def __init__(self, name: str, value: object, reason: str) -> None:
+        self.name = name
+        self.value = value
+        super().__init__(f"invalid value {value!r} for parameter {name!r}: {reason}")
+
+
+class ShapeError(DeltatolError):
+    """An array argument of the wrong shape."""
+
+    def __init__(self, what: str, shape: tuple[int, ...], expected: str) -> None:
+        self.what = what
+        self.shape = shape
+        super().__init__(f"{what} has shape {shape}; expected {expected}")
+
+
+class NonFiniteError(DeltatolError):
+    """NaN or infinite entries in an input array."""
+
+    def __init__(self, what: str, rows: Sequence[int]) -> None:
+        self.what = what
+        self.rows = list(rows)
+        super().__init__(f"{what} has NaN or infinite values in rows {_short(self.rows)}")
+
+
+class JointLimitError(DeltatolError):
+    """Joint values outside the model's joint limits."""
+
+    def __init__(
+        self,
+        rows: Sequence[int],
+        joint: str,
+        value: float,
+        lower: float,
+        upper: float,
+    ) -> None:
+        self.rows = list(rows)
+        self.joint = joint
+        self.value = value
+        self.lower = lower
+        self.upper = upper
+        super().__init__(
+            f"joint {joint!r} = {value:.6g} is outside its limits [{lower:.6g}, {upper:.6g}] "
+            f"(SI units); rows out of limits: {_short(self.rows)}"
+        )
+
+
+class AssemblyError(DeltatolError):
+    """The closed loops cannot be closed: the geometry does not assemble at these joints."""
+
+    def __init__(self, rows: Sequence[int], detail: str) -> None:
+        self.rows = list(rows)
+        super().__init__(f"the mechanism does not assemble at rows {_short(self.rows)}: {detail}")
+
+
+class UnreachableError(DeltatolError):
+    """An inverse-kinematics target the robot cannot reach."""
+
+    def __init__(self, rows: Sequence[int], detail: str) -> None:
+        self.rows = list(rows)
+        super().__init__(f"target not reachable at rows {_short(self.rows)}: {detail}")
+
+
+class ModelError(DeltatolError):
+    """A robot description deltatol cannot use (bad URDF, unsupported joint, bad closure)."""
+
+
+def _short(rows: Sequence[int], most: int = 10) -> str:
+    text = ", ".join(str(r) for r in rows[:most])
+    return text + (f", ... ({len(rows)} in all)" if len(rows) > most else "")

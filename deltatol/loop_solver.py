@@ -1,0 +1,273 @@
+"""Kinematics of a Pinocchio model with loop closures: assembly, tool point, Jacobians, IK.
+
+Pure math on a Pinocchio model (no I/O). A configuration ``q`` is the full tree
+configuration (every joint, actuated and passive); the model must have ``nq == nv``
+(revolute and prismatic joints). With no closures the same code serves serial arms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ModelError
+
+_RESIDUAL_TOL = 1e-12  # [m] closure / target residual accepted as solved
+_POLISHED_TOL = 1e-14  # [m] Newton goes on to this residual while it still improves
+_MAX_NEWTON = 30
+_MAX_JOINT_STEP = 0.1  # [rad or m] largest joint change of one IK Newton step
+
+
+@dataclass(frozen=True)
+class SolveReport:
+    """Outcome of one solve: ``ok`` and, when not, the reason."""
+
+    ok: bool
+    reason: str = ""
+    iterations: int = 0
+
+
+class LoopSolver:
+    """Closed-loop kinematics of ``model`` with ``constraints`` and a tool frame.
+
+    Args:
+        model: Pinocchio model (``nq == nv``).
+        constraints: anchor-constraint models (point or frame) of the loop closures.
+        actuated: names of the actuated joints.
+        tool_frame: name of the frame whose origin is the tool point.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        constraints: list[object],
+        actuated: list[str],
+        tool_frame: str,
+    ) -> None:
+        if model.nq != model.nv:
+            raise ModelError(
+                f"model {model.name!r} has nq={model.nq} != nv={model.nv}; deltatol supports "
+                "revolute and prismatic joints only (no continuous, spherical or floating joints)"
+            )
+        if not model.existFrame(tool_frame):
+            raise ModelError(f"model {model.name!r} has no frame {tool_frame!r}")
+        self.model = model
+        self.data = model.createData()
+        self.constraints = constraints
+        self.constraint_datas = [c.createData() for c in constraints]  # type: ignore[attr-defined]
+        self.tool_frame = model.getFrameId(tool_frame)
+        names = list(model.names)
+        for name in actuated:
+            if name not in names:
+                raise ModelError(f"actuated joint {name!r} is not a joint of {model.name!r}")
+        self.actuated_idx = np.array([model.joints[names.index(n)].idx_v for n in actuated], dtype=int)
+        passive = np.ones(model.nv, dtype=bool)
+        passive[self.actuated_idx] = False
+        self.passive_idx = np.flatnonzero(passive)
+        self.n_rows = int(sum(c.residualSize() for c in constraints))  # type: ignore[attr-defined]
+        if constraints and self.n_rows != self.passive_idx.size:
+            raise ModelError(
+                f"{model.name!r}: {self.n_rows} closure equations for {self.passive_idx.size} passive "
+                "joints; deltatol needs a square closure system (no redundant or missing closures)"
+            )
+        kinds = [model.joints[names.index(n)].shortname() for n in actuated]
+        prismatic = np.array(["JointModelP" in k for k in kinds])
+        #: largest actuator step of one continuation step [rad or m]
+        self.max_step = np.where(prismatic, 0.02, 0.1)
+        self.lower = model.lowerPositionLimit[self.actuated_idx].copy()
+        self.upper = model.upperPositionLimit[self.actuated_idx].copy()
+
+    # ----------------------------------------------------------------- evaluations
+    def closure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Closure residual (n_rows,) [m] and its Jacobian (n_rows, nv); runs forward kinematics."""
+        pin.computeJointJacobians(self.model, self.data, q)
+        return self._closure_after_fk()
+
+    def _closure_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
+        if not self.constraints:
+            return np.zeros(0), np.zeros((0, self.model.nv))
+        rs, js = [], []
+        for cm, cd in zip(self.constraints, self.constraint_datas, strict=True):
+            cm.calc(self.model, self.data, cd)  # type: ignore[attr-defined]
+            rs.append(cd.constraint_position_error)
+            js.append(cm.jacobian(self.model, self.data, cd))  # type: ignore[attr-defined]
+        return np.concatenate(rs), np.vstack(js)
+
+    def tool(self, q: np.ndarray) -> np.ndarray:
+        """Tool point (3,) [m] at configuration ``q``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tool_frame).translation.copy()
+
+    def _tool_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tool placement and its 6 x nv frame Jacobian (LOCAL_WORLD_ALIGNED) after FK."""
+        placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
+        jac = pin.getFrameJacobian(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
+        return placement.translation.copy(), jac
+
+    def tool_pose(self, q: np.ndarray) -> pin.SE3:
+        """Tool frame placement in the world at configuration ``q``."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tool_frame).copy()
+
+    def loop_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Closed-loop Jacobian (6, n_actuated) of the tool frame at an assembled ``q``.
+
+        ``J = Jf_a - Jf_p Jc_p^-1 Jc_a``: rows 0-2 linear [m per joint unit], rows 3-5
+        angular [rad per joint unit], world-aligned.
+        """
+        _, jc = self.closure(q)
+        _, jf = self._tool_after_fk()
+        ja = jf[:, self.actuated_idx]
+        if not self.constraints:
+            return ja.copy()
+        jc_p = jc[:, self.passive_idx]
+        jc_a = jc[:, self.actuated_idx]
+        return ja - jf[:, self.passive_idx] @ np.linalg.solve(jc_p, jc_a)
+
+    # ----------------------------------------------------------------- assembly
+    def assemble(self, q: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        """Newton on the passive joints from ``q`` (actuated joints held). Returns a copy."""
+        q = q.copy()
+        if not self.constraints:
+            return q, SolveReport(True)
+        r, jc = self.closure(q)
+        norm = float(np.linalg.norm(r))
+        for it in range(_MAX_NEWTON):
+            if norm < _POLISHED_TOL:
+                return q, SolveReport(True, iterations=it)
+            try:
+                step = np.linalg.solve(jc[:, self.passive_idx], r)
+            except np.linalg.LinAlgError:
+                return q, SolveReport(False, "singular closure Jacobian", it)
+            for _ in range(8):  # backtracking: accept a step that lowers the residual
+                trial = q.copy()
+                trial[self.passive_idx] -= step
+                r_new, jc_new = self.closure(trial)
+                norm_new = float(np.linalg.norm(r_new))
+                if norm_new < norm:
+                    break
+                step *= 0.5
+            else:
+                if norm < _RESIDUAL_TOL:  # converged to rounding: no step improves further
+                    return q, SolveReport(True, iterations=it)
+                return q, SolveReport(False, f"Newton stalled at closure residual {norm:.3g} m", it)
+            q, r, jc, norm = trial, r_new, jc_new, norm_new
+        ok = norm < _RESIDUAL_TOL
+        return q, SolveReport(ok, "" if ok else f"no convergence, residual {norm:.3g} m", _MAX_NEWTON)
+
+    def assemble_from_scratch(self, q: np.ndarray, iterations: int = 500) -> tuple[np.ndarray, SolveReport]:
+        """Levenberg-Marquardt on the passive joints from an arbitrary (unassembled) ``q``."""
+        q = q.copy()
+        if not self.constraints:
+            return q, SolveReport(True)
+        lam = 1e-2
+        r, jc = self.closure(q)
+        cost = float(r @ r)
+        for _ in range(iterations):
+            if np.sqrt(cost) < 1e-6:
+                return self.assemble(q)
+            jp = jc[:, self.passive_idx]
+            hess = jp.T @ jp
+            grad = jp.T @ r
+            step = np.linalg.solve(hess + lam * np.diag(np.diag(hess) + 1e-9), grad)
+            trial = q.copy()
+            trial[self.passive_idx] -= step
+            r_new, jc_new = self.closure(trial)
+            cost_new = float(r_new @ r_new)
+            if cost_new < cost:
+                q, r, jc, cost = trial, r_new, jc_new, cost_new
+                lam = max(lam / 3.0, 1e-9)
+            else:
+                lam *= 4.0
+                if lam > 1e9:
+                    break
+        return q, SolveReport(False, f"no assembly found, closure residual {np.sqrt(cost):.3g} m", iterations)
+
+    def move_actuators(self, q: np.ndarray, qa: np.ndarray, depth: int = 0) -> tuple[np.ndarray, SolveReport]:
+        """From an assembled ``q``, drive the actuated joints to ``qa`` keeping the loops closed.
+
+        Continuation: the move is cut into steps of at most ``max_step``; each step takes a
+        first-order predictor ``dq_p = -Jc_p^-1 Jc_a dq_a`` and Newton corrections. A step
+        whose Newton fails is halved (up to six times).
+        """
+        if not self.constraints:
+            out = q.copy()
+            out[self.actuated_idx] = qa
+            return out, SolveReport(True)
+        delta = qa - q[self.actuated_idx]
+        n_steps = max(1, int(np.ceil(np.max(np.abs(delta) / self.max_step))))
+        current = q.copy()
+        for k in range(1, n_steps + 1):
+            target = q[self.actuated_idx] + delta * (k / n_steps)
+            trial, report = self._predict_correct(current, target)
+            if not report.ok:
+                if depth >= 6:
+                    return current, report
+                trial, report = self.move_actuators(current, target, depth + 1)
+                if not report.ok:
+                    return current, report
+            current = trial
+        return current, SolveReport(True)
+
+    def _predict_correct(self, q: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        _, jc = self.closure(q)
+        dqa = qa - q[self.actuated_idx]
+        trial = q.copy()
+        trial[self.actuated_idx] = qa
+        try:
+            trial[self.passive_idx] -= np.linalg.solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
+        except np.linalg.LinAlgError:
+            return q, SolveReport(False, "singular closure Jacobian")
+        return self.assemble(trial)
+
+    # ----------------------------------------------------------------- inverse kinematics
+    def reach(self, q: np.ndarray, target: np.ndarray, max_move: float = 0.02) -> tuple[np.ndarray, SolveReport]:
+        """From an assembled ``q``, move the tool point to ``target`` [m] keeping the loops closed.
+
+        Newton on all joints with the stacked residual [closures; tool - target] and
+        Jacobian [Jc; Jf] (square for a Delta; minimum-norm steps for a redundant arm),
+        continued along the straight line to the target in moves of ``max_move`` [m].
+        """
+        start = self.tool(q)
+        distance = float(np.linalg.norm(target - start))
+        n_steps = max(1, int(np.ceil(distance / max_move)))
+        current = q.copy()
+        for k in range(1, n_steps + 1):
+            goal = start + (target - start) * (k / n_steps)
+            current, report = self._newton_reach(current, goal)
+            if not report.ok:
+                return current, report
+        return current, SolveReport(True)
+
+    def _newton_reach(self, q: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        def evaluate(qq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            pin.computeJointJacobians(self.model, self.data, qq)
+            rc, jc = self._closure_after_fk()
+            p, jf = self._tool_after_fk()
+            return np.concatenate([rc, p - goal]), np.vstack([jc, jf[:3]])
+
+        r, jac = evaluate(q)
+        norm = float(np.linalg.norm(r))
+        for it in range(_MAX_NEWTON):
+            if norm < _POLISHED_TOL:
+                return q, SolveReport(True, iterations=it)
+            step = np.linalg.lstsq(jac, r, rcond=None)[0]
+            biggest = float(np.max(np.abs(step)))
+            if biggest > _MAX_JOINT_STEP:  # stay in the basin of the current assembly mode
+                step *= _MAX_JOINT_STEP / biggest
+            for _ in range(10):
+                trial = q - step
+                r_new, jac_new = evaluate(trial)
+                norm_new = float(np.linalg.norm(r_new))
+                if norm_new < norm:
+                    break
+                step *= 0.5
+            else:
+                if norm < _RESIDUAL_TOL:
+                    return q, SolveReport(True, iterations=it)
+                return q, SolveReport(False, f"Newton stalled at residual {norm:.3g} m", it)
+            q, r, jac, norm = trial, r_new, jac_new, norm_new
+        ok = norm < _RESIDUAL_TOL
+        return q, SolveReport(ok, "" if ok else f"no convergence, residual {norm:.3g} m", _MAX_NEWTON)

@@ -1,0 +1,290 @@
+"""A robot model: Pinocchio model, loop closures and tool point behind a small API.
+
+``deltatol.load`` builds one from a bundled name or a user's URDF / xacro file, with
+parameter overrides giving perturbed (as-built) variants. SI units throughout:
+metres for lengths and prismatic joints, radians for revolute joints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import closed_form
+from .arrays import as_rows
+from .description import Description, describe
+from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
+from .loop_solver import LoopSolver
+from .structure import LoopClosure, parse_actuated, parse_closures
+
+_LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
+
+#: bundled Delta models and the kind of their closed form
+DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Per-row outcome of a batched solve.
+
+    Attributes:
+        value: (N, k) result rows (tool points [m] or joint values); NaN where not ok.
+        configuration: (N, nq) full tree configurations; NaN where not ok.
+        ok: (N,) True where the row was solved.
+        reasons: (N,) why a row failed ("" where ok).
+    """
+
+    value: np.ndarray
+    configuration: np.ndarray
+    ok: np.ndarray
+    reasons: list[str] = field(default_factory=list)
+
+    @property
+    def failed_rows(self) -> list[int]:
+        return np.flatnonzero(~self.ok).tolist()
+
+
+class Robot:
+    """Kinematics of one robot (nominal or as-built) on Pinocchio.
+
+    Args:
+        description: the robot description and its parameters.
+        overrides: parameter name -> value [m] for a perturbed variant.
+        tool_frame: frame whose origin is the tool point.
+    """
+
+    def __init__(
+        self,
+        description: Description,
+        overrides: dict[str, float] | None = None,
+        tool_frame: str = "tool0",
+    ) -> None:
+        overrides = description.check_overrides(dict(overrides or {}))
+        self.description = description
+        self.overrides = overrides
+        self.urdf = description.urdf(overrides)
+        try:
+            self.model = pin.buildModelFromXML(self.urdf)
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"Pinocchio could not read {description.path}: {exc}") from None
+        self.closures: list[LoopClosure] = parse_closures(self.urdf)
+        names = list(self.model.names)[1:]
+        self.actuated: list[str] = parse_actuated(self.urdf) or names
+        from .structure import constraint_models
+
+        self.constraints = constraint_models(self.model, self.closures)
+        self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool_frame)
+        self.home = self._assemble_home()
+        self._warm = self.home.copy()
+
+    # ----------------------------------------------------------------- description
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Parameter name -> value [m] of this model (nominal unless overridden)."""
+        return self.description.values(self.overrides)
+
+    @property
+    def nominal_parameters(self) -> dict[str, float]:
+        """Parameter name -> nominal value [m]."""
+        return dict(self.description.defaults)
+
+    @property
+    def data(self) -> pin.Data:
+        return self.solver.data
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower limits of the actuated joints [rad or m]."""
+        return self.solver.lower.copy()
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper limits of the actuated joints [rad or m]."""
+        return self.solver.upper.copy()
+
+    @property
+    def n_actuated(self) -> int:
+        return len(self.actuated)
+
+    @property
+    def is_closed_loop(self) -> bool:
+        return bool(self.constraints)
+
+    def variant(self, **overrides: float) -> Robot:
+        """The same robot with further parameter overrides (an as-built variant)."""
+        return Robot(self.description, {**self.overrides, **overrides}, self._tool_name)
+
+    @property
+    def _tool_name(self) -> str:
+        return str(self.model.frames[self.solver.tool_frame].name)
+
+    def closed_form(self) -> closed_form.DeltaGeometry:
+        """Closed-form geometry of a bundled Delta (equal rods in each parallelogram)."""
+        if self.name not in DELTA_KINDS:
+            raise ModelError(
+                f"{self.name!r} has no closed form; models with one: {', '.join(DELTA_KINDS)}"
+            )
+        return closed_form.DeltaGeometry.from_parameters(DELTA_KINDS[self.name], self.parameters)
+
+    # ----------------------------------------------------------------- checks
+    def check_limits(self, q: np.ndarray) -> None:
+        """Raise :class:`JointLimitError` naming the rows of ``q`` (N, n) outside the limits."""
+        low = q < self.solver.lower - _LIMIT_SLACK
+        high = q > self.solver.upper + _LIMIT_SLACK
+        bad = low | high
+        rows = np.flatnonzero(bad.any(axis=1))
+        if rows.size:
+            row = int(rows[0])
+            j = int(np.flatnonzero(bad[row])[0])
+            raise JointLimitError(
+                rows.tolist(), self.actuated[j], float(q[row, j]),
+                float(self.solver.lower[j]), float(self.solver.upper[j]),
+            )
+
+    def _joints(self, q: object, check_limits: bool) -> tuple[np.ndarray, bool]:
+        arr, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        if check_limits:
+            self.check_limits(arr)
+        return arr, single
+
+    # ----------------------------------------------------------------- forward kinematics
+    def solve_fk(self, q: object, check_limits: bool = True) -> Solution:
+        """Tool points of poses ``q`` (N, n), reported per row (failed rows are NaN)."""
+        arr, _ = self._joints(q, check_limits)
+        n = arr.shape[0]
+        points = np.full((n, 3), np.nan)
+        configs = np.full((n, self.model.nq), np.nan)
+        ok = np.zeros(n, dtype=bool)
+        reasons = [""] * n
+        for i, qa in enumerate(arr):
+            full, report = self._assemble_at(qa)
+            if report.ok:
+                points[i] = self.solver.tool(full)
+                configs[i] = full
+                ok[i] = True
+            else:
+                reasons[i] = report.reason
+        return Solution(points, configs, ok, reasons)
+
+    def fk(self, q: object, check_limits: bool = True) -> np.ndarray:
+        """Tool point [m]: ``q`` (n,) -> (3,); ``q`` (N, n) -> (N, 3).
+
+        Raises:
+            AssemblyError: the loops cannot close at some rows (all such rows are named).
+            JointLimitError: ``q`` outside the joint limits (unless ``check_limits=False``).
+        """
+        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        sol = self.solve_fk(q, check_limits)
+        if not sol.ok.all():
+            rows = sol.failed_rows
+            raise AssemblyError(rows, sol.reasons[rows[0]])
+        return sol.value[0] if single else sol.value
+
+    def configurations(self, q: object, check_limits: bool = True) -> np.ndarray:
+        """Full tree configurations (N, nq) with the loops closed (for drawing)."""
+        sol = self.solve_fk(q, check_limits)
+        if not sol.ok.all():
+            raise AssemblyError(sol.failed_rows, sol.reasons[sol.failed_rows[0]])
+        return sol.configuration
+
+    def jacobian(self, q: object, check_limits: bool = True) -> np.ndarray:
+        """d tool point / d actuated joints: ``q`` (n,) -> (3, n); (N, n) -> (N, 3, n)."""
+        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        full = self.configurations(q, check_limits)
+        jac = np.stack([self.solver.loop_jacobian(c)[:3] for c in full])
+        return jac[0] if single else jac
+
+    def _assemble_at(self, qa: np.ndarray):  # type: ignore[no-untyped-def]
+        full, report = self.solver.move_actuators(self._warm, qa)
+        if not report.ok:  # retry from home before giving up
+            full, report = self.solver.move_actuators(self.home, qa)
+        if report.ok:
+            self._warm = full
+        return full, report
+
+    def _assemble_home(self) -> np.ndarray:
+        q = pin.neutral(self.model)
+        qa = np.clip(0.0, self.solver.lower, self.solver.upper)
+        q[self.solver.actuated_idx] = qa
+        full, report = self.solver.assemble_from_scratch(q)
+        if not report.ok:
+            raise AssemblyError([0], f"{self.name} cannot assemble at its home pose ({report.reason}); "
+                                f"check the parameters {self.overrides or '(nominal)'}")
+        return full
+
+    # ----------------------------------------------------------------- inverse kinematics
+    def solve_ik(self, p: object, q0: object | None = None) -> Solution:
+        """Actuated joints reaching tool points ``p`` (N, 3), reported per row."""
+        targets, _ = as_rows(p, 3, "p (tool points)")
+        n = targets.shape[0]
+        starts = None
+        if q0 is not None:
+            starts, _ = as_rows(q0, self.n_actuated, "q0 (initial actuated joints)")
+            if starts.shape[0] not in (1, n):
+                raise ShapeError("q0 (initial actuated joints)", starts.shape, f"1 or {n} rows, one per target")
+        values = np.full((n, self.n_actuated), np.nan)
+        configs = np.full((n, self.model.nq), np.nan)
+        ok = np.zeros(n, dtype=bool)
+        reasons = [""] * n
+        for i, target in enumerate(targets):
+            start = self._warm
+            if starts is not None:
+                full, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
+                if not report.ok:
+                    reasons[i] = f"q0 does not assemble: {report.reason}"
+                    continue
+                start = full
+            full, reason = self._reach_within_limits(start, target)
+            if full is None and start is not self.home:
+                full, reason = self._reach_within_limits(self.home, target)
+            if full is None:
+                reasons[i] = reason
+                continue
+            qa = full[self.solver.actuated_idx]
+            self._warm = full
+            values[i], configs[i], ok[i] = qa, full, True
+        return Solution(values, configs, ok, reasons)
+
+    def _reach_within_limits(self, start: np.ndarray, target: np.ndarray) -> tuple[np.ndarray | None, str]:
+        full, report = self.solver.reach(start, target)
+        if not report.ok:
+            return None, report.reason
+        qa = full[self.solver.actuated_idx]
+        outside = (qa < self.solver.lower - _LIMIT_SLACK) | (qa > self.solver.upper + _LIMIT_SLACK)
+        if outside.any():
+            j = int(np.flatnonzero(outside)[0])
+            return None, (f"solution leaves the joint limits: {self.actuated[j]} = {qa[j]:.6g} "
+                          f"not in [{self.solver.lower[j]:.6g}, {self.solver.upper[j]:.6g}]")
+        return full, ""
+
+    def ik(self, p: object, q0: object | None = None) -> np.ndarray:
+        """Actuated joints that reach tool point ``p`` [m]: (3,) -> (n,); (N, 3) -> (N, n).
+
+        Constrained IK on Pinocchio (loop closures held, tool point on target), started
+        from ``q0`` when given, else from the last solved pose.
+
+        Raises:
+            UnreachableError: some targets cannot be reached within the joint limits.
+        """
+        _, single = as_rows(p, 3, "p (tool points)")
+        sol = self.solve_ik(p, q0)
+        if not sol.ok.all():
+            rows = sol.failed_rows
+            raise UnreachableError(rows, sol.reasons[rows[0]])
+        return sol.value[0] if single else sol.value
+
+    def __repr__(self) -> str:
+        changed = ", ".join(f"{k}={v:g}" for k, v in self.overrides.items())
+        return f"Robot({self.name!r}{', ' + changed if changed else ''})"
+
+
+def load(name_or_path: str | Path, tool_frame: str = "tool0", **overrides: float) -> Robot:
+    """Load a bundled robot by name, or a ``.urdf`` / ``.urdf.xacro`` file, with overrides [m]."""
+    return Robot(describe(name_or_path), overrides, tool_frame)

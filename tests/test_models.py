@@ -1,0 +1,120 @@
+"""Every bundled model loads, expands from xacro with overrides, and round-trips through yourdfpy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yourdfpy
+
+import deltatol
+from deltatol.description import describe
+
+BUNDLED = ["abb_irb2600", "delta_prismatic", "delta_revolute", "kuka_kr6"]
+
+
+def test_bundled_list() -> None:
+    assert deltatol.bundled_robots() == BUNDLED
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_loads_with_parameters_and_limits(name: str) -> None:
+    robot = deltatol.load(name)
+    assert robot.parameters, "every bundled model has geometric parameters"
+    assert all(v > 0 for v in robot.parameters.values())
+    assert len(robot.actuated) in (3, 6)
+    assert np.all(robot.lower < robot.upper)
+    # the home pose is assembled and inside the limits
+    q = robot.home[robot.solver.actuated_idx]
+    assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
+    residual, _ = robot.solver.closure(robot.home)
+    assert np.linalg.norm(residual) < 1e-12
+
+
+@pytest.mark.parametrize(
+    ("name", "param", "value"),
+    [("delta_revolute", "upper_arm_2", 0.41), ("delta_prismatic", "lower_arm_3", 0.22),
+     ("abb_irb2600", "a2", 0.7004), ("kuka_kr6", "d4", 0.2951)],
+)
+def test_override_reaches_the_urdf(name: str, param: str, value: float) -> None:
+    nominal = deltatol.load(name)
+    built = deltatol.load(name, **{param: value})
+    assert built.parameters[param] == value
+    assert nominal.parameters[param] != value
+    # the expanded URDF carries the value, and the geometry differs
+    assert repr(value) in built.urdf or f"{value}" in built.urdf
+    q = np.clip(0.2, nominal.lower, nominal.upper)
+    assert np.linalg.norm(built.fk(q) - nominal.fk(q)) > 1e-6
+
+
+def test_per_leg_parameters_follow_shared_ones() -> None:
+    robot = deltatol.load("delta_revolute", lower_arm=1.01)
+    values = robot.parameters
+    assert values["lower_arm_2"] == values["lower_arm_3b"] == 1.01
+    single = deltatol.load("delta_revolute", lower_arm_2b=1.01).parameters
+    assert single["lower_arm_2b"] == 1.01 and single["lower_arm_2a"] == 1.0
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_round_trip_through_yourdfpy(name: str, tmp_path: Path) -> None:
+    robot = deltatol.load(name)
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(robot.urdf)
+    urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False)
+    assert urdf.validate()
+    # same joints as Pinocchio sees (fixed joints are frames there)
+    movable = [j.name for j in urdf.robot.joints if j.type != "fixed"]
+    assert sorted(movable) == sorted(list(robot.model.names)[1:])
+    # written back out and re-read by Pinocchio, the tree gives the same tool point
+    again = tmp_path / f"{name}_again.urdf"
+    again.write_bytes(urdf.write_xml_string())
+    # yourdfpy drops the <loop_closure> elements; the frame-pair names still carry the loops
+    from deltatol.structure import parse_closures
+
+    assert [c.name for c in parse_closures(again.read_text())] == [c.name for c in robot.closures]
+    model = pin.buildModelFromUrdf(str(again))
+    data = model.createData()
+    q = robot.home
+    pin.framesForwardKinematics(model, data, q)
+    ref = robot.solver.tool(q)
+    assert np.allclose(data.oMf[model.getFrameId("tool0")].translation, ref, atol=1e-12)
+    # and yourdfpy's own forward kinematics of the tree agrees
+    cfg = {n: float(q[robot.model.joints[robot.model.getJointId(n)].idx_q]) for n in movable}
+    urdf.update_cfg(cfg)
+    assert np.allclose(urdf.get_transform("tool0")[:3, 3], ref, atol=1e-9)
+
+
+def test_declared_closures_are_the_frame_pairs() -> None:
+    robot = deltatol.load("delta_revolute")
+    names = [c.name for c in robot.closures]
+    assert names == [f"closedloop{i}" for i in range(1, 6)]
+    assert all(c.frame_a == f"{c.name}_A" and c.frame_b == f"{c.name}_B" for c in robot.closures)
+    assert robot.actuated == ["motor_1", "motor_2", "motor_3"]
+
+
+def test_description_defaults_are_the_papers() -> None:
+    rev = describe("delta_revolute").defaults
+    assert (rev["base_radius"], rev["platform_radius"], rev["upper_arm"], rev["lower_arm"]) == (
+        0.205, 0.05, 0.4, 1.0)
+    abb = describe("abb_irb2600").defaults
+    assert [abb[k] for k in ("d1", "a1", "a2", "a3", "d4", "d6")] == [0.445, 0.15, 0.7, 0.115, 0.795, 0.085]
+    kuka = describe("kuka_kr6").defaults
+    assert [kuka[k] for k in ("d1", "a1", "a2", "a3", "d4", "d6")] == [0.335, 0.075, 0.27, 0.09, 0.295, 0.08]
+
+
+def test_user_urdf_file(tmp_path: Path) -> None:
+    """A plain URDF from a user's file loads too (all movable joints actuated)."""
+    path = tmp_path / "two_link.urdf"
+    path.write_text(
+        """<robot name="two_link"><link name="base_link"/><link name="l1"/><link name="tool0"/>
+        <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>
+          <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
+        <joint name="j2" type="revolute"><parent link="l1"/><child link="tool0"/>
+          <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
+        </robot>"""
+    )
+    robot = deltatol.load(path)
+    assert robot.actuated == ["j1", "j2"]
+    assert np.allclose(robot.fk([np.pi / 2, 0.0]), [0.0, 0.5, 0.0], atol=1e-12)
