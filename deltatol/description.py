@@ -105,9 +105,7 @@ def describe(name_or_path: str | Path) -> Description:
     except ET.ParseError as exc:
         raise ModelError(f"{path}: not valid XML ({exc})") from None
     raw = {
-        el.attrib["name"]: el.attrib.get("default", "")
-        for el in root.iter(f"{_XACRO_NS}arg")
-        if "name" in el.attrib
+        el.attrib["name"]: el.attrib.get("default", "") for el in root.iter(f"{_XACRO_NS}arg") if "name" in el.attrib
     }
     defaults: dict[str, float] = {}
     derived: dict[str, str] = {}

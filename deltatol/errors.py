@@ -28,9 +28,7 @@ class UnknownParameterError(DeltatolError):
         self.name = name
         self.choices = list(choices)
         where = f" of {robot}" if robot else ""
-        super().__init__(
-            f"unknown parameter {name!r}{where}; valid parameters are {', '.join(self.choices)}"
-        )
+        super().__init__(f"unknown parameter {name!r}{where}; valid parameters are {', '.join(self.choices)}")
 
 
 class InvalidParameterError(DeltatolError):

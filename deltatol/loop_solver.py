@@ -17,7 +17,9 @@ from .errors import ModelError
 _RESIDUAL_TOL = 1e-12  # [m] closure / target residual accepted as solved
 _POLISHED_TOL = 1e-14  # [m] Newton goes on to this residual while it still improves
 _MAX_NEWTON = 30
-_MAX_JOINT_STEP = 0.1  # [rad or m] largest joint change of one IK Newton step
+_MAX_PASSIVE_STEP = 0.3  # [rad] largest predicted passive-joint change of one continuation step
+_CORRECTION_FLOOR = 1e-4  # [rad] Newton correction always allowed in one continuation step
+_MAX_JOINT_STEP = 0.05  # [rad or m] largest joint change of one stacked IK Newton step
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class LoopSolver:
         self.constraints = constraints
         self.constraint_datas = [c.createData() for c in constraints]  # type: ignore[attr-defined]
         self.tool_frame = model.getFrameId(tool_frame)
+        self._closure_cache: tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None] = (np.zeros(0), None)
         names = list(model.names)
         for name in actuated:
             if name not in names:
@@ -73,17 +76,26 @@ class LoopSolver:
                 "joints; deltatol needs a square closure system (no redundant or missing closures)"
             )
         kinds = [model.joints[names.index(n)].shortname() for n in actuated]
-        prismatic = np.array(["JointModelP" in k for k in kinds])
+        #: True for each prismatic actuated joint (its unit is m, else rad)
+        self.prismatic = np.array(["JointModelP" in k for k in kinds])
         #: largest actuator step of one continuation step [rad or m]
-        self.max_step = np.where(prismatic, 0.02, 0.1)
+        self.max_step = np.where(self.prismatic, 0.02, 0.1)
         self.lower = model.lowerPositionLimit[self.actuated_idx].copy()
         self.upper = model.upperPositionLimit[self.actuated_idx].copy()
 
     # ----------------------------------------------------------------- evaluations
     def closure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closure residual (n_rows,) [m] and its Jacobian (n_rows, nv); runs forward kinematics."""
+        """Closure residual (n_rows,) [m] and its Jacobian (n_rows, nv); runs forward kinematics.
+
+        The last evaluation is kept: continuation asks again for the point it ended on.
+        """
+        cached_q, cached = self._closure_cache
+        if cached is not None and np.array_equal(q, cached_q):
+            return cached
         pin.computeJointJacobians(self.model, self.data, q)
-        return self._closure_after_fk()
+        result = self._closure_after_fk()
+        self._closure_cache = (q.copy(), result)
+        return result
 
     def _closure_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
         if not self.constraints:
@@ -118,6 +130,7 @@ class LoopSolver:
         angular [rad per joint unit], world-aligned.
         """
         _, jc = self.closure(q)
+        pin.computeJointJacobians(self.model, self.data, q)  # closure() may answer from its cache
         _, jf = self._tool_after_fk()
         ja = jf[:, self.actuated_idx]
         if not self.constraints:
@@ -212,34 +225,66 @@ class LoopSolver:
         return current, SolveReport(True)
 
     def _predict_correct(self, q: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        """One continuation step; rejected when it might have jumped to another assembly.
+
+        The predictor's passive change is at most ``_MAX_PASSIVE_STEP`` and Newton's
+        correction at most a quarter of it (plus ``_CORRECTION_FLOOR``): a larger correction
+        means Newton left the branch being followed, and the caller halves the step.
+        """
         _, jc = self.closure(q)
         dqa = qa - q[self.actuated_idx]
-        trial = q.copy()
-        trial[self.actuated_idx] = qa
         try:
-            trial[self.passive_idx] -= np.linalg.solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
+            dqp = -np.linalg.solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
         except np.linalg.LinAlgError:
             return q, SolveReport(False, "singular closure Jacobian")
-        return self.assemble(trial)
+        predicted_change = float(np.max(np.abs(dqp))) if dqp.size else 0.0
+        if predicted_change > _MAX_PASSIVE_STEP:
+            reason = f"passive joints move {predicted_change:.3g} in one step (near a singular pose)"
+            return q, SolveReport(False, reason)
+        trial = q.copy()
+        trial[self.actuated_idx] = qa
+        trial[self.passive_idx] += dqp
+        corrected, report = self.assemble(trial)
+        correction = float(np.max(np.abs(corrected - trial)))
+        if report.ok and correction > 0.25 * predicted_change + _CORRECTION_FLOOR:
+            return q, SolveReport(False, f"Newton correction {correction:.3g} too large: possible branch jump")
+        return corrected, report
 
     # ----------------------------------------------------------------- inverse kinematics
-    def reach(self, q: np.ndarray, target: np.ndarray, max_move: float = 0.02) -> tuple[np.ndarray, SolveReport]:
+    def reach(self, q: np.ndarray, target: np.ndarray, max_step: float = 0.3) -> tuple[np.ndarray, SolveReport]:
         """From an assembled ``q``, move the tool point to ``target`` [m] keeping the loops closed.
 
-        Newton on all joints with the stacked residual [closures; tool - target] and
-        Jacobian [Jc; Jf] (square for a Delta; minimum-norm steps for a redundant arm),
-        continued along the straight line to the target in moves of ``max_move`` [m].
+        Outer Newton on the actuated joints, ``dq_a = J^+ (target - p)`` with the closed-loop
+        Jacobian ``J`` (minimum-norm for a redundant arm), each iterate assembled by
+        :meth:`move_actuators` and accepted only if it brings the tool closer (steps of at
+        most ``max_step`` [rad or m], halved otherwise). It ends with Newton on the stacked
+        residual [closures; tool - target] with Jacobian [Jc; Jf] on all joints.
         """
-        start = self.tool(q)
-        distance = float(np.linalg.norm(target - start))
-        n_steps = max(1, int(np.ceil(distance / max_move)))
         current = q.copy()
-        for k in range(1, n_steps + 1):
-            goal = start + (target - start) * (k / n_steps)
-            current, report = self._newton_reach(current, goal)
-            if not report.ok:
-                return current, report
-        return current, SolveReport(True)
+        error = target - self.tool(current)
+        norm = float(np.linalg.norm(error))
+        for _ in range(_MAX_NEWTON):
+            if norm < 1e-9:
+                break
+            jac = self.loop_jacobian(current)[:3]
+            step = np.linalg.lstsq(jac, error, rcond=None)[0]
+            biggest = float(np.max(np.abs(step)))
+            if biggest > max_step:
+                step *= max_step / biggest
+            for _ in range(8):
+                trial, report = self.move_actuators(current, current[self.actuated_idx] + step)
+                if report.ok:
+                    error_new = target - self.tool(trial)
+                    norm_new = float(np.linalg.norm(error_new))
+                    if norm_new < norm:
+                        break
+                step *= 0.5
+            else:
+                return current, SolveReport(False, f"no step brings the tool closer: {norm:.3g} m from the target")
+            current, error, norm = trial, error_new, norm_new
+        else:
+            return current, SolveReport(False, f"no convergence: {norm:.3g} m from the target")
+        return self._newton_reach(current, target)
 
     def _newton_reach(self, q: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, SolveReport]:
         def evaluate(qq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -253,7 +298,7 @@ class LoopSolver:
         for it in range(_MAX_NEWTON):
             if norm < _POLISHED_TOL:
                 return q, SolveReport(True, iterations=it)
-            step = np.linalg.lstsq(jac, r, rcond=None)[0]
+            step = _least_squares_step(jac, r)
             biggest = float(np.max(np.abs(step)))
             if biggest > _MAX_JOINT_STEP:  # stay in the basin of the current assembly mode
                 step *= _MAX_JOINT_STEP / biggest
@@ -271,3 +316,13 @@ class LoopSolver:
             q, r, jac, norm = trial, r_new, jac_new, norm_new
         ok = norm < _RESIDUAL_TOL
         return q, SolveReport(ok, "" if ok else f"no convergence, residual {norm:.3g} m", _MAX_NEWTON)
+
+
+def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Newton step ``jac^+ r``: a plain solve when square and regular, minimum-norm otherwise."""
+    if jac.shape[0] == jac.shape[1]:
+        try:
+            return np.linalg.solve(jac, r)
+        except np.linalg.LinAlgError:
+            pass
+    return np.linalg.lstsq(jac, r, rcond=None)[0]

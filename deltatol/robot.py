@@ -78,6 +78,7 @@ class Robot:
         self.constraints = constraint_models(self.model, self.closures)
         self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool_frame)
         self.home = self._assemble_home()
+        self._home_mode = self._working_mode(self.home)
         self._warm = self.home.copy()
 
     # ----------------------------------------------------------------- description
@@ -128,9 +129,7 @@ class Robot:
     def closed_form(self) -> closed_form.DeltaGeometry:
         """Closed-form geometry of a bundled Delta (equal rods in each parallelogram)."""
         if self.name not in DELTA_KINDS:
-            raise ModelError(
-                f"{self.name!r} has no closed form; models with one: {', '.join(DELTA_KINDS)}"
-            )
+            raise ModelError(f"{self.name!r} has no closed form; models with one: {', '.join(DELTA_KINDS)}")
         return closed_form.DeltaGeometry.from_parameters(DELTA_KINDS[self.name], self.parameters)
 
     # ----------------------------------------------------------------- checks
@@ -144,8 +143,11 @@ class Robot:
             row = int(rows[0])
             j = int(np.flatnonzero(bad[row])[0])
             raise JointLimitError(
-                rows.tolist(), self.actuated[j], float(q[row, j]),
-                float(self.solver.lower[j]), float(self.solver.upper[j]),
+                rows.tolist(),
+                self.actuated[j],
+                float(q[row, j]),
+                float(self.solver.lower[j]),
+                float(self.solver.upper[j]),
             )
 
     def _joints(self, q: object, check_limits: bool) -> tuple[np.ndarray, bool]:
@@ -215,8 +217,11 @@ class Robot:
         q[self.solver.actuated_idx] = qa
         full, report = self.solver.assemble_from_scratch(q)
         if not report.ok:
-            raise AssemblyError([0], f"{self.name} cannot assemble at its home pose ({report.reason}); "
-                                f"check the parameters {self.overrides or '(nominal)'}")
+            raise AssemblyError(
+                [0],
+                f"{self.name} cannot assemble at its home pose ({report.reason}); "
+                f"check the parameters {self.overrides or '(nominal)'}",
+            )
         return full
 
     # ----------------------------------------------------------------- inverse kinematics
@@ -233,8 +238,13 @@ class Robot:
         configs = np.full((n, self.model.nq), np.nan)
         ok = np.zeros(n, dtype=bool)
         reasons = [""] * n
+        home_point = self.solver.tool(self.home)
         for i, target in enumerate(targets):
+            # the last solution when it is nearer the target than home is (grids, paths),
+            # else home: a long way from the last pose may cross a singular pose
             start = self._warm
+            if np.linalg.norm(target - home_point) < np.linalg.norm(target - self.solver.tool(start)):
+                start = self.home
             if starts is not None:
                 full, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
                 if not report.ok:
@@ -252,16 +262,30 @@ class Robot:
             values[i], configs[i], ok[i] = qa, full, True
         return Solution(values, configs, ok, reasons)
 
+    def _working_mode(self, full: np.ndarray) -> float:
+        """Sign of det of the 3 x 3 closed-loop Jacobian (0 when the robot is not 3-DOF).
+
+        It changes sign only through a singular pose; for a Delta it tells the IK branch
+        (elbows out or in, carriage above or below), which FK alone cannot.
+        """
+        if not self.is_closed_loop or self.n_actuated != 3:
+            return 0.0
+        return float(np.sign(np.linalg.det(self.solver.loop_jacobian(full)[:3])))
+
     def _reach_within_limits(self, start: np.ndarray, target: np.ndarray) -> tuple[np.ndarray | None, str]:
         full, report = self.solver.reach(start, target)
         if not report.ok:
             return None, report.reason
+        if self._working_mode(full) != self._home_mode:
+            return None, "the only solution found is in another working mode (IK branch) than home's"
         qa = full[self.solver.actuated_idx]
         outside = (qa < self.solver.lower - _LIMIT_SLACK) | (qa > self.solver.upper + _LIMIT_SLACK)
         if outside.any():
             j = int(np.flatnonzero(outside)[0])
-            return None, (f"solution leaves the joint limits: {self.actuated[j]} = {qa[j]:.6g} "
-                          f"not in [{self.solver.lower[j]:.6g}, {self.solver.upper[j]:.6g}]")
+            return None, (
+                f"solution leaves the joint limits: {self.actuated[j]} = {qa[j]:.6g} "
+                f"not in [{self.solver.lower[j]:.6g}, {self.solver.upper[j]:.6g}]"
+            )
         return full, ""
 
     def ik(self, p: object, q0: object | None = None) -> np.ndarray:

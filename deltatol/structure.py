@@ -45,9 +45,7 @@ def parse_closures(urdf: str) -> list[LoopClosure]:
         name = el.attrib.get("name", "")
         kind = el.attrib.get("type", "point")
         if kind not in CLOSURE_TYPES:
-            raise ModelError(
-                f"loop closure {name!r} has type {kind!r}; valid types are {', '.join(CLOSURE_TYPES)}"
-            )
+            raise ModelError(f"loop closure {name!r} has type {kind!r}; valid types are {', '.join(CLOSURE_TYPES)}")
         try:
             closures[name] = LoopClosure(name, kind, el.attrib["frame_a"], el.attrib["frame_b"])
         except KeyError as exc:

@@ -80,7 +80,15 @@ def test_target_reachable_only_outside_the_limits(delta_revolute: deltatol.Robot
 
 
 def test_every_error_is_a_deltatol_error() -> None:
-    for cls in (deltatol.UnknownRobotError, deltatol.UnknownParameterError, deltatol.InvalidParameterError,
-                deltatol.ShapeError, deltatol.NonFiniteError, deltatol.JointLimitError,
-                deltatol.AssemblyError, deltatol.UnreachableError, deltatol.ModelError):
+    for cls in (
+        deltatol.UnknownRobotError,
+        deltatol.UnknownParameterError,
+        deltatol.InvalidParameterError,
+        deltatol.ShapeError,
+        deltatol.NonFiniteError,
+        deltatol.JointLimitError,
+        deltatol.AssemblyError,
+        deltatol.UnreachableError,
+        deltatol.ModelError,
+    ):
         assert issubclass(cls, deltatol.DeltatolError)

@@ -28,8 +28,16 @@ def test_closed_form_paper_pose() -> None:
 VARIANTS = [
     ("delta_revolute", {}),
     ("delta_prismatic", {}),
-    ("delta_revolute", {"upper_arm_1": 0.402, "lower_arm_2": 0.995, "lower_arm_3": 1.004,
-                        "base_radius_2": 0.207, "platform_radius_3": 0.048}),
+    (
+        "delta_revolute",
+        {
+            "upper_arm_1": 0.402,
+            "lower_arm_2": 0.995,
+            "lower_arm_3": 1.004,
+            "base_radius_2": 0.207,
+            "platform_radius_3": 0.048,
+        },
+    ),
     ("delta_prismatic", {"lower_arm_1": 0.217, "rail_radius_3": 0.124, "platform_radius_2": 0.021}),
 ]
 

@@ -35,8 +35,12 @@ def test_loads_with_parameters_and_limits(name: str) -> None:
 
 @pytest.mark.parametrize(
     ("name", "param", "value"),
-    [("delta_revolute", "upper_arm_2", 0.41), ("delta_prismatic", "lower_arm_3", 0.22),
-     ("abb_irb2600", "a2", 0.7004), ("kuka_kr6", "d4", 0.2951)],
+    [
+        ("delta_revolute", "upper_arm_2", 0.41),
+        ("delta_prismatic", "lower_arm_3", 0.22),
+        ("abb_irb2600", "a2", 0.7004),
+        ("kuka_kr6", "d4", 0.2951),
+    ],
 )
 def test_override_reaches_the_urdf(name: str, param: str, value: float) -> None:
     nominal = deltatol.load(name)
@@ -96,8 +100,7 @@ def test_declared_closures_are_the_frame_pairs() -> None:
 
 def test_description_defaults_are_the_papers() -> None:
     rev = describe("delta_revolute").defaults
-    assert (rev["base_radius"], rev["platform_radius"], rev["upper_arm"], rev["lower_arm"]) == (
-        0.205, 0.05, 0.4, 1.0)
+    assert (rev["base_radius"], rev["platform_radius"], rev["upper_arm"], rev["lower_arm"]) == (0.205, 0.05, 0.4, 1.0)
     abb = describe("abb_irb2600").defaults
     assert [abb[k] for k in ("d1", "a1", "a2", "a3", "d4", "d6")] == [0.445, 0.15, 0.7, 0.115, 0.795, 0.085]
     kuka = describe("kuka_kr6").defaults

@@ -20,8 +20,14 @@ def dh_forward(values: dict[str, float], q: np.ndarray) -> np.ndarray:
     t = np.eye(4)
     for qi, ai, di, al in zip(q, a, d, ALPHA, strict=True):
         ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(al), np.sin(al)
-        t = t @ np.array([[ct, -st * ca, st * sa, ai * ct], [st, ct * ca, -ct * sa, ai * st],
-                          [0.0, sa, ca, di], [0.0, 0.0, 0.0, 1.0]])
+        t = t @ np.array(
+            [
+                [ct, -st * ca, st * sa, ai * ct],
+                [st, ct * ca, -ct * sa, ai * st],
+                [0.0, sa, ca, di],
+                [0.0, 0.0, 0.0, 1.0],
+            ]
+        )
     return t
 
 
@@ -72,8 +78,13 @@ def test_jacobian_matches_finite_differences(name: str) -> None:
     q = np.random.default_rng(2).uniform(robot.lower * 0.8, robot.upper * 0.8, size=(5, 6))
     h = 1e-6
     for qi in q:
-        fd = np.stack([(robot.fk(qi + h * e, check_limits=False) - robot.fk(qi - h * e, check_limits=False)) / (2 * h)
-                       for e in np.eye(6)], axis=1)
+        fd = np.stack(
+            [
+                (robot.fk(qi + h * e, check_limits=False) - robot.fk(qi - h * e, check_limits=False)) / (2 * h)
+                for e in np.eye(6)
+            ],
+            axis=1,
+        )
         assert np.abs(robot.jacobian(qi) - fd).max() < 1e-8
 
 

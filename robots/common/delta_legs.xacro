@@ -7,7 +7,7 @@
     -> two rods, each hung on a universal joint (swing about the leg's tangent axis,
        then tilt about the rod's local x) and pointing along its local -z.
   The platform hangs on the end of rod "a" of leg 1 through a ball joint made of
-  three revolute joints (x, y, z). Every other rod end is closed on the platform by a
+  three revolute joints (y, x, z). Every other rod end is closed on the platform by a
   point-contact loop closure: frame closedloop<N>_A on the rod end, frame
   closedloop<N>_B on the platform, declared by a <loop_closure> element.
   Units: metres and radians.
@@ -84,11 +84,16 @@
   <!--
     The platform, hung on rod_1a's end by a three-revolute ball joint. Leg 1 lies at
     angle 0, so rod_1a's platform point is (platform_radius_1, spacing/2, 0).
+    Axis order y, x, z: the ball's rotation undoes the rod's, Ry(psi) Rx(alpha) with psi
+    the rod's tilt in the leg plane, and in this order the middle angle obeys
+    |sin b| = |sin alpha cos psi| <= |sin alpha|, so the gimbal singularity (b = 90 deg)
+    needs a rod tilted 90 deg out of its leg plane, never the case; the x, y, z order
+    would be singular whenever the rod is horizontal in its leg plane.
   -->
   <xacro:macro name="platform" params="radius_1 spacing radius_visual">
-    <xacro:passive_revolute name="ball_x" parent="rod_1a_end" child="ball_gimbal_1" xyz="0 0 0" axis="1 0 0"/>
+    <xacro:passive_revolute name="ball_y" parent="rod_1a_end" child="ball_gimbal_1" xyz="0 0 0" axis="0 1 0"/>
     <xacro:dummy_link name="ball_gimbal_1"/>
-    <xacro:passive_revolute name="ball_y" parent="ball_gimbal_1" child="ball_gimbal_2" xyz="0 0 0" axis="0 1 0"/>
+    <xacro:passive_revolute name="ball_x" parent="ball_gimbal_1" child="ball_gimbal_2" xyz="0 0 0" axis="1 0 0"/>
     <xacro:dummy_link name="ball_gimbal_2"/>
     <xacro:passive_revolute name="ball_z" parent="ball_gimbal_2" child="platform_mount" xyz="0 0 0" axis="0 0 1"/>
     <xacro:dummy_link name="platform_mount"/>
