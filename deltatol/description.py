@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
@@ -13,6 +13,7 @@ import xacro
 
 from .errors import InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
 
+PARAMETER_KINDS = ("length", "offset", "angle")
 _XACRO_NS = "{http://www.ros.org/wiki/xacro}"
 _ARG_REF = "$(arg "
 
@@ -45,13 +46,22 @@ class Description:
 
     Attributes:
         path: the ``.urdf`` or ``.urdf.xacro`` file.
-        defaults: parameter name -> nominal value [m], in declaration order.
+        defaults: parameter name -> nominal value [m or rad], in declaration order.
         derived: parameter name -> the parameter its default follows (``$(arg other)``).
+        kinds: parameter name -> ``length`` (a positive length [m]), ``offset`` (a signed
+            position [m]) or ``angle`` [rad]. A xacro declares non-length arguments with a
+            top-level ``<deltatol_parameter name="..." kind="angle"/>``; a plain URDF's
+            parameters are its joint origins, ``<joint>.x|y|z`` (offset) and
+            ``<joint>.roll|pitch|yaw`` (angle).
     """
 
     path: Path
     defaults: dict[str, float]
     derived: dict[str, str]
+    kinds: dict[str, str] = field(default_factory=dict)
+
+    def kind(self, name: str) -> str:
+        return self.kinds.get(name, "length")
 
     @property
     def name(self) -> str:
@@ -69,7 +79,7 @@ class Description:
                 raise InvalidParameterError(key, value, "not a number") from None
             if not math.isfinite(number):
                 raise InvalidParameterError(key, value, "must be finite")
-            if number <= 0.0:
+            if self.kind(key) == "length" and number <= 0.0:
                 raise InvalidParameterError(key, value, "a length must be positive [m]")
             checked[key] = number
         return checked
@@ -90,7 +100,7 @@ class Description:
         """The URDF text of the model with ``overrides`` applied."""
         checked = self.check_overrides(overrides)
         if self.path.suffix == ".urdf":
-            return self.path.read_text()
+            return _rewrite_origins(self.path.read_text(), self.values(checked)) if checked else self.path.read_text()
         key = tuple(sorted(checked.items()))
         return _expand(str(self.path), self.path.stat().st_mtime_ns, key)
 
@@ -98,12 +108,12 @@ class Description:
 def describe(name_or_path: str | Path) -> Description:
     """Read a description's parameters (xacro arguments with numeric defaults)."""
     path = resolve(name_or_path)
-    if path.suffix == ".urdf":
-        return Description(path, {}, {})
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         raise ModelError(f"{path}: not valid XML ({exc})") from None
+    if path.suffix == ".urdf":
+        return _origin_parameters(path, root)
     raw = {
         el.attrib["name"]: el.attrib.get("default", "") for el in root.iter(f"{_XACRO_NS}arg") if "name" in el.attrib
     }
@@ -122,7 +132,53 @@ def describe(name_or_path: str | Path) -> Description:
             defaults[key] = float(text)
         except ValueError:
             continue  # a non-numeric argument is not a geometric parameter
-    return Description(path, defaults, derived)
+    kinds = {
+        el.attrib["name"]: el.attrib.get("kind", "length")
+        for el in root.iter("deltatol_parameter")
+        if el.attrib.get("name") in defaults
+    }
+    for key, kind in kinds.items():
+        if kind not in PARAMETER_KINDS:
+            raise ModelError(f"{path}: parameter {key!r} has kind {kind!r}; valid kinds: {', '.join(PARAMETER_KINDS)}")
+    return Description(path, defaults, derived, kinds)
+
+
+_AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def _origin_parameters(path: Path, root: ET.Element) -> Description:
+    """A plain URDF's joint origins as parameters ``<joint>.x`` ... ``<joint>.yaw``."""
+    defaults: dict[str, float] = {}
+    kinds: dict[str, str] = {}
+    for joint in root.iter("joint"):
+        name = joint.attrib.get("name", "")
+        origin = joint.find("origin")
+        xyz = _floats(origin.attrib.get("xyz", "0 0 0") if origin is not None else "0 0 0")
+        rpy = _floats(origin.attrib.get("rpy", "0 0 0") if origin is not None else "0 0 0")
+        for axis, value in zip(_AXES, xyz + rpy, strict=True):
+            defaults[f"{name}.{axis}"] = value
+            kinds[f"{name}.{axis}"] = "offset" if axis in "xyz" else "angle"
+    return Description(path, defaults, {}, kinds)
+
+
+def _floats(text: str) -> list[float]:
+    values = [float(v) for v in text.split()]
+    if len(values) != 3:
+        raise ModelError(f"an origin needs three numbers, got {text!r}")
+    return values
+
+
+def _rewrite_origins(urdf: str, values: dict[str, float]) -> str:
+    root = ET.fromstring(urdf)
+    for joint in root.iter("joint"):
+        name = joint.attrib.get("name", "")
+        origin = joint.find("origin")
+        if origin is None:
+            origin = ET.SubElement(joint, "origin")
+        numbers = [repr(values[f"{name}.{axis}"]) for axis in _AXES]
+        origin.attrib["xyz"] = " ".join(numbers[:3])
+        origin.attrib["rpy"] = " ".join(numbers[3:])
+    return ET.tostring(root, encoding="unicode")
 
 
 @functools.lru_cache(maxsize=256)

@@ -23,7 +23,8 @@ def test_bundled_list() -> None:
 def test_loads_with_parameters_and_limits(name: str) -> None:
     robot = deltatol.load(name)
     assert robot.parameters, "every bundled model has geometric parameters"
-    assert all(v > 0 for v in robot.parameters.values())
+    lengths = [v for k, v in robot.parameters.items() if robot.description.kind(k) == "length"]
+    assert lengths and all(v > 0 for v in lengths)
     assert len(robot.actuated) in (3, 6)
     assert np.all(robot.lower < robot.upper)
     # the home pose is assembled and inside the limits
@@ -108,7 +109,8 @@ def test_description_defaults_are_the_papers() -> None:
 
 
 def test_user_urdf_file(tmp_path: Path) -> None:
-    """A plain URDF from a user's file loads too (all movable joints actuated)."""
+    """A plain URDF from a user's file loads too (all movable joints actuated), and its joint
+    origins are parameters."""
     path = tmp_path / "two_link.urdf"
     path.write_text(
         """<robot name="two_link"><link name="base_link"/><link name="l1"/><link name="tool0"/>
@@ -121,3 +123,10 @@ def test_user_urdf_file(tmp_path: Path) -> None:
     robot = deltatol.load(path)
     assert robot.actuated == ["j1", "j2"]
     assert np.allclose(robot.fk([np.pi / 2, 0.0]), [0.0, 0.5, 0.0], atol=1e-12)
+    assert robot.parameters["j2.x"] == 0.5 and robot.description.kind("j2.yaw") == "angle"
+    # a longer first link and a yawed first joint: closed form of a planar 2-link arm
+    built = deltatol.load(path, **{"j2.x": 0.6, "j1.yaw": 0.1})
+    q = np.array([0.3, 0.0])
+    assert np.allclose(built.fk(q), [0.6 * np.cos(0.4), 0.6 * np.sin(0.4), 0.0], atol=1e-12)
+    with pytest.raises(deltatol.UnknownParameterError, match=r"j2\.x"):
+        deltatol.load(path, **{"j3.x": 0.1})

@@ -14,9 +14,35 @@
   <xacro:arg name="a3" default="0.115"/>
   <xacro:arg name="d4" default="0.795"/>
   <xacro:arg name="d6" default="0.085"/>
+  <xacro:arg name="twist_1" default="-1.5707963267948966"/>
+  <xacro:arg name="twist_2" default="0.0"/>
+  <xacro:arg name="twist_3" default="-1.5707963267948966"/>
+  <xacro:arg name="twist_4" default="1.5707963267948966"/>
+  <xacro:arg name="twist_5" default="-1.5707963267948966"/>
+  <xacro:arg name="twist_6" default="0.0"/>
+  <xacro:arg name="offset_1" default="0.0"/>
+  <xacro:arg name="offset_2" default="0.0"/>
+  <xacro:arg name="offset_3" default="0.0"/>
+  <xacro:arg name="offset_4" default="0.0"/>
+  <xacro:arg name="offset_5" default="0.0"/>
+  <xacro:arg name="offset_6" default="0.0"/>
+  <!-- twist angles and joint offsets [rad]: the serial-robot paper's "future work" errors -->
+  <deltatol_parameter name="twist_1" kind="angle"/>
+  <deltatol_parameter name="twist_2" kind="angle"/>
+  <deltatol_parameter name="twist_3" kind="angle"/>
+  <deltatol_parameter name="twist_4" kind="angle"/>
+  <deltatol_parameter name="twist_5" kind="angle"/>
+  <deltatol_parameter name="twist_6" kind="angle"/>
+  <deltatol_parameter name="offset_1" kind="angle"/>
+  <deltatol_parameter name="offset_2" kind="angle"/>
+  <deltatol_parameter name="offset_3" kind="angle"/>
+  <deltatol_parameter name="offset_4" kind="angle"/>
+  <deltatol_parameter name="offset_5" kind="angle"/>
+  <deltatol_parameter name="offset_6" kind="angle"/>
   <xacro:dh_arm d="${[$(arg d1), 0, 0, $(arg d4), 0, $(arg d6)]}"
                 a="${[$(arg a1), $(arg a2), $(arg a3), 0, 0, 0]}"
-                alpha="${[-pi / 2, 0, -pi / 2, pi / 2, -pi / 2, 0]}"
+                alpha="${[$(arg twist_1), $(arg twist_2), $(arg twist_3), $(arg twist_4), $(arg twist_5), $(arg twist_6)]}"
+                offset="${[$(arg offset_1), $(arg offset_2), $(arg offset_3), $(arg offset_4), $(arg offset_5), $(arg offset_6)]}"
                 lower="${[-3.14159, -2.705 - pi / 2, -2.705, -6.981, -2.094, -6.981 + pi]}"
                 upper="${[3.14159, 1.658 - pi / 2, 1.309, 6.981, 2.094, 6.981 + pi]}"
                 radius="0.06"/>
