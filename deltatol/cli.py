@@ -7,10 +7,14 @@ import sys
 from collections.abc import Sequence
 
 import numpy as np
+from tqdm import tqdm
 
+from . import variants
 from .description import bundled_robots
-from .errors import DeltatolError
+from .errors import DeltatolError, InvalidParameterError
+from .output import prepare_dir, write_csv, write_text
 from .robot import load
+from .tolerance import DISTRIBUTIONS, Tolerance, ToleranceSpec, parse_quantity
 
 
 def _info(args: argparse.Namespace) -> None:
@@ -50,6 +54,72 @@ def _check(args: argparse.Namespace) -> None:
         print(f"  note: {exc}")
 
 
+def parse_tolerances(items: Sequence[str], distribution: str, sigma: str | None) -> ToleranceSpec:
+    """``NAME=VALUE`` (symmetric +-VALUE) or ``NAME=LOW:HIGH`` items; values take units (``0.1mm``)."""
+    tols = []
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise InvalidParameterError("--tol", item, "write NAME=VALUE or NAME=LOW:HIGH, e.g. upper_arm_1=50um")
+        if ":" in value:
+            low, high = (parse_quantity(v) for v in value.split(":", 1))
+        else:
+            half = parse_quantity(value)
+            if half <= 0:
+                raise InvalidParameterError(name, value, "a symmetric tolerance must be positive")
+            low, high = -half, half
+        tols.append(Tolerance(name.strip(), low, high, distribution, parse_quantity(sigma) if sigma else None))
+    return ToleranceSpec(tuple(tols))
+
+
+def _variants(args: argparse.Namespace) -> None:
+    robot = load(args.robot)
+    spec = parse_tolerances(args.tol, args.distribution, args.sigma).check(robot.description, robot.parameters)
+    deviations = variants.generate(spec, args.mode, args.n, args.seed)
+    out = prepare_dir(args.out)
+    nominal = robot.parameters
+    width = len(str(len(deviations)))
+    rows = []
+    for i, over in enumerate(tqdm(variants.overrides(nominal, spec, deviations), desc="variants", unit="urdf")):
+        file = f"{robot.name}_{i:0{width}d}.urdf"
+        write_text(out / file, robot.description.urdf({**robot.overrides, **over}))
+        rows.append([i, file, *(over[n] for n in spec.names)])
+    units = ["rad" if robot.description.kind(n) == "angle" else "m" for n in spec.names]
+    header = ["variant", "file", *(f"{n}_{u}" for n, u in zip(spec.names, units, strict=True))]
+    write_csv(out / "index.csv", header, rows)
+    print(f"wrote {len(rows)} URDF variants of {robot.name} and index.csv to {out}")
+
+
+def _study(args: argparse.Namespace) -> None:
+    from . import study_io
+
+    if args.name == "delta-tolerance":
+        summary = study_io.delta_tolerance(args.out, grid=args.grid, progress=not args.quiet)
+        print(
+            f"delta-tolerance: {summary['poses']} poses; max error at 100 um: "
+            f"{summary['max_error_um'][-1]:.1f} um; Table 1 reproduced within "  # type: ignore[index]
+            f"{summary['table1_max_difference_mm']:.4f} mm; files in {args.out}"
+        )
+    else:
+        if args.robot is None:
+            raise InvalidParameterError("--robot", None, "serial-links needs --robot abb_irb2600 or kuka_kr6")
+        summary = study_io.serial_links(
+            args.out,
+            args.robot,
+            points=args.points,
+            samples=args.samples,
+            seed=args.seed,
+            xlsx=not args.no_xlsx,
+            progress=not args.quiet,
+        )
+        ranking = ", ".join(str(n) for n in summary["ranking"])  # type: ignore[attr-defined]
+        paper = ", ".join(str(n) for n in summary["paper_ranking"])  # type: ignore[attr-defined]
+        print(
+            f"serial-links {args.robot}: {summary['rows']} rows; ranking {ranking} (paper: {paper}); "
+            f"files in {args.out}"
+        )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deltatol", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -58,6 +128,34 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_info)
     check = sub.add_parser("check", help="compute the papers' reference poses on the bundled models")
     check.set_defaults(func=_check)
+    var = sub.add_parser("variants", help="write perturbed-link URDF variants and an index CSV")
+    var.add_argument("robot", help="bundled name or a URDF/xacro path")
+    var.add_argument(
+        "--tol",
+        action="append",
+        required=True,
+        metavar="NAME=VALUE",
+        help="tolerance: NAME=VALUE (+-VALUE) or NAME=LOW:HIGH; units such as 0.25mm, 100um, "
+        "0.01deg; a bare number is SI (m or rad); repeat for several parameters",
+    )
+    var.add_argument("--mode", choices=variants.MODES, default="corners")
+    var.add_argument("--n", type=int, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
+    var.add_argument("--seed", type=int, default=0)
+    var.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform")
+    var.add_argument("--sigma", default=None, help="standard deviation for normal distributions (with unit)")
+    var.add_argument("--out", required=True, help="output folder")
+    var.set_defaults(func=_variants)
+    study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
+    study.add_argument("name", choices=["delta-tolerance", "serial-links"])
+    study.add_argument("--out", required=True, help="output folder")
+    study.add_argument("--robot", choices=["abb_irb2600", "kuka_kr6"], help="serial-links: the arm")
+    study.add_argument("--grid", type=int, default=31, help="delta-tolerance: values per motor (31 -> 29,791 poses)")
+    study.add_argument("--points", type=int, default=12, help="serial-links: survey points")
+    study.add_argument("--samples", type=int, default=10001, help="serial-links: samples per link")
+    study.add_argument("--seed", type=int, default=0, help="serial-links: seed of the survey points")
+    study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
+    study.add_argument("--quiet", action="store_true", help="no progress bars")
+    study.set_defaults(func=_study)
     return parser
 
 

@@ -76,10 +76,10 @@ def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Elbow points B (N, 3, 3) [m] and their derivatives dB_i/dq_i (N, 3, 3)."""
     u = geom.directions[None]  # (1, 3, 3)
     ez = np.array([0.0, 0.0, 1.0])
-    hip = geom.base_radius[None, :, None] * u
+    hip = geom.base_radius[..., None] * u
     if geom.kind == "revolute":
         c, s = np.cos(q)[..., None], np.sin(q)[..., None]
-        arm = geom.upper_arm[None, :, None]
+        arm = geom.upper_arm[..., None]
         b = hip + arm * (c * u - s * ez)
         db = arm * (-s * u - c * ez)
     else:
@@ -91,7 +91,7 @@ def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def sphere_centres(geom: DeltaGeometry, q: np.ndarray) -> np.ndarray:
     """Centres (N, 3, 3) of the three spheres the platform centre lies on [m]."""
     b, _ = elbows(geom, q)
-    return b - geom.platform_radius[None, :, None] * geom.directions[None]
+    return b - geom.platform_radius[..., None] * geom.directions[None]
 
 
 def forward(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -113,9 +113,10 @@ def forward(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     j = np.linalg.norm(ey, axis=1)
     ey = ey / j[:, None]
     ez = np.cross(ex, ey)
-    x = (rad[0] ** 2 - rad[1] ** 2 + d**2) / (2 * d)
-    y = (rad[0] ** 2 - rad[2] ** 2 + i**2 + j**2 - 2 * i * x) / (2 * j)
-    z2 = rad[0] ** 2 - x**2 - y**2
+    r1, r2, r3 = rad[..., 0], rad[..., 1], rad[..., 2]
+    x = (r1**2 - r2**2 + d**2) / (2 * d)
+    y = (r1**2 - r3**2 + i**2 + j**2 - 2 * i * x) / (2 * j)
+    z2 = r1**2 - x**2 - y**2
     ok = z2 >= 0.0
     z = np.sqrt(np.where(ok, z2, np.nan))
     # ez points up or down depending on the legs' order; take the lower solution
@@ -132,19 +133,19 @@ def inverse(geom: DeltaGeometry, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     """
     p = np.atleast_2d(p)
     u = geom.directions[None]
-    d = p[:, None, :] + ((geom.platform_radius - geom.base_radius)[None, :, None] * u)  # C_i - hip_i
+    d = p[:, None, :] + ((geom.platform_radius - geom.base_radius)[..., None] * u)  # C_i - hip_i
     if geom.kind == "revolute":
-        arm = geom.upper_arm[None]
+        arm = geom.upper_arm
         a = np.einsum("nij,nij->ni", d, np.broadcast_to(u, d.shape))
         b = -d[..., 2]
-        k = (arm**2 + np.einsum("nij,nij->ni", d, d) - geom.lower_arm[None] ** 2) / (2 * arm)
+        k = (arm**2 + np.einsum("nij,nij->ni", d, d) - geom.lower_arm**2) / (2 * arm)
         rho = np.hypot(a, b)
         ratio = k / rho
         ok = np.abs(ratio) <= 1.0
         q = np.arctan2(b, a) - np.arccos(np.where(ok, ratio, np.nan))
     else:
         horizontal = d[..., 0] ** 2 + d[..., 1] ** 2
-        h2 = geom.lower_arm[None] ** 2 - horizontal
+        h2 = geom.lower_arm**2 - horizontal
         ok = h2 >= 0.0
         q = d[..., 2] + np.sqrt(np.where(ok, h2, np.nan))
     return q, ok.all(axis=1)
@@ -160,7 +161,84 @@ def jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) ->
     if p is None:
         p, _ = forward(geom, q)
     b, db = elbows(geom, q)
-    cpts = p[:, None, :] + geom.platform_radius[None, :, None] * geom.directions[None]
+    cpts = p[:, None, :] + geom.platform_radius[..., None] * geom.directions[None]
     a = b - cpts
     diag = np.einsum("nij,nij->ni", a, db)
     return np.linalg.solve(a, diag[..., None] * np.eye(3)[None])
+
+
+#: per-leg parameters of the closed form, in the column order of :func:`parameter_jacobian`
+LEG_PARAMETERS = ("base_radius", "platform_radius", "upper_arm", "lower_arm")
+
+
+def parameter_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """d(platform centre)/d(per-leg geometry) (N, 3, 4, 3) at poses ``q``, actuators held.
+
+    Axis 2 follows :data:`LEG_PARAMETERS`, axis 3 the legs. From
+    ``a_i . dp = a_i . (u_i dR_i + w_i dL_i - u_i dr_i) - l_i dl_i`` with ``a_i = B_i - C_i``
+    and ``w_i = dB_i / dL_i`` (zero for prismatic input).
+    """
+    q = np.atleast_2d(q)
+    if p is None:
+        p, _ = forward(geom, q)
+    b, _ = elbows(geom, q)
+    u = geom.directions[None]
+    a = b - (p[:, None, :] + geom.platform_radius[..., None] * u)  # (N, 3 legs, 3)
+    au = np.einsum("nij,nij->ni", a, np.broadcast_to(u, a.shape))
+    if geom.kind == "revolute":
+        w = np.cos(q)[..., None] * u - np.sin(q)[..., None] * np.array([0.0, 0.0, 1.0])
+        aw = np.einsum("nij,nij->ni", a, w)
+    else:
+        aw = np.zeros_like(au)
+    lower = np.broadcast_to(geom.lower_arm, au.shape)
+    rhs = np.stack([au, -au, aw, -lower], axis=1)  # (N, 4 params, 3 legs): leg i's equation only
+    eye = np.eye(3)
+    # column (param, leg j) has right-hand side rhs[:, param, j] in row j only
+    full = rhs[:, :, None, :] * eye[None, None, :, :]  # (N, 4, 3 rows, 3 legs)
+    sol = np.linalg.solve(a[:, None], full)  # (N, 4, 3 xyz, 3 legs)
+    return sol.transpose(0, 2, 1, 3)
+
+
+def leg_columns(kind: str, name: str) -> list[tuple[str, int]]:
+    """Closed-form fields and legs a bundled Delta parameter sets: ``upper_arm_2`` -> [("upper_arm", 1)].
+
+    Shared names set all three legs (``lower_arm`` -> three columns); per-rod names
+    (``lower_arm_1a``) have no closed form and raise.
+    """
+    radius = "base_radius" if kind == "revolute" else "rail_radius"
+    fields = {
+        radius: "base_radius",
+        "platform_radius": "platform_radius",
+        "upper_arm": "upper_arm",
+        "lower_arm": "lower_arm",
+    }
+    stem, _, leg = name.rpartition("_")
+    if name in fields:
+        return [(fields[name], i) for i in range(3)]
+    if stem in fields and leg in ("1", "2", "3"):
+        return [(fields[stem], int(leg) - 1)]
+    raise InvalidParameterError(
+        name,
+        name,
+        f"no closed-form column; closed-form parameters: {', '.join(fields)} and their per-leg forms _1, _2, _3",
+    )
+
+
+def perturbed(geom: DeltaGeometry, names: list[str], deviations: np.ndarray) -> DeltaGeometry:
+    """Geometries (M rows of (M, 3) arrays) with ``deviations`` (M, k) [m] added to the named parameters."""
+    deviations = np.atleast_2d(deviations)
+    m = deviations.shape[0]
+    arrays = {f: np.tile(getattr(geom, f), (m, 1)).astype(float) for f in LEG_PARAMETERS}
+    for col, name in enumerate(names):
+        for field_name, leg in leg_columns(geom.kind, name):
+            arrays[field_name][:, leg] += deviations[:, col]
+    return DeltaGeometry(geom.kind, leg_angle=geom.leg_angle, **arrays)
+
+
+def parameter_columns(geom: DeltaGeometry, names: list[str], g: np.ndarray) -> np.ndarray:
+    """(N, 3, k) columns of :func:`parameter_jacobian`'s (N, 3, 4, 3) output for the named parameters."""
+    out = np.zeros((g.shape[0], 3, len(names)))
+    for col, name in enumerate(names):
+        for field_name, leg in leg_columns(geom.kind, name):
+            out[:, :, col] += g[:, :, LEG_PARAMETERS.index(field_name), leg]
+    return out

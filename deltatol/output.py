@@ -1,0 +1,89 @@
+"""Result files written atomically: a temporary file in the same folder, then ``os.replace``."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import os
+import tempfile
+from collections.abc import Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import IO
+
+from .errors import DeltatolError
+
+
+class OutputError(DeltatolError):
+    """An output folder or file that cannot be written."""
+
+    def __init__(self, path: Path, detail: str) -> None:
+        self.path = path
+        super().__init__(f"cannot write {path}: {detail}")
+
+
+def prepare_dir(path: str | Path) -> Path:
+    """Create the output folder (and parents); raise :class:`OutputError` if it cannot be written."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(out, exc.strerror or str(exc)) from None
+    if not os.access(out, os.W_OK):
+        raise OutputError(out, "the folder is not writable")
+    return out
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", newline: str | None = None) -> Iterator[IO]:  # type: ignore[type-arg]
+    """Open a temporary file beside ``path``; on success it replaces ``path``, on error it is removed."""
+    target = Path(path)
+    try:
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(target, exc.strerror or str(exc)) from None
+    try:
+        with os.fdopen(fd, mode, newline=newline) as handle:
+            yield handle
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual permissions
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    with atomic_open(path) as handle:
+        handle.write(text)
+    return Path(path)
+
+
+def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
+    with atomic_open(path, newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return Path(path)
+
+
+def write_xlsx(path: str | Path, sheet: str, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
+    """An Excel workbook of one sheet (openpyxl's streaming writer), written atomically."""
+    from openpyxl import Workbook
+
+    book = Workbook(write_only=True)
+    ws = book.create_sheet(sheet)
+    ws.append(list(header))
+    for row in rows:
+        ws.append(list(row))
+    with atomic_open(path, "wb") as handle:
+        book.save(handle)
+    return Path(path)
+
+
+def save_figure(fig: object, path: str | Path) -> Path:
+    """Save a matplotlib figure as PNG atomically."""
+    with atomic_open(path, "wb") as handle:
+        fig.savefig(handle, format="png", dpi=130, bbox_inches="tight")  # type: ignore[attr-defined]
+    return Path(path)

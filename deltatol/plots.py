@@ -1,0 +1,143 @@
+"""Figures (matplotlib, Agg backend): PNGs with labelled axes and units."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
+
+MM = 1e3
+UM = 1e6
+
+
+def workspace(points: np.ndarray, title: str) -> Figure:
+    """Nominal workspace: 3-D cloud, XZ and YZ planes [mm]."""
+    p = points[np.isfinite(points).all(axis=1)] * MM
+    fig = plt.figure(figsize=(15, 4.8))
+    ax = fig.add_subplot(1, 3, 1, projection="3d")
+    sub = p[:: max(1, len(p) // 6000)]
+    ax.scatter(sub[:, 0], sub[:, 1], sub[:, 2], c=sub[:, 2], cmap="viridis", s=2)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    ax.set_title(f"{title}: {len(p):,} poses")
+    for i, (a, b, name) in enumerate([(0, 2, "XZ"), (1, 2, "YZ")]):
+        ax2 = fig.add_subplot(1, 3, i + 2)
+        ax2.scatter(p[:, a], p[:, b], s=0.5, c="tab:blue", alpha=0.3, rasterized=True)
+        ax2.set_xlabel(f"{'xy'[a]} [mm]")
+        ax2.set_ylabel("z [mm]")
+        ax2.set_title(f"{name} plane")
+        ax2.set_aspect("equal")
+        ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def desired_vs_deviated(
+    nominal: np.ndarray, deviated: np.ndarray, error: np.ndarray, tol_um: float, magnify: float
+) -> Figure:
+    """Desired vs as-built (worst-corner) workspace in the XZ plane, error magnified, and error colours."""
+    ok = np.isfinite(error)
+    p, d, e = nominal[ok] * MM, deviated[ok] * MM, error[ok] * UM
+    shown = p + magnify * (d - p)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    sel = np.abs(p[:, 1]) < 0.05 * (np.ptp(p[:, 1]) + 1e-9)
+    axes[0].scatter(p[sel, 0], p[sel, 2], s=4, c="0.6", label="desired")
+    axes[0].scatter(shown[sel, 0], shown[sel, 2], s=4, c="tab:red", label=f"deviated (error x{magnify:g})")
+    axes[0].set_title(f"Desired vs deviated (slice near y = 0), t = {tol_um:g} um")
+    axes[0].set_xlabel("x [mm]")
+    axes[0].set_ylabel("z [mm]")
+    axes[0].legend(loc="upper right", markerscale=3)
+    axes[0].set_aspect("equal")
+    sc = axes[1].scatter(p[:, 0], p[:, 2], c=e, s=1.5, cmap="inferno", rasterized=True)
+    fig.colorbar(sc, ax=axes[1], label="worst-case position error [um]", shrink=0.75)
+    axes[1].set_title(f"Worst-case error over all corners, t = {tol_um:g} um")
+    axes[1].set_xlabel("x [mm]")
+    axes[1].set_ylabel("z [mm]")
+    axes[1].set_aspect("equal")
+    fig.tight_layout()
+    return fig
+
+
+def tolerance_position_error(tols_um: Sequence[float], z_mm: np.ndarray, errors_um: np.ndarray) -> Figure:
+    """3-D: tolerance x platform height x largest error among poses at that height [um]."""
+    edges = np.linspace(np.nanmin(z_mm), np.nanmax(z_mm), 25)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    which = np.clip(np.digitize(z_mm, edges) - 1, 0, len(centres) - 1)
+    surface = np.full((len(tols_um), len(centres)), np.nan)
+    for i in range(len(tols_um)):
+        for b in range(len(centres)):
+            vals = errors_um[i][which == b]
+            if vals.size and np.isfinite(vals).any():
+                surface[i, b] = np.nanmax(vals)
+    fig = plt.figure(figsize=(8.5, 6.5))
+    ax = fig.add_subplot(projection="3d")
+    tt, zz = np.meshgrid(tols_um, centres, indexing="ij")
+    ax.plot_surface(tt, zz, surface, cmap="plasma", edgecolor="k", linewidth=0.2)
+    ax.set_xlabel("tolerance [um]")
+    ax.set_ylabel("platform height z [mm]")
+    ax.set_zlabel("max position error [um]")
+    ax.set_title("Tolerance vs position vs maximum positional error")
+    ax.view_init(elev=24, azim=-128)
+    return fig
+
+
+def max_error_vs_tolerance(tols_um: Sequence[float], max_um: Sequence[float], linear_um: Sequence[float]) -> Figure:
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    ax.plot(tols_um, max_um, "o-", color="tab:red", label="exact worst case (all corners)")
+    ax.plot(tols_um, linear_um, "k--", lw=1, label="first-order estimate of the same corner")
+    ax.set_xlabel("link tolerance t [um]")
+    ax.set_ylabel("maximum position error over the workspace [um]")
+    ax.set_title("Maximum positional error vs tolerance")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def contributions(names: Sequence[str], values_um: np.ndarray, title: str) -> Figure:
+    order = np.argsort(-np.abs(values_um))
+    fig, ax = plt.subplots(figsize=(8, 0.35 * len(names) + 1.6))
+    ax.barh([names[i] for i in order][::-1], values_um[order][::-1], color="tab:blue")
+    ax.set_xlabel("contribution to the worst-case error [um]")
+    ax.set_title(title)
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def reliability_map(points: np.ndarray, probability: np.ndarray, title: str) -> Figure:
+    p = points * MM
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    for ax, (a, name) in zip(axes, [(0, "x"), (1, "y")], strict=True):
+        sc = ax.scatter(p[:, a], p[:, 2], c=probability, s=1.5, cmap="RdYlGn", vmin=0, vmax=1, rasterized=True)
+        ax.set_xlabel(f"{name} [mm]")
+        ax.set_ylabel("z [mm]")
+        ax.set_aspect("equal")
+    fig.colorbar(sc, ax=axes, label="kinematic reliability P(|error| <= epsilon)")
+    fig.suptitle(title)
+    return fig
+
+
+def link_deviations(points: int, names: Sequence[str], deviations_mm: np.ndarray, title: str) -> Figure:
+    """Like the serial-robot paper's Figs. 3-4: deviation range per link at every survey point."""
+    fig, ax = plt.subplots(figsize=(10, 5))
+    x = np.arange(1, points + 1)
+    width = 0.8 / len(names)
+    for i, name in enumerate(names):
+        ax.bar(x - 0.4 + width * (i + 0.5), deviations_mm[:, i], width, label=name)
+    ax.set_xlabel("survey point")
+    ax.set_ylabel("largest positional deviation [mm]")
+    ax.set_xticks(x)
+    ax.set_title(title)
+    ax.legend(ncol=len(names), fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def close(fig: Figure) -> None:
+    plt.close(fig)

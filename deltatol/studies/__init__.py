@@ -1,0 +1,1 @@
+"""The papers' studies: pure computations returning result objects; files and figures apart."""

@@ -1,0 +1,89 @@
+"""Variant generation: parameter deviations drawn from a tolerance specification.
+
+Every function returns an (M, k) array of deviations from nominal [m or rad], one row per
+variant and one column per parameter of the spec; add them to the nominal values to get the
+overrides that ``deltatol.load`` takes (:func:`overrides`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from .errors import InvalidParameterError
+from .tolerance import ToleranceSpec
+from .worst_case import all_corners
+
+MODES = ("sweep", "corners", "monte-carlo", "sobol")
+MAX_CORNERS = 2**20
+
+
+def sweep(spec: ToleranceSpec, n: int) -> np.ndarray:
+    """One parameter at a time across its range in ``n`` evenly spaced samples, the others nominal.
+
+    Rows ``i * n .. (i + 1) * n - 1`` sweep parameter ``i`` from its lower to its upper bound
+    (the serial-robot paper's 10,001 samples: ``n = 10001``).
+    """
+    _check_count(n, "sweep samples")
+    k = len(spec)
+    out = np.zeros((k * n, k))
+    for i, tol in enumerate(spec.tolerances):
+        out[i * n : (i + 1) * n, i] = np.linspace(tol.lower, tol.upper, n)
+    return out
+
+
+def corners(spec: ToleranceSpec) -> np.ndarray:
+    """Every corner of the tolerance box (2^k rows)."""
+    if 2 ** len(spec) > MAX_CORNERS:
+        raise InvalidParameterError(
+            "corners", 2 ** len(spec), f"more than {MAX_CORNERS} corners; use worst_case for the exact worst one"
+        )
+    return spec.centre + all_corners(len(spec)) * spec.half_width
+
+
+def monte_carlo(spec: ToleranceSpec, n: int, seed: int = 0) -> np.ndarray:
+    """``n`` seeded samples, each parameter from its own distribution, independently."""
+    _check_count(n, "Monte Carlo samples")
+    rng = np.random.default_rng(seed)
+    cols = []
+    for tol in spec.tolerances:
+        if tol.distribution == "uniform":
+            cols.append(rng.uniform(tol.lower, tol.upper, n))
+        elif tol.distribution == "normal":
+            cols.append(rng.normal(tol.centre, tol.std, n))
+        else:
+            a, b = (tol.lower - tol.centre) / tol.std, (tol.upper - tol.centre) / tol.std
+            cols.append(stats.truncnorm.rvs(a, b, loc=tol.centre, scale=tol.std, size=n, random_state=rng))
+    return np.stack(cols, axis=1)
+
+
+def sobol(spec: ToleranceSpec, n: int, seed: int = 0) -> np.ndarray:
+    """SALib's Sobol' (Saltelli) design over the box: ``n * (2k + 2)`` rows, for Sobol indices."""
+    from SALib.sample import sobol as sobol_sample
+
+    _check_count(n, "Sobol base samples")
+    problem = {"num_vars": len(spec), "names": spec.names, "bounds": np.stack([spec.lower, spec.upper], 1).tolist()}
+    return np.asarray(sobol_sample.sample(problem, n, calc_second_order=True, seed=seed))
+
+
+def generate(spec: ToleranceSpec, mode: str, n: int = 0, seed: int = 0) -> np.ndarray:
+    """Deviations of the named ``mode`` (one of :data:`MODES`)."""
+    if mode == "sweep":
+        return sweep(spec, n)
+    if mode == "corners":
+        return corners(spec)
+    if mode == "monte-carlo":
+        return monte_carlo(spec, n, seed)
+    if mode == "sobol":
+        return sobol(spec, n, seed)
+    raise InvalidParameterError("mode", mode, f"valid modes are {', '.join(MODES)}")
+
+
+def overrides(nominal: dict[str, float], spec: ToleranceSpec, deviations: np.ndarray) -> list[dict[str, float]]:
+    """Parameter overrides (as ``deltatol.load`` takes them) of each deviation row."""
+    return [{name: nominal[name] + float(d) for name, d in zip(spec.names, row, strict=True)} for row in deviations]
+
+
+def _check_count(n: int, what: str) -> None:
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise InvalidParameterError(what, n, "must be a whole number >= 1")

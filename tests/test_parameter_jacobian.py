@@ -1,0 +1,73 @@
+"""Parameter Jacobians on Pinocchio against finite differences of as-built models and the closed form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import deltatol
+from deltatol import closed_form
+from deltatol.parameter_jacobian import ParameterJacobian
+
+
+def fd_of_variants(robot: deltatol.Robot, names: list[str], q: np.ndarray, h: float) -> np.ndarray:
+    cols = []
+    for n in names:
+        plus = robot.variant(**{n: robot.parameters[n] + h}).fk(q, check_limits=False)
+        minus = robot.variant(**{n: robot.parameters[n] - h}).fk(q, check_limits=False)
+        cols.append((plus - minus) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+@pytest.mark.parametrize(
+    ("name", "names", "q"),
+    [
+        (
+            "delta_revolute",
+            ["base_radius_2", "platform_radius_1", "upper_arm_3", "lower_arm_1a", "lower_arm_2b"],
+            np.radians([15.0, 40.0, 60.0]),
+        ),
+        (
+            "delta_prismatic",
+            ["rail_radius_1", "platform_radius_3", "lower_arm_2", "lower_arm_3a"],
+            np.array([0.2, 0.23, 0.18]),
+        ),
+        ("abb_irb2600", ["d1", "a2", "d6", "twist_2", "offset_3"], np.array([0.3, -1.0, 0.4, 0.5, 0.6, 0.7])),
+    ],
+)
+def test_matches_finite_differences_of_as_built_models(name: str, names: list[str], q: np.ndarray) -> None:
+    robot = deltatol.load(name)
+    jac = ParameterJacobian(robot, names).at(robot.configurations(q)[0])[:3]
+    fd = fd_of_variants(robot, names, q, 1e-6)
+    assert np.abs(jac - fd).max() < 1e-7 * max(1.0, np.abs(fd).max())
+
+
+@pytest.mark.parametrize("name", ["delta_revolute", "delta_prismatic"])
+def test_matches_the_closed_form(name: str) -> None:
+    robot = deltatol.load(name)
+    geom = robot.closed_form()
+    radius = "base_radius" if name == "delta_revolute" else "rail_radius"
+    stems = (
+        [radius, "platform_radius", "upper_arm", "lower_arm"]
+        if name == "delta_revolute"
+        else [radius, "platform_radius", "lower_arm"]
+    )
+    names = [f"{s}_{i}" for s in stems for i in (1, 2, 3)]
+    pj = ParameterJacobian(robot, names)
+    from helpers import standard_mode_poses
+
+    q = standard_mode_poses(robot, 5, seed=2)
+    ref = closed_form.parameter_columns(geom, names, closed_form.parameter_jacobian(geom, q))
+    for qi, r in zip(robot.configurations(q), ref, strict=True):
+        assert np.abs(pj.at(qi)[:3] - r).max() < 1e-8
+
+
+def test_lengths_do_not_rotate_an_arm_and_enter_affinely() -> None:
+    robot = deltatol.load("kuka_kr6")
+    names = ["d1", "a1", "a2", "a3", "d4", "d6"]
+    q = np.array([0.2, -0.5, 0.3, 1.0, -0.7, 2.0])
+    jac = ParameterJacobian(robot, names).at(robot.configurations(q)[0])
+    assert np.abs(jac[3:]).max() < 1e-9  # orientation untouched by lengths
+    assert np.allclose(np.linalg.norm(jac[:3], axis=0), 1.0, atol=1e-9)  # unit translation axes
+    big = robot.variant(d4=robot.parameters["d4"] + 1e-3)
+    assert np.allclose(big.fk(q) - robot.fk(q), 1e-3 * jac[:3, 4], atol=1e-12)
