@@ -161,7 +161,13 @@ def delta_tolerance(
         "parameters": dt.ARM_LENGTHS,
         "max_error_um": [lv.max_error * UM for lv in study.levels],
         "worst_pose_deg": [np.degrees(q[lv.worst_pose]).tolist() for lv in study.levels],
-        "poses_not_assembling": {str(round(lv.tolerance * UM)): lv.failed.tolist() for lv in study.levels},
+        "poses_not_assembling": {
+            str(round(lv.tolerance * UM)): {
+                "count": len(lv.failed),
+                "motor_angles_deg": np.degrees(q[lv.failed]).tolist(),
+            }
+            for lv in study.levels
+        },
         "worst_case_seconds": study.seconds,
         "verification": {**gaps, "closed_form_vs_pinocchio_m": pin_gap, "pinocchio_poses_checked": len(sub)},
         "table1_max_difference_mm": max(r.difference_mm for r in table),
