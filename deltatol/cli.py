@@ -93,6 +93,10 @@ def _variants(args: argparse.Namespace) -> None:
 def _study(args: argparse.Namespace) -> None:
     from . import study_io
 
+    if args.name == "calibration":
+        cal = study_io.calibration_study(args.out, progress=not args.quiet)
+        print(f"calibration: error before {cal['max_error_before_um']:.1f} um; see {args.out}/calibration.csv")
+        return
     if args.name == "delta-tolerance":
         summary = study_io.delta_tolerance(args.out, grid=args.grid, progress=not args.quiet)
         print(
@@ -118,6 +122,17 @@ def _study(args: argparse.Namespace) -> None:
             f"serial-links {args.robot}: {summary['rows']} rows; ranking {ranking} (paper: {paper}); "
             f"files in {args.out}"
         )
+
+
+def _calibrate(args: argparse.Namespace) -> None:
+    from . import study_io
+
+    summary = study_io.calibrate(args.robot, args.measurements, args.out)
+    print(
+        f"{args.robot}: {summary['poses']} poses, rank {summary['rank']} of {len(summary['parameters'])} "  # type: ignore[arg-type]
+        f"parameters; RMS residual {summary['rms_before_um']:.2f} -> {summary['rms_after_um']:.2f} um; "
+        f"files in {args.out}"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -146,7 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     var.add_argument("--out", required=True, help="output folder")
     var.set_defaults(func=_variants)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
-    study.add_argument("name", choices=["delta-tolerance", "serial-links"])
+    study.add_argument("name", choices=["delta-tolerance", "serial-links", "calibration"])
     study.add_argument("--out", required=True, help="output folder")
     study.add_argument("--robot", choices=["abb_irb2600", "kuka_kr6"], help="serial-links: the arm")
     study.add_argument("--grid", type=int, default=31, help="delta-tolerance: values per motor (31 -> 29,791 poses)")
@@ -156,6 +171,15 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     study.add_argument("--quiet", action="store_true", help="no progress bars")
     study.set_defaults(func=_study)
+    cal = sub.add_parser("calibrate", help="identify as-built parameters from measured tool positions")
+    cal.add_argument("robot", help="bundled name or a URDF/xacro path")
+    cal.add_argument(
+        "--measurements",
+        required=True,
+        help="CSV: <joint>_rad|deg (or _m|mm) per actuated joint and x_m, y_m, z_m (or _mm, _um)",
+    )
+    cal.add_argument("--out", required=True, help="output folder")
+    cal.set_defaults(func=_calibrate)
     return parser
 
 

@@ -326,3 +326,46 @@ def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
         except np.linalg.LinAlgError:
             pass
     return np.linalg.lstsq(jac, r, rcond=None)[0]
+
+
+def reach_pose(
+    solver: LoopSolver, q: np.ndarray, target: pin.SE3, max_step: float = 0.2
+) -> tuple[np.ndarray, SolveReport]:
+    """6-D IK of a serial model (no closures): tool frame onto ``target`` from ``q``.
+
+    Newton on ``log6(T(q)^-1 T_target)`` with its exact Jacobian ``-Jlog6 J_local`` (steps of
+    at most ``max_step`` [rad], halved until the error drops), to 1e-12 (m and rad).
+    """
+    if solver.constraints:
+        raise ModelError("6-D tool-pose IK is for serial models; a closed-loop Delta has 3 DOF")
+    model, data, frame = solver.model, solver.data, solver.tool_frame
+
+    def error(qq: np.ndarray) -> tuple[np.ndarray, pin.SE3]:
+        pin.forwardKinematics(model, data, qq)
+        current = pin.updateFramePlacement(model, data, frame)
+        return pin.log6(current.actInv(target)).vector, current
+
+    err, current = error(q)
+    norm = float(np.linalg.norm(err))
+    for it in range(_MAX_NEWTON * 2):
+        if norm < _POLISHED_TOL * 100:
+            return q, SolveReport(True, iterations=it)
+        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
+        jerr = -pin.Jlog6(current.actInv(target)) @ jac
+        step = _least_squares_step(jerr, err)
+        biggest = float(np.max(np.abs(step)))
+        if biggest > max_step:
+            step *= max_step / biggest
+        for _ in range(10):
+            trial = q - step
+            err_new, cur_new = error(trial)
+            norm_new = float(np.linalg.norm(err_new))
+            if norm_new < norm:
+                break
+            step *= 0.5
+        else:
+            ok = norm < _RESIDUAL_TOL
+            return q, SolveReport(ok, "" if ok else f"pose IK stalled at error {norm:.3g}", it)
+        q, err, current, norm = trial, err_new, cur_new, norm_new
+    ok = norm < _RESIDUAL_TOL
+    return q, SolveReport(ok, "" if ok else f"pose IK: no convergence, error {norm:.3g}", _MAX_NEWTON * 2)

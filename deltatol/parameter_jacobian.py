@@ -38,7 +38,7 @@ class ParameterJacobian:
         names: parameters to differentiate (default: all of the robot's).
     """
 
-    def __init__(self, robot: Robot, names: list[str] | None = None) -> None:
+    def __init__(self, robot: Robot, names: list[str] | None = None, rates: list[PlacementRates] | None = None) -> None:
         valid = list(robot.parameters)
         self.names = list(names) if names is not None else valid
         for name in self.names:
@@ -48,11 +48,19 @@ class ParameterJacobian:
             if closure.kind != "point":
                 raise ModelError(f"parameter Jacobians support point closures only, not {closure.name!r}")
         self.robot = robot
-        self.rates = [self._rates(name) for name in self.names]
+        self.rates = rates if rates is not None else [self._rates(name) for name in self.names]
         model = robot.model
         self._tool = robot.solver.tool_frame
         self._tool_joint = model.frames[self._tool].parentJoint
         self._closure_frames = [(model.getFrameId(c.frame_a), model.getFrameId(c.frame_b)) for c in robot.closures]
+
+    def rebind(self, robot: Robot) -> ParameterJacobian:
+        """The same parameters on another variant of the model, reusing the placement rates.
+
+        Exact for parameters that enter placements affinely (the bundled lengths); a
+        first-order approximation of the rates otherwise.
+        """
+        return ParameterJacobian(robot, self.names, self.rates)
 
     def _rates(self, name: str) -> PlacementRates:
         robot = self.robot

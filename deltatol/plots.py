@@ -139,5 +139,35 @@ def link_deviations(points: int, names: Sequence[str], deviations_mm: np.ndarray
     return fig
 
 
+def compensation(tols_um: Sequence[float], before_um: Sequence[float], after_um: Sequence[float]) -> Figure:
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    ax.plot(tols_um, before_um, "o-", color="tab:red", label="before: nominal commands")
+    ax.plot(tols_um, np.maximum(after_um, 1e-10), "s-", color="tab:green", label="after: compensated commands")
+    ax.set_yscale("log")
+    ax.set_xlabel("link tolerance t [um]")
+    ax.set_ylabel("maximum position error over the workspace [um]")
+    ax.set_title("Compensation of the worst-case error by the input angles")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    return fig
+
+
+def calibration(counts: Sequence[int], noise_um: Sequence[float], after_um: np.ndarray, before_um: float) -> Figure:
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    for j, sigma in enumerate(noise_um):
+        ax.plot(counts, after_um[:, j], "o-", label=f"measurement noise {sigma:g} um")
+    ax.axhline(before_um, color="tab:red", ls="--", label="before identification (nominal model)")
+    ax.set_xscale("log")
+    ax.set_xticks(list(counts), [str(c) for c in counts])
+    ax.minorticks_off()
+    ax.set_yscale("log")
+    ax.set_xlabel("measured poses")
+    ax.set_ylabel("max position error after compensation [um]")
+    ax.set_title("Identify, then compensate: error on the true robot")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    return fig
+
+
 def close(fig: Figure) -> None:
     plt.close(fig)

@@ -17,7 +17,7 @@ from . import closed_form
 from .arrays import as_rows
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
-from .loop_solver import LoopSolver
+from .loop_solver import LoopSolver, reach_pose
 from .structure import LoopClosure, parse_actuated, parse_closures
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
@@ -225,8 +225,12 @@ class Robot:
         return full
 
     # ----------------------------------------------------------------- inverse kinematics
-    def solve_ik(self, p: object, q0: object | None = None) -> Solution:
-        """Actuated joints reaching tool points ``p`` (N, 3), reported per row."""
+    def solve_ik(self, p: object, q0: object | None = None, check_limits: bool = True) -> Solution:
+        """Actuated joints reaching tool points ``p`` (N, 3), reported per row.
+
+        With ``check_limits=False`` a solution outside the joint limits is returned too (to
+        see how far a compensation would have to go); ``q0`` is then not limit-checked either.
+        """
         targets, _ = as_rows(p, 3, "p (tool points)")
         n = targets.shape[0]
         starts = None
@@ -251,9 +255,9 @@ class Robot:
                     reasons[i] = f"q0 does not assemble: {report.reason}"
                     continue
                 start = full
-            full, reason = self._reach_within_limits(start, target)
+            full, reason = self._reach_within_limits(start, target, check_limits)
             if full is None and start is not self.home:
-                full, reason = self._reach_within_limits(self.home, target)
+                full, reason = self._reach_within_limits(self.home, target, check_limits)
             if full is None:
                 reasons[i] = reason
                 continue
@@ -272,12 +276,16 @@ class Robot:
             return 0.0
         return float(np.sign(np.linalg.det(self.solver.loop_jacobian(full)[:3])))
 
-    def _reach_within_limits(self, start: np.ndarray, target: np.ndarray) -> tuple[np.ndarray | None, str]:
+    def _reach_within_limits(
+        self, start: np.ndarray, target: np.ndarray, check_limits: bool = True
+    ) -> tuple[np.ndarray | None, str]:
         full, report = self.solver.reach(start, target)
         if not report.ok:
             return None, report.reason
         if self._working_mode(full) != self._home_mode:
             return None, "the only solution found is in another working mode (IK branch) than home's"
+        if not check_limits:
+            return full, ""
         qa = full[self.solver.actuated_idx]
         outside = (qa < self.solver.lower - _LIMIT_SLACK) | (qa > self.solver.upper + _LIMIT_SLACK)
         if outside.any():
@@ -288,7 +296,7 @@ class Robot:
             )
         return full, ""
 
-    def ik(self, p: object, q0: object | None = None) -> np.ndarray:
+    def ik(self, p: object, q0: object | None = None, check_limits: bool = True) -> np.ndarray:
         """Actuated joints that reach tool point ``p`` [m]: (3,) -> (n,); (N, 3) -> (N, n).
 
         Constrained IK on Pinocchio (loop closures held, tool point on target), started
@@ -298,11 +306,49 @@ class Robot:
             UnreachableError: some targets cannot be reached within the joint limits.
         """
         _, single = as_rows(p, 3, "p (tool points)")
-        sol = self.solve_ik(p, q0)
+        sol = self.solve_ik(p, q0, check_limits)
         if not sol.ok.all():
             rows = sol.failed_rows
             raise UnreachableError(rows, sol.reasons[rows[0]])
         return sol.value[0] if single else sol.value
+
+    def pose(self, q: object, check_limits: bool = True) -> np.ndarray:
+        """Tool frame as 4 x 4 homogeneous matrices [m]: ``q`` (n,) -> (4, 4); (N, n) -> (N, 4, 4)."""
+        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        full = self.configurations(q, check_limits)
+        out = np.stack([self.solver.tool_pose(c).homogeneous for c in full])
+        return out[0] if single else out
+
+    def solve_ik_pose(self, target: object, q0: object) -> Solution:
+        """Joints putting the tool frame on ``target`` (N, 4, 4) from ``q0`` (N, n): 6-D IK, serial arms."""
+        poses = np.asarray(target, dtype=float)
+        if poses.ndim == 2:
+            poses = poses[None]
+        if poses.ndim != 3 or poses.shape[1:] != (4, 4):
+            raise ShapeError("target (tool poses)", poses.shape, "(4, 4) or (N, 4, 4)")
+        starts, _ = as_rows(q0, self.n_actuated, "q0 (initial joints)")
+        if starts.shape[0] != poses.shape[0]:
+            raise ShapeError("q0 (initial joints)", starts.shape, f"{poses.shape[0]} rows, one per target")
+        n = poses.shape[0]
+        values = np.full((n, self.n_actuated), np.nan)
+        configs = np.full((n, self.model.nq), np.nan)
+        ok = np.zeros(n, dtype=bool)
+        reasons = [""] * n
+        for i in range(n):
+            start = self.home.copy()
+            start[self.solver.actuated_idx] = starts[i]
+            target_se3 = pin.SE3(poses[i, :3, :3], poses[i, :3, 3])
+            full, report = reach_pose(self.solver, start, target_se3)
+            qa = full[self.solver.actuated_idx]
+            outside = (qa < self.solver.lower - _LIMIT_SLACK) | (qa > self.solver.upper + _LIMIT_SLACK)
+            if not report.ok:
+                reasons[i] = report.reason
+            elif outside.any():
+                j = int(np.flatnonzero(outside)[0])
+                reasons[i] = f"solution leaves the joint limits: {self.actuated[j]} = {qa[j]:.6g}"
+            else:
+                values[i], configs[i], ok[i] = qa, full, True
+        return Solution(values, configs, ok, reasons)
 
     def __repr__(self) -> str:
         changed = ", ".join(f"{k}={v:g}" for k, v in self.overrides.items())

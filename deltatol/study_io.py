@@ -152,8 +152,10 @@ def delta_tolerance(
         out / "reliability.png",
     )
 
+    compensation = compensation_files(out, grid=grid)
     summary: dict[str, object] = {
         "study": "delta-tolerance",
+        "compensation": compensation,
         "robot": "delta_revolute",
         "poses": len(q),
         "grid_per_motor": grid,
@@ -323,8 +325,42 @@ def serial_links(
             for j in range(points)
         ],
     )
+    from .studies import compensation as cp
+
+    comp = cp.compensate_arm(robot, q, spec.centre, spec.half_width, spec.names)
+    write_csv(
+        out / "compensation.csv",
+        [
+            "point",
+            "before_mm",
+            "after_6d_position_nm",
+            "after_6d_orientation_urad",
+            "after_position_only_nm",
+            *(f"dq{i}_comp_deg" for i in range(1, 7)),
+            "reason",
+        ],
+        [
+            [
+                j + 1,
+                comp.before_position[j] * MM,
+                comp.after_position[j] * 1e9,
+                comp.after_orientation[j] * UM,
+                comp.after_position_only[j] * 1e9,
+                *np.degrees(comp.q_compensated[j] - q[j]),
+                comp.reasons[j],
+            ]
+            for j in range(points)
+        ],
+    )
     summary: dict[str, object] = {
         "study": "serial-links",
+        "compensation": {
+            "before_max_mm": float(np.nanmax(comp.before_position) * MM),
+            "after_6d_position_max_m": float(np.nanmax(comp.after_position)),
+            "after_6d_orientation_max_rad": float(np.nanmax(comp.after_orientation)),
+            "after_position_only_max_m": float(np.nanmax(comp.after_position_only)),
+            "failed_points": [j + 1 for j, r in enumerate(comp.reasons) if r],
+        },
         "robot": robot_name,
         "points": points,
         "samples_per_link": samples,
@@ -365,3 +401,276 @@ def _write_table(path: Path, header: list[str], table: np.ndarray, progress: boo
         handle.write(",".join(header) + "\n")
         for lo in tqdm(range(0, len(table), 50000), desc=path.name, unit="chunk", disable=not progress):
             np.savetxt(handle, table[lo : lo + 50000], fmt=fmt, delimiter=",")
+
+
+def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int = 31) -> dict[str, object]:
+    """Table 1's compensation and the whole-workspace compensation of every tolerance level."""
+    from .studies import compensation as cp
+
+    robot = load(robot_name)
+    geom = robot.closed_form()
+    rows = cp.table1_compensation(robot)
+    write_csv(
+        out / "compensation_table.csv",
+        [
+            "tolerance_um",
+            "theta1_deg",
+            "theta2_deg",
+            "theta3_deg",
+            "x_mm",
+            "y_mm",
+            "z_mm",
+            "x_tol_mm",
+            "y_tol_mm",
+            "z_tol_mm",
+            "theta1_comp_deg",
+            "theta2_comp_deg",
+            "theta3_comp_deg",
+            "dtheta1_deg",
+            "dtheta2_deg",
+            "dtheta3_deg",
+            "residual_um",
+            "paper_dtheta1_deg",
+            "paper_dtheta2_deg",
+            "paper_dtheta3_deg",
+            "closed_form_vs_pinocchio_deg",
+            "theta1_equiv_deg",
+            "theta2_equiv_deg",
+            "theta3_equiv_deg",
+            "paper_theta1_tol_deg",
+            "paper_theta2_tol_deg",
+            "paper_theta3_tol_deg",
+        ],
+        [
+            [
+                r.tolerance_um,
+                *np.degrees(r.q),
+                *(r.desired * MM),
+                *(r.under_tolerance * MM),
+                *np.degrees(r.q_compensated),
+                *np.degrees(r.compensation),
+                r.residual * UM,
+                *cp.PAPER_TABLE1_COMPENSATION_DEG[r.tolerance_um],
+                float(np.degrees(np.abs(r.q_compensated - r.q_closed_form).max())),
+                *np.degrees(r.q_equivalent),
+                *cp.PAPER_TABLE1_ANGLES_DEG[r.tolerance_um],
+            ]
+            for r in rows
+        ],
+    )
+    q = dt.motor_grid(robot, grid)
+    study = dt.worst_over_workspace(geom, q)
+    summary_rows, impossible_rows, worst_after = [], [], 0.0
+    seconds = []
+    for level in study.levels:
+        comp = cp.compensate_workspace(geom, q, level, robot.lower, robot.upper)
+        seconds.append(comp.seconds)
+        i_before = int(np.nanargmax(comp.before))
+        i_after = int(np.nanargmax(comp.after))
+        worst_after = max(worst_after, float(np.nanmax(comp.after)))
+        summary_rows.append(
+            [
+                round(level.tolerance * UM),
+                float(np.nanmax(comp.before)) * UM,
+                float(np.nanmean(comp.before)) * UM,
+                *np.degrees(q[i_before]),
+                float(np.nanmax(comp.after)) * UM,
+                float(np.nanmean(comp.after)) * UM,
+                *np.degrees(q[i_after]),
+                len(comp.impossible),
+            ]
+        )
+        impossible_rows += [[round(level.tolerance * UM), *np.degrees(q[i]), comp.reasons[i]] for i in comp.impossible]
+    write_csv(
+        out / "compensation_workspace.csv",
+        [
+            "tolerance_um",
+            "max_before_um",
+            "mean_before_um",
+            "theta1_max_before_deg",
+            "theta2_max_before_deg",
+            "theta3_max_before_deg",
+            "max_after_um",
+            "mean_after_um",
+            "theta1_max_after_deg",
+            "theta2_max_after_deg",
+            "theta3_max_after_deg",
+            "impossible_poses",
+        ],
+        summary_rows,
+    )
+    write_csv(
+        out / "compensation_impossible.csv",
+        ["tolerance_um", "theta1_deg", "theta2_deg", "theta3_deg", "reason"],
+        impossible_rows,
+    )
+    # Pinocchio cross-check: constrained IK on the as-built model at a few poses of the last level
+    level = study.levels[-1]
+    comp = cp.compensate_workspace(geom, q, level, robot.lower, robot.upper)
+    picks = [i for i in np.linspace(0, len(q) - 1, 12).astype(int) if not np.isnan(comp.after[i])]
+    gap = 0.0
+    for i in picks:
+        dev = level.tolerance * level.signs[i]
+        built = robot.variant(**{n: robot.parameters[n] + d for n, d in zip(dt.ARM_LENGTHS, dev, strict=True)})
+        sol = built.solve_ik(study.nominal[i], q0=q[i])
+        if sol.ok[0]:
+            gap = max(gap, float(np.abs(sol.value[0] - comp.q_compensated[i]).max()))
+    _figure(
+        plots.compensation(
+            [row[0] for row in summary_rows], [row[1] for row in summary_rows], [row[5] for row in summary_rows]
+        ),
+        out / "compensation.png",
+    )
+    return {
+        "table1_residual_um_max": max(r.residual for r in rows) * UM,
+        "table1_closed_form_vs_pinocchio_deg": max(
+            float(np.degrees(np.abs(r.q_compensated - r.q_closed_form).max())) for r in rows
+        ),
+        "workspace_after_max_m": worst_after,
+        "workspace_impossible_per_level": [row[-1] for row in summary_rows],
+        "workspace_seconds_per_level": max(seconds),
+        "workspace_pinocchio_vs_closed_form_rad": gap,
+        "workspace_pinocchio_poses_checked": len(picks),
+    }
+
+
+def calibration_study(
+    out_dir: str | Path,
+    counts: tuple[int, ...] = (5, 10, 20, 50),
+    noise_um: tuple[float, ...] = (0.0, 5.0, 20.0),
+    tolerance: float = 50e-6,
+    test_poses: int = 500,
+    repeats: int = 3,
+    seed: int = 0,
+    progress: bool = True,
+) -> dict[str, object]:
+    """Simulated laser-tracker calibration of the revolute Delta: identify, then compensate."""
+    from . import closed_form
+    from .calibration import identify
+    from .studies.delta_tolerance import motor_grid
+
+    out = prepare_dir(out_dir)
+    robot = load("delta_revolute")
+    names = [f"{p}_{i}" for p in ("base_radius", "platform_radius", "upper_arm", "lower_arm") for i in (1, 2, 3)]
+    rng = np.random.default_rng(seed)
+    true_dev = rng.uniform(-tolerance, tolerance, len(names))
+    true_geom = robot.variant(
+        **{n: robot.parameters[n] + d for n, d in zip(names, true_dev, strict=True)}
+    ).closed_form()
+    # test: desired points of random interior poses; before: nominal commands on the true robot
+    grid = motor_grid(robot, 11)
+    test_q = grid[rng.choice(len(grid), test_poses, replace=False)]
+    desired, _ = closed_form.forward(robot.closed_form(), test_q)
+    before_err = np.linalg.norm(closed_form.forward(true_geom, test_q)[0] - desired, axis=1)
+    results = np.zeros((len(counts), len(noise_um)))
+    rows = []
+    pool = grid[rng.permutation(len(grid))]
+    bar = tqdm(total=len(counts) * len(noise_um) * repeats, desc="calibration", disable=not progress)
+    for a, m in enumerate(counts):
+        for b, sigma in enumerate(noise_um):
+            worst, mean, fit = [], [], []
+            for r in range(repeats):
+                q_meas = pool[r * m : (r + 1) * m] if (r + 1) * m <= len(pool) else pool[:m]
+                exact, _ = closed_form.forward(true_geom, q_meas)
+                measured = exact + rng.normal(0.0, sigma * 1e-6, exact.shape)
+                ident = identify(robot, q_meas, measured, names)
+                model = robot.variant(**ident.overrides()).closed_form()
+                q_cmd, ok = closed_form.inverse(model, desired)
+                after = np.linalg.norm(closed_form.forward(true_geom, q_cmd)[0] - desired, axis=1)
+                worst.append(float(np.nanmax(after[ok])) * UM)
+                mean.append(float(np.nanmean(after[ok])) * UM)
+                fit.append(ident.rms_after * UM)
+                bar.update()
+            results[a, b] = float(np.mean(worst))
+            rows.append(
+                [
+                    m,
+                    sigma,
+                    repeats,
+                    before_err.max() * UM,
+                    results[a, b],
+                    float(np.mean(mean)),
+                    ident.rank,
+                    float(np.mean(fit)),
+                ]
+            )
+    bar.close()
+    write_csv(
+        out / "calibration.csv",
+        [
+            "measured_poses",
+            "noise_um",
+            "repeats",
+            "max_error_before_um",
+            "max_error_after_um",
+            "mean_error_after_um",
+            "rank",
+            "fit_rms_um",
+        ],
+        rows,
+    )
+    _figure(
+        plots.calibration(list(counts), list(noise_um), results, float(before_err.max() * UM)), out / "calibration.png"
+    )
+    summary = {
+        "true_deviation_um": dict(zip(names, (true_dev * UM).tolist(), strict=True)),
+        "tolerance_um": tolerance * UM,
+        "test_poses": test_poses,
+        "max_error_before_um": float(before_err.max() * UM),
+        "rank": int(rows[-1][6]),
+        "noise": "Gaussian, independent per coordinate, standard deviation noise_um",
+        "max_error_after_um": "mean over the repeats of the largest error on the test poses",
+        "unidentifiable": "each hip radius with the platform radius of its leg (only R_i - r_i enters)",
+    }
+    write_text(out / "calibration_summary.json", json.dumps(summary, indent=2))
+    return summary
+
+
+def calibrate(
+    robot_name: str, measurements: str | Path, out_dir: str | Path, names: list[str] | None = None
+) -> dict[str, object]:
+    """Identify a robot's as-built parameters from a measurement file; write them with uncertainty."""
+    from .calibration import identify
+    from .measurements import read_measurements
+
+    robot = load(robot_name)
+    q, measured = read_measurements(measurements, robot.actuated)
+    if names is None:
+        names = [
+            n
+            for n in robot.parameters
+            if n not in robot.description.derived
+            and robot.description.kind(n) == "length"
+            and not n.startswith("rod_spacing")
+        ]
+        if robot.name in ("delta_revolute", "delta_prismatic"):
+            names = [n for n in robot.parameters if n[-1] in "123" and not n.startswith("rod")]
+    out = prepare_dir(out_dir)
+    ident = identify(robot, q, measured, names)
+    write_csv(
+        out / "identified_parameters.csv",
+        ["parameter", "nominal_m", "identified_m", "deviation_um", "std_um", "identifiable"],
+        [
+            [
+                n,
+                ident.nominal[i],
+                ident.identified[i],
+                (ident.identified[i] - ident.nominal[i]) * UM,
+                ident.std[i] * UM,
+                bool(ident.identifiable[i]),
+            ]
+            for i, n in enumerate(names)
+        ],
+    )
+    summary = {
+        "robot": robot_name,
+        "poses": len(q),
+        "parameters": names,
+        "rank": ident.rank,
+        "rms_before_um": ident.rms_before * UM,
+        "rms_after_um": ident.rms_after * UM,
+        "singular_values": ident.singular_values.tolist(),
+        "unobservable_combinations": [dict(zip(names, v.round(6).tolist(), strict=True)) for v in ident.null_space.T],
+    }
+    write_text(out / "identification.json", json.dumps(summary, indent=2))
+    return summary

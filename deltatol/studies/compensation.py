@@ -1,0 +1,171 @@
+"""Compensation: joint commands that put the as-built robot's tool where the nominal one's is.
+
+Known as-built geometry: IK of the as-built model for the desired tool point (constrained IK
+on Pinocchio; for a Delta, cross-checked by the closed form of the as-built geometry, which
+is also the fast path over a whole workspace). Pure computation.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import closed_form
+from ..closed_form import DeltaGeometry
+from ..robot import Robot
+from . import delta_tolerance as dt
+
+#: a compensated command is refused within this condition number of the Jacobian (near-singular)
+MAX_CONDITION = 1e6
+#: the paper's Table 1, "Input Angles (Under Tolerance)" [deg] and "Error Compensation" [deg]
+PAPER_TABLE1_ANGLES_DEG = {
+    10: (80.00, 80.00, 79.92),
+    20: (79.98, 80.01, 80.01),
+    30: (80.02, 79.97, 80.02),
+    40: (80.02, 80.02, 79.97),
+    50: (79.96, 80.03, 80.03),
+    60: (79.95, 80.04, 80.04),
+    70: (80.04, 79.95, 80.04),
+    80: (80.05, 80.05, 79.94),
+    90: (79.93, 80.06, 80.06),
+    100: (80.07, 79.92, 80.07),
+}
+PAPER_TABLE1_COMPENSATION_DEG = {
+    10: (0.00, 0.00, 0.00),
+    20: (-0.01, 0.01, 0.01),
+    30: (0.02, -0.02, 0.02),
+    40: (0.02, 0.02, -0.02),
+    50: (-0.03, 0.03, 0.03),
+    60: (-0.04, 0.04, 0.04),
+    70: (0.04, 0.04, 0.04),
+    80: (0.05, 0.05, -0.05),
+    90: (-0.06, 0.06, 0.06),
+    100: (0.07, -0.07, 0.07),
+}
+
+
+@dataclass(frozen=True)
+class CompensationRow:
+    """One row of Table 1: tolerance, nominal command, desired, under tolerance, compensated."""
+
+    tolerance_um: int
+    q: np.ndarray  # (3,) nominal command [rad]
+    desired: np.ndarray  # (3,) [m]
+    under_tolerance: np.ndarray  # (3,) as-built tool point at the nominal command [m]
+    q_compensated: np.ndarray  # (3,) [rad], constrained IK on the as-built Pinocchio model
+    q_closed_form: np.ndarray  # (3,) [rad], closed-form IK of the as-built geometry
+    residual: float  # [m] |as-built tool at q_compensated - desired|, on Pinocchio
+    signs: np.ndarray  # the worst corner
+    q_equivalent: np.ndarray  # (3,) [rad] nominal-model IK of the point under tolerance
+
+    @property
+    def compensation(self) -> np.ndarray:
+        """theta_compensated - theta_nominal [rad]: what to add to the nominal command."""
+        return self.q_compensated - self.q
+
+
+def table1_compensation(robot: Robot) -> list[CompensationRow]:
+    """The paper's Table 1 with the worst corner of each level, compensated on Pinocchio."""
+    geom = robot.closed_form()
+    q = np.radians([80.0, 80.0, 80.0])
+    desired = robot.fk(q)
+    rows = []
+    for row in dt.table1(geom):
+        dev = row.tolerance_um * 1e-6 * row.signs
+        built = robot.variant(**{n: robot.parameters[n] + d for n, d in zip(dt.ARM_LENGTHS, dev, strict=True)})
+        under = built.fk(q)
+        # compensation may leave the nominal limits (80 deg is the upper one): solve without them
+        q_comp = built.ik(desired, q0=q, check_limits=False)
+        q_cf, _ = closed_form.inverse(built.closed_form(), desired[None])
+        residual = float(np.linalg.norm(built.fk(q_comp, check_limits=False) - desired))
+        q_equiv = robot.ik(under, q0=q, check_limits=False)
+        rows.append(CompensationRow(row.tolerance_um, q, desired, under, q_comp, q_cf[0], residual, row.signs, q_equiv))
+    return rows
+
+
+@dataclass(frozen=True)
+class WorkspaceCompensation:
+    """Error before and after compensation over a workspace, for one tolerance level."""
+
+    tolerance: float  # [m]
+    before: np.ndarray  # (N,) [m]
+    after: np.ndarray  # (N,) [m], NaN where compensation is impossible
+    q_compensated: np.ndarray  # (N, 3) [rad]
+    reasons: list[str]  # "" where compensated
+    seconds: float
+
+    @property
+    def impossible(self) -> np.ndarray:
+        return np.flatnonzero(np.isnan(self.after))
+
+
+def compensate_workspace(
+    geom: DeltaGeometry, q: np.ndarray, level: dt.LevelResult, lower: np.ndarray, upper: np.ndarray
+) -> WorkspaceCompensation:
+    """Closed-form compensation of every pose's worst corner; impossible poses get a reason."""
+    start = time.perf_counter()
+    desired, _ = closed_form.forward(geom, q)
+    built = closed_form.perturbed(geom, dt.ARM_LENGTHS, level.tolerance * level.signs)
+    q_comp, ok = closed_form.inverse(built, desired)
+    p_after, ok_after = closed_form.forward(built, np.where(ok[:, None], q_comp, q))
+    after = np.linalg.norm(p_after - desired, axis=1)
+    jac = closed_form.jacobian(built, np.where(ok[:, None], q_comp, q))
+    cond = np.linalg.cond(jac)
+    reasons = np.full(len(q), "", dtype=object)
+    outside = ok & ((q_comp < lower - 1e-12) | (q_comp > upper + 1e-12)).any(axis=1)
+    reasons[outside] = "the compensated command leaves the joint limits"
+    reasons[ok & ~outside & (cond > MAX_CONDITION)] = "near a singular pose"
+    reasons[~ok | ~ok_after] = "the as-built robot cannot reach the desired point"
+    bad = reasons != ""
+    after[bad] = np.nan
+    return WorkspaceCompensation(
+        level.tolerance, level.error, after, q_comp, reasons.tolist(), time.perf_counter() - start
+    )
+
+
+@dataclass(frozen=True)
+class ArmCompensation:
+    """The worst corner of the whole length box at each survey point, compensated."""
+
+    before_position: np.ndarray  # (P,) [m]
+    after_position: np.ndarray  # (P,) [m], 6-D compensation
+    after_orientation: np.ndarray  # (P,) [rad], 6-D compensation
+    after_position_only: np.ndarray  # (P,) [m], position-only compensation
+    q_compensated: np.ndarray  # (P, 6) [rad], 6-D
+    reasons: list[str]
+
+
+def compensate_arm(
+    robot: Robot, q: np.ndarray, spec_centre: np.ndarray, spec_half: np.ndarray, names: list[str]
+) -> ArmCompensation:
+    """Worst position corner of the box per point; 6-D and position-only IK on the as-built arm."""
+    from ..parameter_jacobian import ParameterJacobian
+    from ..worst_case import worst_corner
+
+    pj = ParameterJacobian(robot, names)
+    full = robot.configurations(q)
+    jac = np.stack([pj.at(c)[:3] for c in full])
+    signs, _ = worst_corner(jac, spec_centre, spec_half)
+    nominal = robot.pose(q)
+    n = len(q)
+    before, after, after_rot, after_pos = (np.full(n, np.nan) for _ in range(4))
+    q_comp = np.full((n, robot.n_actuated), np.nan)
+    reasons = [""] * n
+    for j in range(n):
+        dev = spec_centre + signs[j, 0] * spec_half
+        built = robot.variant(**{k: robot.parameters[k] + d for k, d in zip(names, dev, strict=True)})
+        before[j] = np.linalg.norm(built.fk(q[j]) - nominal[j, :3, 3])
+        sol = built.solve_ik_pose(nominal[j], q[j])
+        if not sol.ok[0]:
+            reasons[j] = sol.reasons[0]
+            continue
+        q_comp[j] = sol.value[0]
+        pose = built.pose(sol.value[0])
+        after[j] = np.linalg.norm(pose[:3, 3] - nominal[j, :3, 3])
+        rel = nominal[j, :3, :3].T @ pose[:3, :3]
+        after_rot[j] = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
+        pos = built.solve_ik(nominal[j, :3, 3], q0=q[j])
+        after_pos[j] = np.linalg.norm(built.fk(pos.value[0]) - nominal[j, :3, 3]) if pos.ok[0] else np.nan
+    return ArmCompensation(before, after, after_rot, after_pos, q_comp, reasons)
