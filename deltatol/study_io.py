@@ -461,13 +461,15 @@ def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int 
     q = dt.motor_grid(robot, grid)
     study = dt.worst_over_workspace(geom, q)
     summary_rows, impossible_rows, worst_after = [], [], 0.0
-    seconds = []
+    seconds: list[float] = []
+    largest_correction: list[float] = []
     for level in study.levels:
         comp = cp.compensate_workspace(geom, q, level, robot.lower, robot.upper)
         seconds.append(comp.seconds)
         i_before = int(np.nanargmax(comp.before))
         i_after = int(np.nanargmax(comp.after))
         worst_after = max(worst_after, float(np.nanmax(comp.after)))
+        largest_correction.append(float(np.degrees(np.nanmax(np.abs(comp.q_compensated - q)))))
         summary_rows.append(
             [
                 round(level.tolerance * UM),
@@ -528,6 +530,7 @@ def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int 
         ),
         "workspace_after_max_m": worst_after,
         "workspace_impossible_per_level": [row[-1] for row in summary_rows],
+        "largest_correction_deg_per_level": largest_correction,
         "workspace_seconds_per_level": max(seconds),
         "workspace_pinocchio_vs_closed_form_rad": gap,
         "workspace_pinocchio_poses_checked": len(picks),
