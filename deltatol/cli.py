@@ -93,6 +93,12 @@ def _variants(args: argparse.Namespace) -> None:
 def _study(args: argparse.Namespace) -> None:
     from . import study_io
 
+    if args.name == "sensitivity":
+        if args.robot not in ("delta_revolute", "delta_prismatic"):
+            raise InvalidParameterError("--robot", args.robot, "sensitivity needs delta_revolute or delta_prismatic")
+        sen = study_io.sensitivity(args.out, args.robot, grid=args.grid_plane, progress=not args.quiet)
+        print(f"sensitivity {args.robot}: {sen['usable_points']} usable points; files in {args.out}")
+        return
     if args.name == "calibration":
         cal = study_io.calibration_study(args.out, progress=not args.quiet)
         print(f"calibration: error before {cal['max_error_before_um']:.1f} um; see {args.out}/calibration.csv")
@@ -161,9 +167,14 @@ def build_parser() -> argparse.ArgumentParser:
     var.add_argument("--out", required=True, help="output folder")
     var.set_defaults(func=_variants)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
-    study.add_argument("name", choices=["delta-tolerance", "serial-links", "calibration"])
+    study.add_argument("name", choices=["delta-tolerance", "serial-links", "calibration", "sensitivity"])
     study.add_argument("--out", required=True, help="output folder")
-    study.add_argument("--robot", choices=["abb_irb2600", "kuka_kr6"], help="serial-links: the arm")
+    study.add_argument(
+        "--robot",
+        choices=["abb_irb2600", "kuka_kr6", "delta_revolute", "delta_prismatic"],
+        help="serial-links: the arm; sensitivity: the Delta",
+    )
+    study.add_argument("--grid-plane", type=int, default=40, help="sensitivity: points per side of the plane grid")
     study.add_argument("--grid", type=int, default=31, help="delta-tolerance: values per motor (31 -> 29,791 poses)")
     study.add_argument("--points", type=int, default=12, help="serial-links: survey points")
     study.add_argument("--samples", type=int, default=10001, help="serial-links: samples per link")

@@ -171,3 +171,57 @@ def calibration(counts: Sequence[int], noise_um: Sequence[float], after_um: np.n
 
 def close(fig: Figure) -> None:
     plt.close(fig)
+
+
+def index_maps(points: np.ndarray, n: int, maps: dict[str, np.ndarray], robot: str) -> Figure:
+    """Six panels like the sensitivity paper's Fig. 4: contour and surface of three indices."""
+    x = points[:, 0].reshape(n, n) * MM
+    y = points[:, 1].reshape(n, n) * MM
+    fig = plt.figure(figsize=(15, 9.5))
+    for col, (title, values) in enumerate(maps.items()):
+        v = values.reshape(n, n)
+        ax = fig.add_subplot(2, 3, col + 1)
+        cs = ax.contourf(x, y, v, levels=20, cmap="viridis")
+        fig.colorbar(cs, ax=ax, shrink=0.85, label="normalised by its maximum")
+        ax.set_title(title, fontsize=11)
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_aspect("equal")
+        ax3 = fig.add_subplot(2, 3, col + 4, projection="3d")
+        ax3.plot_surface(x, y, v, cmap="viridis", linewidth=0)
+        ax3.set_xlabel("x [mm]")
+        ax3.set_ylabel("y [mm]")
+        ax3.set_zlabel("normalised index")
+    fig.suptitle(f"{robot}: indices over the plane, each normalised by its maximum")
+    fig.tight_layout()
+    return fig
+
+
+def design_sweep(factors: np.ndarray, curves: dict[str, np.ndarray], title: str) -> Figure:
+    """Like the sensitivity paper's Figs. 5-6: spread of each index over the plane vs link length."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for label, values in curves.items():
+        ax.plot((factors - 1) * 100, values / values[len(values) // 2], "o-", ms=3, label=label)
+    ax.set_xlabel("link length change [%]")
+    ax.set_ylabel("standard deviation over the plane / nominal design's")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    return fig
+
+
+def parameter_rate_maps(points: np.ndarray, n: int, rates: dict[str, np.ndarray], robot: str) -> Figure:
+    """Where each tolerance matters: |d tool point / d parameter| over the plane, one panel per parameter."""
+    names = [k for k in rates if k.endswith("_1")]
+    x = points[:, 0].reshape(n, n) * MM
+    y = points[:, 1].reshape(n, n) * MM
+    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.2))
+    for ax, name in zip(np.atleast_1d(axes), names, strict=True):
+        cs = ax.contourf(x, y, rates[name].reshape(n, n), levels=20, cmap="magma")
+        fig.colorbar(cs, ax=ax, shrink=0.85, label="tool displacement per unit length error [m/m]")
+        ax.set_title(f"{name} ({robot})")
+        ax.set_xlabel("x [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_aspect("equal")
+    fig.tight_layout()
+    return fig

@@ -677,3 +677,138 @@ def calibrate(
     }
     write_text(out / "identification.json", json.dumps(summary, indent=2))
     return summary
+
+
+#: the sensitivity paper's claims on the maps: the sign of each index's change from centre to edge
+PAPER_TRENDS = {
+    "delta_prismatic": {"manipulability": -1, "kinematic_sensitivity": -1, "weighted_sensitivity": -1},
+    "delta_revolute": {"manipulability": +1, "kinematic_sensitivity": +1},
+}
+#: and on the design study: the sign of the kinematic sensitivity's change as each link grows
+PAPER_DESIGN = {
+    "delta_revolute": {"upper_arm": +1, "lower_arm": -1},
+    "delta_prismatic": {"lower_arm": +1, "platform_radius": -1},
+}
+
+
+def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: bool = True) -> dict[str, object]:
+    """Study 3 of the sensitivity paper for one Delta; writes its files to ``out_dir``."""
+    from .studies import sensitivity as ss
+
+    out = prepare_dir(out_dir)
+    started = time.perf_counter()
+    robot = load(robot_name)
+    m = ss.sensitivity_map(robot, n=grid)
+    m = ss.sensitivity_map(robot, n=grid)  # timed warm: the first call imports SALib
+    sub = np.flatnonzero(m.ok)[:: max(1, int(m.ok.sum()) // 25)]
+    pin_gap = float(np.abs(robot.jacobian(m.q[sub]) - closed_form_jacobian(robot, m.q[sub])).max()) if sub.size else 0.0
+    paper_gap = (
+        float(
+            np.abs(
+                ss.paper_jacobian(robot.closed_form(), m.q[m.ok], m.points[m.ok])
+                - closed_form_jacobian(robot, m.q[m.ok])
+            ).max()
+        )
+        if m.ok.any()
+        else 0.0
+    )
+    header = ["x_mm", "y_mm", "z_mm"]
+    cols = [m.points * MM]
+    for idx in ss.INDICES:
+        header += [idx, f"{idx}_normalised"]
+        cols += [m.values[idx][:, None], m.normalised(idx)[:, None]]
+    header += [f"weight_{i + 1}" for i in range(3)] + [f"rate_{k}" for k in m.parameter_rates]
+    cols += [m.weights, np.column_stack(list(m.parameter_rates.values()))]
+    table = np.column_stack(cols).tolist()
+    write_csv(
+        out / "sensitivity_map.csv",
+        [*header, "status"],
+        [[*row, reason or "ok"] for row, reason in zip(table, m.reasons, strict=True)],
+    )
+    _figure(
+        plots.index_maps(
+            m.points,
+            grid,
+            {
+                "manipulability sqrt(det(J J^T))": m.normalised("manipulability"),
+                "kinematic sensitivity": m.normalised("kinematic_sensitivity"),
+                "weighted kinematic sensitivity": m.normalised("weighted_sensitivity"),
+            },
+            robot_name,
+        ),
+        out / "index_maps.png",
+    )
+    _figure(plots.parameter_rate_maps(m.points, grid, m.parameter_rates, robot_name), out / "tolerance_maps.png")
+    trends = {idx: ss.radial_trend(m.points, m.values[idx]) for idx in ss.INDICES}
+    claims = PAPER_TRENDS[robot_name]
+    write_csv(
+        out / "paper_claims.csv",
+        ["index", "centre_to_edge_trend_spearman", "paper_claim", "agrees"],
+        [
+            [
+                idx,
+                trends[idx],
+                {1: "grows to the edges", -1: "falls to the edges"}.get(claims.get(idx, 0), "-"),
+                (np.sign(trends[idx]) == claims[idx]) if idx in claims else "-",
+            ]
+            for idx in ss.INDICES
+        ],
+    )
+    sweep = ss.design_sweep(robot)
+    names = [k for k in sweep if k != "factor"]
+    write_csv(
+        out / "design_sweep.csv",
+        ["length_factor", *names],
+        np.column_stack([sweep["factor"], *(sweep[k] for k in names)]).tolist(),
+    )
+    _figure(
+        plots.design_sweep(
+            sweep["factor"],
+            {k: v for k, v in sweep.items() if k != "factor" and ":mean" not in k},
+            f"{robot_name}: link lengths +-10 %",
+        ),
+        out / "design_sweep.png",
+    )
+    design_claims = {}
+    for link, sign in PAPER_DESIGN[robot_name].items():
+        curve = sweep[f"{link}:kinematic_sensitivity:mean"]
+        design_claims[link] = {
+            "mean_sensitivity_slope_sign": int(np.sign(curve[-1] - curve[0])),
+            "paper": sign,
+            "agrees": bool(np.sign(curve[-1] - curve[0]) == sign),
+        }
+    red = ss.redesign(robot)
+    summary: dict[str, object] = {
+        "study": "sensitivity",
+        "robot": robot_name,
+        "grid": grid,
+        "plane": {"z_mm": ss.PLANES[robot_name][0] * MM, "half_extent_mm": ss.PLANES[robot_name][1] * MM},
+        "usable_points": int(m.ok.sum()),
+        "unusable": {r: m.reasons.count(r) for r in set(m.reasons) if r},
+        "map_seconds": m.seconds,
+        "pinocchio_vs_closed_form_jacobian": pin_gap,
+        "paper_forms_vs_closed_form_jacobian": paper_gap,
+        "trends": trends,
+        "design_claims": design_claims,
+        "uncertainty_model": "each actuator uniform and independent in +-0.01 deg (revolute) or +-10 um "
+        "(prismatic); Sobol total-effect indices of |J dq|, normalised by their maximum",
+        "redesign": {
+            "objective": "mean kinematic sensitivity over the plane, every point usable",
+            "before": red.before,
+            "after": red.after,
+            "objective_before": red.objective_before,
+            "objective_after": red.objective_after,
+            "indices_before": red.indices_before,
+            "indices_after": red.indices_after,
+            "usable_after": red.reachable_after,
+        },
+        "total_seconds": time.perf_counter() - started,
+    }
+    write_text(out / "summary.json", json.dumps(summary, indent=2))
+    return summary
+
+
+def closed_form_jacobian(robot, q):  # type: ignore[no-untyped-def]
+    from . import closed_form
+
+    return closed_form.jacobian(robot.closed_form(), q)
