@@ -79,7 +79,7 @@ class SensitivityMap:
         return v / np.nanmax(np.abs(v))
 
 
-def sobol_weights(jac: np.ndarray, uncertainty: np.ndarray, base_samples: int = 1024, seed: int = 0) -> np.ndarray:
+def sobol_weights(jac: np.ndarray, uncertainty: np.ndarray, base_samples: int = 512, seed: int = 0) -> np.ndarray:
     """Total-effect Sobol indices (N, n) of the actuators' errors on the tool-point error norm.
 
     Uncertainty model: actuator ``i`` errs uniformly and independently within
@@ -92,15 +92,16 @@ def sobol_weights(jac: np.ndarray, uncertainty: np.ndarray, base_samples: int = 
     n = jac.shape[2]
     problem = {"num_vars": n, "names": [f"q{i + 1}" for i in range(n)], "bounds": [[-u, u] for u in uncertainty]}
     x = np.asarray(sobol_sample.sample(problem, base_samples, calc_second_order=False, seed=seed))
-    y = np.linalg.norm(np.einsum("pdk,sk->psd", jac, x), axis=2)  # (N, samples)
     step = n + 2
-    ya = y[:, 0::step]
-    yb = y[:, step - 1 :: step]
-    var = np.var(np.concatenate([ya, yb], axis=1), axis=1)
     out = np.zeros((jac.shape[0], n))
-    for i in range(n):
-        yab = y[:, i + 1 :: step]
-        out[:, i] = 0.5 * np.mean((ya - yab) ** 2, axis=1) / var
+    for lo in range(0, jac.shape[0], 128):  # chunks keep the (poses, samples, 3) array small
+        y = np.linalg.norm(np.einsum("pdk,sk->psd", jac[lo : lo + 128], x), axis=2)
+        ya = y[:, 0::step]
+        yb = y[:, step - 1 :: step]
+        var = np.var(np.concatenate([ya, yb], axis=1), axis=1)
+        for i in range(n):
+            yab = y[:, i + 1 :: step]
+            out[lo : lo + 128, i] = 0.5 * np.mean((ya - yab) ** 2, axis=1) / var
     return out
 
 
