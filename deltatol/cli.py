@@ -141,6 +141,41 @@ def _calibrate(args: argparse.Namespace) -> None:
     )
 
 
+def _view(args: argparse.Namespace) -> None:
+    from . import scenes
+
+    robot = load(args.robot)
+    q = None
+    if args.q:
+        q = np.array([parse_quantity(v) for v in args.q.split(",")])
+    if args.study:
+        data = scenes.load_workspace_study(args.study)
+        scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation)
+    else:
+        scene = scenes.robot_scene(args.robot, q)
+    if args.html:
+        scene.save_html(args.html, f"deltatol: {args.robot}")
+        scene.close()
+        print(f"wrote {args.html}")
+        return
+    scene.open()
+    print(f"meshcat scene at {scene.url} (server on 127.0.0.1); press Ctrl-C to stop")
+    try:
+        import time
+
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+
+
+def _reproduce(args: argparse.Namespace) -> None:
+    from . import report
+
+    index = report.reproduce(args.out, xlsx=not args.no_xlsx, progress=not args.quiet, quick=args.quick)
+    print(f"report: {index}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deltatol", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -191,6 +226,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cal.add_argument("--out", required=True, help="output folder")
     cal.set_defaults(func=_calibrate)
+    view = sub.add_parser("view", help="meshcat scene of a robot (and a study's workspace) in the browser")
+    view.add_argument("robot", help="bundled name or a URDF/xacro path")
+    view.add_argument("--q", help="actuated joints, comma separated, with units (20deg,30deg,40deg); bare = SI")
+    view.add_argument("--study", help="a delta-tolerance study folder: its workspace coloured by error")
+    view.add_argument("--html", help="write the scene as one self-contained HTML file instead of serving it")
+    view.add_argument("--no-animation", action="store_true", help="no animation through the workspace")
+    view.set_defaults(func=_view)
+    rep = sub.add_parser("reproduce", help="run the three papers' studies and write a report")
+    rep.add_argument("--out", default="results", help="output folder (default: results)")
+    rep.add_argument("--no-xlsx", action="store_true", help="skip the 720,072-row Excel files (saves ~3 min)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bars")
+    rep.add_argument("--quick", action="store_true", help="small grids: a smoke run of the pipeline, not the papers")
+    rep.set_defaults(func=_reproduce)
     return parser
 
 

@@ -15,6 +15,7 @@ from .robot import load
 from .studies import delta_tolerance as dt
 
 MM, UM = 1e3, 1e6
+STUDY_FORMAT_VERSION = 1  # bumped when a study's files change; ``deltatol view --study`` checks it
 ALL_DELTA_PARAMETERS = [
     *(f"base_radius_{i}" for i in (1, 2, 3)),
     *(f"platform_radius_{i}" for i in (1, 2, 3)),
@@ -153,8 +154,20 @@ def delta_tolerance(
     )
 
     compensation = compensation_files(out, grid=grid)
+    from .output import atomic_open
+
+    with atomic_open(out / "workspace.npz", "wb") as handle:
+        np.savez_compressed(
+            handle,
+            q=q,
+            nominal=study.nominal,
+            tolerances=np.array([lv.tolerance for lv in study.levels]),
+            errors=np.array([lv.error for lv in study.levels]),
+            deviated=study.levels[-1].deviated,
+        )
     summary: dict[str, object] = {
         "study": "delta-tolerance",
+        "format_version": STUDY_FORMAT_VERSION,
         "compensation": compensation,
         "robot": "delta_revolute",
         "poses": len(q),

@@ -284,13 +284,14 @@ def reliability(
         g = closed_form.parameter_columns(geom, names, closed_form.parameter_jacobian(geom, qc, p))
         err = np.linalg.norm(np.einsum("ndk,sk->nsd", g, dev), axis=2)
         hits[lo : lo + 1024] = (err <= epsilon).sum(axis=1)
-    # first-order check: exact re-solve of 200 samples at the 20 poses nearest the threshold
+    # first-order check: exact re-solve of (up to) 200 samples at the 20 poses nearest the threshold
     pick = np.argsort(np.abs(hits / samples - 0.5))[:20]
     gap = 0.0
+    check = min(200, samples)
     for i in pick:
         p0, _ = closed_form.forward(geom, q[i : i + 1])
-        built = closed_form.perturbed(geom, names, dev[:200])
-        p_built, _ = closed_form.forward(built, np.repeat(q[i : i + 1], 200, axis=0))
+        built = closed_form.perturbed(geom, names, dev[:check])
+        p_built, _ = closed_form.forward(built, np.repeat(q[i : i + 1], check, axis=0))
         g = closed_form.parameter_columns(geom, names, closed_form.parameter_jacobian(geom, q[i : i + 1], p0))
         gap = max(
             gap, float(np.abs(np.linalg.norm(p_built - p0, axis=1) - np.linalg.norm(dev[:200] @ g[0].T, axis=1)).max())
