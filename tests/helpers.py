@@ -25,3 +25,12 @@ def standard_mode_poses(robot: deltatol.Robot, n: int, seed: int) -> np.ndarray:
         keep = ok & ok_back & (np.abs(q_back - q).max(axis=1) < 1e-9)
         out.append(q[keep])
     return np.concatenate(out)[:n]
+
+
+#: a planar two-link arm as a user's plain URDF (link lengths 0.5 m, joints about z)
+TWO_LINK_URDF = """<robot name="two_link"><link name="base_link"/><link name="l1"/><link name="tool0"/>
+<joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>
+  <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="tool0"/>
+  <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
+</robot>"""

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol.description import describe
@@ -112,14 +113,7 @@ def test_user_urdf_file(tmp_path: Path) -> None:
     """A plain URDF from a user's file loads too (all movable joints actuated), and its joint
     origins are parameters."""
     path = tmp_path / "two_link.urdf"
-    path.write_text(
-        """<robot name="two_link"><link name="base_link"/><link name="l1"/><link name="tool0"/>
-        <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>
-          <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
-        <joint name="j2" type="revolute"><parent link="l1"/><child link="tool0"/>
-          <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
-        </robot>"""
-    )
+    path.write_text(TWO_LINK_URDF)
     robot = deltatol.load(path)
     assert robot.actuated == ["j1", "j2"]
     assert np.allclose(robot.fk([np.pi / 2, 0.0]), [0.0, 0.5, 0.0], atol=1e-12)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol import closed_form
@@ -71,3 +72,26 @@ def test_lengths_do_not_rotate_an_arm_and_enter_affinely() -> None:
     assert np.allclose(np.linalg.norm(jac[:3], axis=0), 1.0, atol=1e-9)  # unit translation axes
     big = robot.variant(d4=robot.parameters["d4"] + 1e-3)
     assert np.allclose(big.fk(q) - robot.fk(q), 1e-3 * jac[:3, 4], atol=1e-12)
+
+
+def test_a_users_urdf_joint_origins_are_tolerance_parameters(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A plain URDF (a planar 2-link arm): joint-origin parameters, their Jacobian and worst corner."""
+    from deltatol.tolerance import ToleranceSpec
+    from deltatol.worst_case import worst_corner
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK_URDF)
+    robot = deltatol.load(path)
+    names = ["j2.x", "j2.y", "j1.yaw"]
+    q = np.array([0.3, 0.2])
+    jac = ParameterJacobian(robot, names).at(robot.configurations(q)[0])[:3]
+    # closed form: p = R(q1 + yaw) (x, y): dp/dx = (cos, sin), dp/dy = (-sin, cos), dp/dyaw = (-y', x')
+    c, s = np.cos(0.3), np.sin(0.3)
+    assert np.allclose(jac[:2, 0], [c, s], atol=1e-9) and np.allclose(jac[:2, 1], [-s, c], atol=1e-9)
+    assert np.allclose(jac[:2, 2], [-0.5 * s, 0.5 * c], atol=1e-8)
+    spec = ToleranceSpec.symmetric({"j2.x": 1e-4, "j2.y": 1e-4, "j1.yaw": 1e-4}).check(
+        robot.description, robot.parameters
+    )
+    _, worst = worst_corner(jac[None], spec.centre, spec.half_width)
+    # x and y errors are orthogonal; yaw moves the tip 0.5 * 1e-4 along y': |(1e-4, 1.5e-4)|
+    assert worst[0, 0] == pytest.approx(np.hypot(1e-4, 1.5e-4), rel=1e-6)
