@@ -133,7 +133,8 @@ def _study(args: argparse.Namespace) -> None:
 def _calibrate(args: argparse.Namespace) -> None:
     from . import study_io
 
-    summary = study_io.calibrate(args.robot, args.measurements, args.out)
+    names = [n.strip() for n in args.parameters.split(",")] if args.parameters else None
+    summary = study_io.calibrate(args.robot, args.measurements, args.out, names)
     print(
         f"{args.robot}: {summary['poses']} poses, rank {summary['rank']} of {len(summary['parameters'])} "  # type: ignore[arg-type]
         f"parameters; RMS residual {summary['rms_before_um']:.2f} -> {summary['rms_after_um']:.2f} um; "
@@ -225,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="CSV: <joint>_rad|deg (or _m|mm) per actuated joint and x_m, y_m, z_m (or _mm, _um)",
     )
     cal.add_argument("--out", required=True, help="output folder")
+    cal.add_argument("--parameters", help="comma-separated parameters to identify (default: the geometric lengths)")
     cal.set_defaults(func=_calibrate)
     view = sub.add_parser("view", help="meshcat scene of a robot (and a study's workspace) in the browser")
     view.add_argument("robot", help="bundled name or a URDF/xacro path")

@@ -18,7 +18,7 @@ from .arrays import as_rows
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
 from .loop_solver import LoopSolver, reach_pose
-from .structure import LoopClosure, parse_actuated, parse_closures
+from .structure import LoopClosure, constraint_models, parse_actuated, parse_closures
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
 
@@ -73,8 +73,6 @@ class Robot:
         self.closures: list[LoopClosure] = parse_closures(self.urdf)
         names = list(self.model.names)[1:]
         self.actuated: list[str] = parse_actuated(self.urdf) or names
-        from .structure import constraint_models
-
         self.constraints = constraint_models(self.model, self.closures)
         self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool_frame)
         self.home = self._assemble_home()

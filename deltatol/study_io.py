@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from . import plots
+from . import closed_form, plots
 from .output import prepare_dir, save_figure, write_csv, write_text
-from .robot import load
+from .robot import DELTA_KINDS, Robot, load
 from .studies import delta_tolerance as dt
 
 MM, UM = 1e3, 1e6
@@ -561,7 +561,6 @@ def calibration_study(
     progress: bool = True,
 ) -> dict[str, object]:
     """Simulated laser-tracker calibration of the revolute Delta: identify, then compensate."""
-    from . import closed_form
     from .calibration import identify
     from .studies.delta_tolerance import motor_grid
 
@@ -642,6 +641,14 @@ def calibration_study(
     return summary
 
 
+def default_calibration_parameters(robot: Robot) -> list[str]:
+    """What ``calibrate`` identifies unless told: a Delta's per-leg lengths, else every length and
+    offset parameter that does not just follow another (angles are left out)."""
+    if robot.name in DELTA_KINDS:
+        return [n for n in robot.parameters if n[-2:] in ("_1", "_2", "_3")]
+    return [n for n in robot.parameters if n not in robot.description.derived and robot.description.kind(n) != "angle"]
+
+
 def calibrate(
     robot_name: str, measurements: str | Path, out_dir: str | Path, names: list[str] | None = None
 ) -> dict[str, object]:
@@ -651,16 +658,7 @@ def calibrate(
 
     robot = load(robot_name)
     q, measured = read_measurements(measurements, robot.actuated)
-    if names is None:
-        names = [
-            n
-            for n in robot.parameters
-            if n not in robot.description.derived
-            and robot.description.kind(n) == "length"
-            and not n.startswith("rod_spacing")
-        ]
-        if robot.name in ("delta_revolute", "delta_prismatic"):
-            names = [n for n in robot.parameters if n[-1] in "123" and not n.startswith("rod")]
+    names = names or default_calibration_parameters(robot)
     out = prepare_dir(out_dir)
     ident = identify(robot, q, measured, names)
     write_csv(
@@ -714,17 +712,10 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
     m = ss.sensitivity_map(robot, n=grid)
     m = ss.sensitivity_map(robot, n=grid)  # timed warm: the first call imports SALib
     sub = np.flatnonzero(m.ok)[:: max(1, int(m.ok.sum()) // 25)]
-    pin_gap = float(np.abs(robot.jacobian(m.q[sub]) - closed_form_jacobian(robot, m.q[sub])).max()) if sub.size else 0.0
-    paper_gap = (
-        float(
-            np.abs(
-                ss.paper_jacobian(robot.closed_form(), m.q[m.ok], m.points[m.ok])
-                - closed_form_jacobian(robot, m.q[m.ok])
-            ).max()
-        )
-        if m.ok.any()
-        else 0.0
-    )
+    geom = robot.closed_form()
+    pin_gap = float(np.abs(robot.jacobian(m.q[sub]) - closed_form.jacobian(geom, m.q[sub])).max()) if sub.size else 0.0
+    cf_jac = closed_form.jacobian(geom, m.q[m.ok])
+    paper_gap = float(np.abs(ss.paper_jacobian(geom, m.q[m.ok], m.points[m.ok]) - cf_jac).max()) if m.ok.any() else 0.0
     header = ["x_mm", "y_mm", "z_mm"]
     cols = [m.points * MM]
     for idx in ss.INDICES:
@@ -819,9 +810,3 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
     }
     write_text(out / "summary.json", json.dumps(summary, indent=2))
     return summary
-
-
-def closed_form_jacobian(robot, q):  # type: ignore[no-untyped-def]
-    from . import closed_form
-
-    return closed_form.jacobian(robot.closed_form(), q)
