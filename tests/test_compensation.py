@@ -84,12 +84,13 @@ def test_workspace_compensation_or_a_reason() -> None:
     assert np.abs(p[ok] - desired[ok]).max() < 1e-9
 
 
-def test_arm_compensation_6d_and_position_only() -> None:
-    robot = deltatol.load("abb_irb2600")
-    spec = ToleranceSpec.proportional(robot.parameters, "d1", 0.25e-3, sl.LINKS)
+@pytest.mark.parametrize("name", ["abb_irb2600", "kuka_kr6"])
+def test_arm_compensation_6d_and_position_only(name: str) -> None:
+    robot = deltatol.load(name)
+    spec = ToleranceSpec.proportional(robot.parameters, "d1", sl.REFERENCE_TOLERANCE[name], sl.LINKS)
     q = sl.survey_points(robot, 3, seed=4)
     comp = cp.compensate_arm(robot, q, spec.centre, spec.half_width, spec.names)
-    assert np.all(comp.before_position > 0.2e-3)
+    assert np.all(comp.before_position > sl.REFERENCE_TOLERANCE[name])
     assert np.nanmax(comp.after_position) < 1e-9 and np.nanmax(comp.after_orientation) < 1e-9
     assert np.nanmax(comp.after_position_only) < 1e-9
     assert comp.reasons == ["", "", ""]

@@ -15,6 +15,7 @@ import numpy as np
 from .. import closed_form
 from ..closed_form import DeltaGeometry
 from ..robot import Robot
+from ..rotations import rotation_angle
 from . import delta_tolerance as dt
 
 #: a compensated command is refused within this condition number of the Jacobian (near-singular)
@@ -165,7 +166,7 @@ def compensate_arm(
         pose = built.pose(sol.value[0])
         after[j] = np.linalg.norm(pose[:3, 3] - nominal[j, :3, 3])
         rel = nominal[j, :3, :3].T @ pose[:3, :3]
-        after_rot[j] = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
+        after_rot[j] = rotation_angle(rel)
         pos = built.solve_ik(nominal[j, :3, 3], q0=q[j])
         after_pos[j] = np.linalg.norm(built.fk(pos.value[0]) - nominal[j, :3, 3]) if pos.ok[0] else np.nan
     return ArmCompensation(before, after, after_rot, after_pos, q_comp, reasons)

@@ -19,6 +19,7 @@ from .. import closed_form, worst_case
 from ..closed_form import DeltaGeometry
 from ..parameter_jacobian import ParameterJacobian
 from ..robot import Robot
+from ..rotations import rotation_angle
 
 #: the paper's Table 1, "Position (Under Tolerance)" at 80, 80, 80 deg [mm], by tolerance [um]
 PAPER_TABLE1_MM = {
@@ -242,7 +243,7 @@ def all_parameters(
     direction = e / np.linalg.norm(e)
     contribution = (direction @ jac[worst]) * tolerance * s
     rotation = built.solver.tool_pose(sol.configuration[0]).rotation if sol.ok[0] else np.eye(3)
-    tilt = float(np.arccos(np.clip((np.trace(rotation) - 1) / 2, -1, 1)))
+    tilt = rotation_angle(rotation)
     return Contributions(names, q[worst], float(lin[worst, 0]), exact, s, contribution, tilt), lin[:, 0]
 
 

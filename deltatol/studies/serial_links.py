@@ -17,6 +17,7 @@ import numpy as np
 from .. import worst_case
 from ..parameter_jacobian import ParameterJacobian
 from ..robot import Robot
+from ..rotations import rotation_angle
 from ..tolerance import ToleranceSpec
 
 LINKS = ["d1", "a1", "a2", "a3", "d4", "d6"]
@@ -149,6 +150,6 @@ def all_at_once(robot: Robot, q: np.ndarray, spec: ToleranceSpec) -> AllAtOnce:
                 out[j] = np.linalg.norm(pose.translation - nominal.translation)
             else:
                 rel = nominal.rotation.T @ pose.rotation
-                out[j] = float(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1)))
+                out[j] = rotation_angle(rel)
     cands = worst_case.candidate_signs(jac[:1, :3] * spec.half_width).shape[1]
     return AllAtOnce(names, pos_lin[:, 0], exact_pos, rot_lin[:, 0], exact_rot, pos_signs[:, 0], cands)
