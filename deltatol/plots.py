@@ -198,15 +198,23 @@ def index_maps(points: np.ndarray, n: int, maps: dict[str, np.ndarray], robot: s
 
 
 def design_sweep(factors: np.ndarray, curves: dict[str, np.ndarray], title: str) -> Figure:
-    """Like the sensitivity paper's Figs. 5-6: spread of each index over the plane vs link length."""
-    fig, ax = plt.subplots(figsize=(8, 5))
-    for label, values in curves.items():
-        ax.plot((factors - 1) * 100, values / values[len(values) // 2], "o-", ms=3, label=label)
-    ax.set_xlabel("link length change [%]")
-    ax.set_ylabel("standard deviation over the plane / nominal design's")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    """Like the sensitivity paper's Figs. 5-6: spread of each index over the plane vs link length,
+    one panel per link (curves named ``link:index``)."""
+    links = sorted({k.split(":")[0] for k in curves})
+    fig, axes = plt.subplots(1, len(links), figsize=(6.2 * len(links), 4.6), sharey=True)
+    for ax, link in zip(np.atleast_1d(axes), links, strict=True):
+        for label, values in curves.items():
+            name, index = label.split(":")[:2]
+            if name != link or index == "manipulability_det":
+                continue
+            ax.plot((factors - 1) * 100, values / values[len(values) // 2], "o-", ms=3, label=index)
+        ax.set_xlabel(f"{link} length change [%]")
+        ax.set_title(link)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    np.atleast_1d(axes)[0].set_ylabel("standard deviation over the plane / nominal design's")
+    fig.suptitle(title)
+    fig.tight_layout()
     return fig
 
 
