@@ -111,14 +111,17 @@ def contributions(names: Sequence[str], values_um: np.ndarray, title: str) -> Fi
 
 
 def reliability_map(points: np.ndarray, probability: np.ndarray, title: str) -> Figure:
-    p = points * MM
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    """Reliability over the workspace, XZ and YZ projections; the least reliable poses drawn on top."""
+    order = np.argsort(-probability)
+    p, prob = points[order] * MM, probability[order]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
     for ax, (a, name) in zip(axes, [(0, "x"), (1, "y")], strict=True):
-        sc = ax.scatter(p[:, a], p[:, 2], c=probability, s=1.5, cmap="RdYlGn", vmin=0, vmax=1, rasterized=True)
+        sc = ax.scatter(p[:, a], p[:, 2], c=prob, s=2, cmap="RdYlGn", vmin=float(prob.min()), vmax=1.0,
+                        rasterized=True)
         ax.set_xlabel(f"{name} [mm]")
         ax.set_ylabel("z [mm]")
         ax.set_aspect("equal")
-    fig.colorbar(sc, ax=axes, label="kinematic reliability P(|error| <= epsilon)")
+    fig.colorbar(sc, ax=axes, shrink=0.8, label="kinematic reliability P(|error| <= epsilon)")
     fig.suptitle(title)
     return fig
 
