@@ -2,8 +2,8 @@
 
 A parameter moves placements of the model: joint placements (the URDF joint origins, with
 fixed joints merged in) and frame placements (tool frame, loop-closure frames). Their
-derivatives are taken once per parameter by central differences of the expanded model
-(exact for the lengths of these xacros, which enter placements affinely). At an assembled
+derivatives are taken once per parameter by differences of the expanded model (exact for
+the lengths of these xacros, which enter placements affinely). At an assembled
 configuration, a placement change of joint ``j`` by ``(dt, dw)`` in its parent's frame moves
 every point ``x`` carried by ``j`` by ``oR_parent dt + (oR_parent dw) x (x - o_j)``; the loop
 closures then move the passive joints by ``-Jc_p^-1 dr``. Pure math, no I/O.
@@ -19,7 +19,7 @@ import pinocchio as pin
 from .errors import ModelError, UnknownParameterError
 from .robot import Robot
 
-_STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-7}  # [m], [m], [rad] central-difference steps
+_STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-7}  # [m], [m], [rad] difference steps
 
 
 @dataclass(frozen=True)
@@ -63,17 +63,25 @@ class ParameterJacobian:
         return ParameterJacobian(robot, self.names, self.rates)
 
     def _rates(self, name: str) -> PlacementRates:
+        """Placement derivatives of one parameter: a forward difference for lengths and offsets
+        (they enter placements affinely in URDF origins, so it is exact up to rounding; the
+        studies verify every worst case by an exact re-solve), a central one for angles."""
         robot = self.robot
-        step = _STEP[robot.description.kind(name)]
+        kind = robot.description.kind(name)
+        step = _STEP[kind]
         value = robot.parameters[name]
         plus = pin.buildModelFromXML(robot.description.urdf({**robot.overrides, name: value + step}))
-        minus = pin.buildModelFromXML(robot.description.urdf({**robot.overrides, name: value - step}))
+        if kind == "angle":
+            minus = pin.buildModelFromXML(robot.description.urdf({**robot.overrides, name: value - step}))
+            span = 2 * step
+        else:
+            minus, span = robot.model, step
         if plus.njoints != robot.model.njoints or plus.nframes != robot.model.nframes:
             raise ModelError(f"parameter {name!r} changes the model's structure, not only its geometry")
 
         def rate(a: pin.SE3, b: pin.SE3) -> tuple[np.ndarray, np.ndarray] | None:
-            dt = (a.translation - b.translation) / (2 * step)
-            dw = pin.log3(a.rotation @ b.rotation.T) / (2 * step)
+            dt = (a.translation - b.translation) / span
+            dw = pin.log3(a.rotation @ b.rotation.T) / span
             if np.abs(dt).max() < 1e-12 and np.abs(dw).max() < 1e-12:
                 return None
             return dt, dw

@@ -116,8 +116,7 @@ def reliability_map(points: np.ndarray, probability: np.ndarray, title: str) -> 
     p, prob = points[order] * MM, probability[order]
     fig, axes = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
     for ax, (a, name) in zip(axes, [(0, "x"), (1, "y")], strict=True):
-        sc = ax.scatter(p[:, a], p[:, 2], c=prob, s=2, cmap="RdYlGn", vmin=float(prob.min()), vmax=1.0,
-                        rasterized=True)
+        sc = ax.scatter(p[:, a], p[:, 2], c=prob, s=2, cmap="RdYlGn", vmin=float(prob.min()), vmax=1.0, rasterized=True)
         ax.set_xlabel(f"{name} [mm]")
         ax.set_ylabel("z [mm]")
         ax.set_aspect("equal")
