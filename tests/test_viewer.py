@@ -127,3 +127,18 @@ def test_reproduce_quick_writes_the_report(tmp_path: Path) -> None:
     # the report's Table 3 rows: our Pz against the paper's, to its printed four decimals
     rows = report.table3_rows()
     assert all(abs(r[-1]) < 6e-5 for r in rows)
+
+
+def test_a_taken_port_moves_the_server_to_the_next_one() -> None:
+    from deltatol.visualization import Scene
+
+    robot = deltatol.load("kuka_kr6")
+    first = Scene(robot)
+    try:
+        second = Scene(robot)  # the first holds meshcat's default ports
+        try:
+            assert first.url != second.url and "127.0.0.1" in second.url
+        finally:
+            second.close()
+    finally:
+        first.close()
