@@ -26,10 +26,13 @@ def _info(args: argparse.Namespace) -> None:
         scale = np.degrees(1.0) if u == "deg" else 1000.0
         print(f"    {name:10s} [{lo * scale:9.3f}, {hi * scale:9.3f}] {u}")
     print(f"  loop closures: {len(robot.closures)}")
-    print("  parameters [mm]:")
+    print("  parameters:")
     for key, value in robot.parameters.items():
         follows = robot.description.derived.get(key)
-        print(f"    {key:18s} {value * 1000:10.4f}" + (f"   (follows {follows})" if follows else ""))
+        shown = (
+            f"{np.degrees(value):10.4f} deg" if robot.description.kind(key) == "angle" else f"{value * 1e3:10.4f} mm"
+        )
+        print(f"    {key:18s} {shown}" + (f"   (follows {follows})" if follows else ""))
 
 
 def _check(args: argparse.Namespace) -> None:

@@ -92,3 +92,18 @@ def test_every_error_is_a_deltatol_error() -> None:
         deltatol.ModelError,
     ):
         assert issubclass(cls, deltatol.DeltatolError)
+
+
+def test_study_sizes_must_be_sensible(delta_revolute: deltatol.Robot) -> None:
+    from deltatol.studies import delta_tolerance as dt
+    from deltatol.studies import serial_links as sl
+    from deltatol.tolerance import ToleranceSpec
+
+    with pytest.raises(deltatol.InvalidParameterError, match=">= 2"):
+        dt.motor_grid(delta_revolute, 0)
+    arm = deltatol.load("kuka_kr6")
+    with pytest.raises(deltatol.InvalidParameterError, match="points"):
+        sl.survey_points(arm, 0)
+    spec = ToleranceSpec.symmetric({"d1": 1e-4})
+    with pytest.raises(deltatol.InvalidParameterError, match="samples"):
+        sl.sweep(arm, sl.survey_points(arm, 2), spec, samples=0)

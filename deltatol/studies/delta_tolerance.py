@@ -44,6 +44,10 @@ Progress = Callable[[int], None]
 
 def motor_grid(robot: Robot, n: int = 31) -> np.ndarray:
     """(n^3, 3) poses: ``n`` values per actuated joint over its limits, first joint slowest."""
+    if not isinstance(n, (int, np.integer)) or n < 2:
+        from ..errors import InvalidParameterError
+
+        raise InvalidParameterError("grid", n, "values per joint must be a whole number >= 2")
     axes = [np.linspace(lo, hi, n) for lo, hi in zip(robot.lower, robot.upper, strict=True)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
 

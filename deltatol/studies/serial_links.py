@@ -38,6 +38,10 @@ OFFSETS = [f"offset_{i}" for i in range(1, 7)]
 
 def survey_points(robot: Robot, n: int = 12, seed: int = 0) -> np.ndarray:
     """(n, 6) seeded random joint values inside the joint limits [rad]."""
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        from ..errors import InvalidParameterError
+
+        raise InvalidParameterError("points", n, "the survey needs a whole number of points >= 1")
     return np.random.default_rng(seed).uniform(robot.lower, robot.upper, size=(n, robot.n_actuated))
 
 
@@ -80,6 +84,11 @@ class Sweep:
 
 
 def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = 10001) -> Sweep:
+    """The swept rows of every link at the survey points ``q`` (exact: the lengths enter affinely)."""
+    if not isinstance(samples, (int, np.integer)) or samples < 1:
+        from ..errors import InvalidParameterError
+
+        raise InvalidParameterError("samples", samples, "samples per link must be a whole number >= 1")
     start = time.perf_counter()
     pj = ParameterJacobian(robot, spec.names)
     full = robot.configurations(q)
