@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .errors import ModelError
 
@@ -20,6 +21,17 @@ _MAX_NEWTON = 30
 _MAX_PASSIVE_STEP = 0.3  # [rad] largest predicted passive-joint change of one continuation step
 _CORRECTION_FLOOR = 1e-4  # [rad] Newton correction always allowed in one continuation step
 _MAX_JOINT_STEP = 0.05  # [rad or m] largest joint change of one stacked IK Newton step
+
+
+def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a^-1 b`` by LAPACK's dgesv (a third of numpy.linalg.solve's overhead on 15 x 15 systems).
+
+    Raises numpy.linalg.LinAlgError for a singular ``a``, like numpy.
+    """
+    _, _, x, info = lapack.dgesv(a, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular matrix")
+    return x
 
 
 @dataclass(frozen=True)
@@ -69,7 +81,8 @@ class LoopSolver:
         passive = np.ones(model.nv, dtype=bool)
         passive[self.actuated_idx] = False
         self.passive_idx = np.flatnonzero(passive)
-        self.n_rows = int(sum(c.residualSize() for c in constraints))  # type: ignore[attr-defined]
+        self._sizes = [int(c.residualSize()) for c in constraints]  # type: ignore[attr-defined]
+        self.n_rows = sum(self._sizes)
         if constraints and self.n_rows != self.passive_idx.size:
             raise ModelError(
                 f"{model.name!r}: {self.n_rows} closure equations for {self.passive_idx.size} passive "
@@ -100,12 +113,15 @@ class LoopSolver:
     def _closure_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
         if not self.constraints:
             return np.zeros(0), np.zeros((0, self.model.nv))
-        rs, js = [], []
-        for cm, cd in zip(self.constraints, self.constraint_datas, strict=True):
+        r = np.empty(self.n_rows)
+        jac = np.empty((self.n_rows, self.model.nv))
+        row = 0
+        for cm, cd, size in zip(self.constraints, self.constraint_datas, self._sizes, strict=True):
             cm.calc(self.model, self.data, cd)  # type: ignore[attr-defined]
-            rs.append(cd.constraint_position_error)
-            js.append(cm.jacobian(self.model, self.data, cd))  # type: ignore[attr-defined]
-        return np.concatenate(rs), np.vstack(js)
+            r[row : row + size] = cd.constraint_position_error
+            jac[row : row + size] = cm.jacobian(self.model, self.data, cd)  # type: ignore[attr-defined]
+            row += size
+        return r, jac
 
     def tool(self, q: np.ndarray) -> np.ndarray:
         """Tool point (3,) [m] at configuration ``q``."""
@@ -137,7 +153,7 @@ class LoopSolver:
             return ja.copy()
         jc_p = jc[:, self.passive_idx]
         jc_a = jc[:, self.actuated_idx]
-        return ja - jf[:, self.passive_idx] @ np.linalg.solve(jc_p, jc_a)
+        return ja - jf[:, self.passive_idx] @ _solve(jc_p, jc_a)
 
     # ----------------------------------------------------------------- assembly
     def assemble(self, q: np.ndarray) -> tuple[np.ndarray, SolveReport]:
@@ -151,7 +167,7 @@ class LoopSolver:
             if norm < _POLISHED_TOL:
                 return q, SolveReport(True, iterations=it)
             try:
-                step = np.linalg.solve(jc[:, self.passive_idx], r)
+                step = _solve(jc[:, self.passive_idx], r)
             except np.linalg.LinAlgError:
                 return q, SolveReport(False, "singular closure Jacobian", it)
             for _ in range(8):  # backtracking: accept a step that lowers the residual
@@ -234,7 +250,7 @@ class LoopSolver:
         _, jc = self.closure(q)
         dqa = qa - q[self.actuated_idx]
         try:
-            dqp = -np.linalg.solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
+            dqp = -_solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
         except np.linalg.LinAlgError:
             return q, SolveReport(False, "singular closure Jacobian")
         predicted_change = float(np.max(np.abs(dqp))) if dqp.size else 0.0
@@ -322,7 +338,7 @@ def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Newton step ``jac^+ r``: a plain solve when square and regular, minimum-norm otherwise."""
     if jac.shape[0] == jac.shape[1]:
         try:
-            return np.linalg.solve(jac, r)
+            return _solve(jac, r)
         except np.linalg.LinAlgError:
             pass
     return np.linalg.lstsq(jac, r, rcond=None)[0]
