@@ -7,6 +7,7 @@ configuration (every joint, actuated and passive); the model must have ``nq == n
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,8 +146,8 @@ class LoopSolver:
         ``J = Jf_a - Jf_p Jc_p^-1 Jc_a``: rows 0-2 linear [m per joint unit], rows 3-5
         angular [rad per joint unit], world-aligned.
         """
-        _, jc = self.closure(q)
-        pin.computeJointJacobians(self.model, self.data, q)  # closure() may answer from its cache
+        pin.computeJointJacobians(self.model, self.data, q)
+        _, jc = self._closure_after_fk()
         _, jf = self._tool_after_fk()
         ja = jf[:, self.actuated_idx]
         if not self.constraints:
@@ -309,29 +310,61 @@ class LoopSolver:
             p, jf = self._tool_after_fk()
             return np.concatenate([rc, p - goal]), np.vstack([jc, jf[:3]])
 
-        r, jac = evaluate(q)
-        norm = float(np.linalg.norm(r))
-        for it in range(_MAX_NEWTON):
-            if norm < _POLISHED_TOL:
+        return _damped_newton(q, evaluate, _MAX_JOINT_STEP, _POLISHED_TOL, "residual")
+
+    def reach_pose(self, q: np.ndarray, target: pin.SE3, max_step: float = 0.2) -> tuple[np.ndarray, SolveReport]:
+        """6-D IK of a serial model (no closures): tool frame onto ``target`` from ``q``.
+
+        Newton on ``log6(T(q)^-1 T_target)`` with its exact Jacobian ``-Jlog6 J_local`` (steps of
+        at most ``max_step`` [rad]), to 1e-12 (m and rad).
+        """
+        if self.constraints:
+            raise ModelError("6-D tool-pose IK is for serial models; a closed-loop Delta has 3 DOF")
+        model, data, frame = self.model, self.data, self.tool_frame
+
+        def evaluate(qq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            pin.forwardKinematics(model, data, qq)
+            offset = pin.updateFramePlacement(model, data, frame).actInv(target)
+            jac = pin.computeFrameJacobian(model, data, qq, frame, pin.LOCAL)
+            return pin.log6(offset).vector, -pin.Jlog6(offset) @ jac
+
+        return _damped_newton(q, evaluate, max_step, _POLISHED_TOL * 100, "pose error", 2 * _MAX_NEWTON)
+
+
+Evaluation = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
+def _damped_newton(
+    q: np.ndarray, evaluate: Evaluation, max_step: float, tolerance: float, what: str, iterations: int = _MAX_NEWTON
+) -> tuple[np.ndarray, SolveReport]:
+    """Newton on all joints: steps ``J^+ r`` of at most ``max_step``, halved until ``|r|`` drops.
+
+    ``evaluate(q)`` returns the residual and its Jacobian. Stops at ``tolerance``; a stall
+    below ``_RESIDUAL_TOL`` still counts as converged (rounding).
+    """
+    r, jac = evaluate(q)
+    norm = float(np.linalg.norm(r))
+    for it in range(iterations):
+        if norm < tolerance:
+            return q, SolveReport(True, iterations=it)
+        step = _least_squares_step(jac, r)
+        biggest = float(np.max(np.abs(step)))
+        if biggest > max_step:  # stay in the basin of the current assembly mode or IK branch
+            step *= max_step / biggest
+        for _ in range(10):
+            trial = q - step
+            r_new, jac_new = evaluate(trial)
+            norm_new = float(np.linalg.norm(r_new))
+            if norm_new < norm:
+                break
+            step *= 0.5
+        else:
+            if norm < _RESIDUAL_TOL:
                 return q, SolveReport(True, iterations=it)
-            step = _least_squares_step(jac, r)
-            biggest = float(np.max(np.abs(step)))
-            if biggest > _MAX_JOINT_STEP:  # stay in the basin of the current assembly mode
-                step *= _MAX_JOINT_STEP / biggest
-            for _ in range(10):
-                trial = q - step
-                r_new, jac_new = evaluate(trial)
-                norm_new = float(np.linalg.norm(r_new))
-                if norm_new < norm:
-                    break
-                step *= 0.5
-            else:
-                if norm < _RESIDUAL_TOL:
-                    return q, SolveReport(True, iterations=it)
-                return q, SolveReport(False, f"Newton stalled at residual {norm:.3g} m", it)
-            q, r, jac, norm = trial, r_new, jac_new, norm_new
-        ok = norm < _RESIDUAL_TOL
-        return q, SolveReport(ok, "" if ok else f"no convergence, residual {norm:.3g} m", _MAX_NEWTON)
+            return q, SolveReport(False, f"Newton stalled at {what} {norm:.3g}", it)
+        q, r, jac, norm = trial, r_new, jac_new, norm_new
+    ok = norm < _RESIDUAL_TOL
+    return q, SolveReport(ok, "" if ok else f"no convergence, {what} {norm:.3g}", iterations)
 
 
 def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -342,46 +375,3 @@ def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
         except np.linalg.LinAlgError:
             pass
     return np.linalg.lstsq(jac, r, rcond=None)[0]
-
-
-def reach_pose(
-    solver: LoopSolver, q: np.ndarray, target: pin.SE3, max_step: float = 0.2
-) -> tuple[np.ndarray, SolveReport]:
-    """6-D IK of a serial model (no closures): tool frame onto ``target`` from ``q``.
-
-    Newton on ``log6(T(q)^-1 T_target)`` with its exact Jacobian ``-Jlog6 J_local`` (steps of
-    at most ``max_step`` [rad], halved until the error drops), to 1e-12 (m and rad).
-    """
-    if solver.constraints:
-        raise ModelError("6-D tool-pose IK is for serial models; a closed-loop Delta has 3 DOF")
-    model, data, frame = solver.model, solver.data, solver.tool_frame
-
-    def error(qq: np.ndarray) -> tuple[np.ndarray, pin.SE3]:
-        pin.forwardKinematics(model, data, qq)
-        current = pin.updateFramePlacement(model, data, frame)
-        return pin.log6(current.actInv(target)).vector, current
-
-    err, current = error(q)
-    norm = float(np.linalg.norm(err))
-    for it in range(_MAX_NEWTON * 2):
-        if norm < _POLISHED_TOL * 100:
-            return q, SolveReport(True, iterations=it)
-        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
-        jerr = -pin.Jlog6(current.actInv(target)) @ jac
-        step = _least_squares_step(jerr, err)
-        biggest = float(np.max(np.abs(step)))
-        if biggest > max_step:
-            step *= max_step / biggest
-        for _ in range(10):
-            trial = q - step
-            err_new, cur_new = error(trial)
-            norm_new = float(np.linalg.norm(err_new))
-            if norm_new < norm:
-                break
-            step *= 0.5
-        else:
-            ok = norm < _RESIDUAL_TOL
-            return q, SolveReport(ok, "" if ok else f"pose IK stalled at error {norm:.3g}", it)
-        q, err, current, norm = trial, err_new, cur_new, norm_new
-    ok = norm < _RESIDUAL_TOL
-    return q, SolveReport(ok, "" if ok else f"pose IK: no convergence, error {norm:.3g}", _MAX_NEWTON * 2)

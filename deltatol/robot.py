@@ -17,7 +17,7 @@ from . import closed_form
 from .arrays import as_rows
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
-from .loop_solver import LoopSolver, reach_pose
+from .loop_solver import LoopSolver, SolveReport
 from .structure import LoopClosure, constraint_models, parse_actuated, parse_closures
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
@@ -201,7 +201,7 @@ class Robot:
         jac = np.stack([self.solver.loop_jacobian(c)[:3] for c in full])
         return jac[0] if single else jac
 
-    def _assemble_at(self, qa: np.ndarray):  # type: ignore[no-untyped-def]
+    def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
         full, report = self.solver.move_actuators(self._warm, qa)
         if not report.ok:  # retry from home before giving up
             full, report = self.solver.move_actuators(self.home, qa)
@@ -248,20 +248,19 @@ class Robot:
             if np.linalg.norm(target - home_point) < np.linalg.norm(target - self.solver.tool(start)):
                 start = self.home
             if starts is not None:
-                full, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
+                assembled, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
                 if not report.ok:
                     reasons[i] = f"q0 does not assemble: {report.reason}"
                     continue
-                start = full
-            full, reason = self._reach_within_limits(start, target, check_limits)
-            if full is None and start is not self.home:
-                full, reason = self._reach_within_limits(self.home, target, check_limits)
-            if full is None:
+                start = assembled
+            found, reason = self._reach_within_limits(start, target, check_limits)
+            if found is None and start is not self.home:
+                found, reason = self._reach_within_limits(self.home, target, check_limits)
+            if found is None:
                 reasons[i] = reason
                 continue
-            qa = full[self.solver.actuated_idx]
-            self._warm = full
-            values[i], configs[i], ok[i] = qa, full, True
+            self._warm = found
+            values[i], configs[i], ok[i] = found[self.solver.actuated_idx], found, True
         return Solution(values, configs, ok, reasons)
 
     def _working_mode(self, full: np.ndarray) -> float:
@@ -336,7 +335,7 @@ class Robot:
             start = self.home.copy()
             start[self.solver.actuated_idx] = starts[i]
             target_se3 = pin.SE3(poses[i, :3, :3], poses[i, :3, 3])
-            full, report = reach_pose(self.solver, start, target_se3)
+            full, report = self.solver.reach_pose(start, target_se3)
             qa = full[self.solver.actuated_idx]
             outside = (qa < self.solver.lower - _LIMIT_SLACK) | (qa > self.solver.upper + _LIMIT_SLACK)
             if not report.ok:
