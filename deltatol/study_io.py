@@ -153,7 +153,7 @@ def delta_tolerance(
         out / "reliability.png",
     )
 
-    compensation = compensation_files(out, grid=grid)
+    compensation = compensation_files(out, robot, study)
     from .output import atomic_open
 
     with atomic_open(out / "workspace.npz", "wb") as handle:
@@ -308,9 +308,13 @@ def serial_links(
         out / "link_deviations.png",
     )
 
-    # beyond the paper: everything at once, with twist and joint-offset errors and orientation
-    angles = ToleranceSpec.symmetric({n: angle_tolerance for n in sl.TWISTS + sl.OFFSETS})
+    # beyond the paper: everything at once, with twist and joint-offset errors and orientation;
+    # compensation of each point's worst length corner
+    from .studies import compensation as cp
+
     lengths_only = sl.all_at_once(robot, q, spec)
+    comp = cp.compensate_arm(robot, q, spec.centre + lengths_only.signs * spec.half_width, spec.names)
+    angles = ToleranceSpec.symmetric({n: angle_tolerance for n in sl.TWISTS + sl.OFFSETS})
     with_angles = sl.all_at_once(robot, q, ToleranceSpec(spec.tolerances + angles.tolerances))
     write_csv(
         out / "all_links.csv",
@@ -338,9 +342,6 @@ def serial_links(
             for j in range(points)
         ],
     )
-    from .studies import compensation as cp
-
-    comp = cp.compensate_arm(robot, q, spec.centre, spec.half_width, spec.names)
     write_csv(
         out / "compensation.csv",
         [
@@ -416,11 +417,10 @@ def _write_table(path: Path, header: list[str], table: np.ndarray, progress: boo
             np.savetxt(handle, table[lo : lo + 50000], fmt=fmt, delimiter=",")
 
 
-def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int = 31) -> dict[str, object]:
-    """Table 1's compensation and the whole-workspace compensation of every tolerance level."""
+def compensation_files(out: Path, robot: Robot, study: dt.WorkspaceStudy) -> dict[str, object]:
+    """Table 1's compensation and the whole-workspace compensation of every level of ``study``."""
     from .studies import compensation as cp
 
-    robot = load(robot_name)
     geom = robot.closed_form()
     rows = cp.table1_compensation(robot)
     write_csv(
@@ -471,8 +471,7 @@ def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int 
             for r in rows
         ],
     )
-    q = dt.motor_grid(robot, grid)
-    study = dt.worst_over_workspace(geom, q)
+    q = study.q
     summary_rows, impossible_rows, worst_after = [], [], 0.0
     seconds: list[float] = []
     largest_correction: list[float] = []
@@ -519,9 +518,8 @@ def compensation_files(out: Path, robot_name: str = "delta_revolute", grid: int 
         ["tolerance_um", "theta1_deg", "theta2_deg", "theta3_deg", "reason"],
         impossible_rows,
     )
-    # Pinocchio cross-check: constrained IK on the as-built model at a few poses of the last level
-    level = study.levels[-1]
-    comp = cp.compensate_workspace(geom, q, level, robot.lower, robot.upper)
+    # Pinocchio cross-check: constrained IK on the as-built model at a few poses of the last
+    # level (``level`` and ``comp`` are the loop's last)
     picks = [i for i in np.linspace(0, len(q) - 1, 12).astype(int) if not np.isnan(comp.after[i])]
     gap = 0.0
     for i in picks:
@@ -709,8 +707,8 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
     out = prepare_dir(out_dir)
     started = time.perf_counter()
     robot = load(robot_name)
+    ss.sensitivity_map(robot, n=2)  # the first call imports SALib: keep that out of the timed map
     m = ss.sensitivity_map(robot, n=grid)
-    m = ss.sensitivity_map(robot, n=grid)  # timed warm: the first call imports SALib
     sub = np.flatnonzero(m.ok)[:: max(1, int(m.ok.sum()) // 25)]
     geom = robot.closed_form()
     pin_gap = float(np.abs(robot.jacobian(m.q[sub]) - closed_form.jacobian(geom, m.q[sub])).max()) if sub.size else 0.0

@@ -89,7 +89,8 @@ def test_arm_compensation_6d_and_position_only(name: str) -> None:
     robot = deltatol.load(name)
     spec = ToleranceSpec.proportional(robot.parameters, "d1", sl.REFERENCE_TOLERANCE[name], sl.LINKS)
     q = sl.survey_points(robot, 3, seed=4)
-    comp = cp.compensate_arm(robot, q, spec.centre, spec.half_width, spec.names)
+    corners = sl.all_at_once(robot, q, spec).signs
+    comp = cp.compensate_arm(robot, q, spec.centre + corners * spec.half_width, spec.names)
     assert np.all(comp.before_position > sl.REFERENCE_TOLERANCE[name])
     assert np.nanmax(comp.after_position) < 1e-9 and np.nanmax(comp.after_orientation) < 1e-9
     assert np.nanmax(comp.after_position_only) < 1e-9

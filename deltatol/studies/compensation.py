@@ -138,25 +138,19 @@ class ArmCompensation:
     reasons: list[str]
 
 
-def compensate_arm(
-    robot: Robot, q: np.ndarray, spec_centre: np.ndarray, spec_half: np.ndarray, names: list[str]
-) -> ArmCompensation:
-    """Worst position corner of the box per point; 6-D and position-only IK on the as-built arm."""
-    from ..parameter_jacobian import ParameterJacobian
-    from ..worst_case import worst_corner
+def compensate_arm(robot: Robot, q: np.ndarray, deviations: np.ndarray, names: list[str]) -> ArmCompensation:
+    """6-D and position-only IK on the as-built arm of each survey point.
 
-    pj = ParameterJacobian(robot, names)
-    full = robot.configurations(q)
-    jac = np.stack([pj.at(c)[:3] for c in full])
-    signs, _ = worst_corner(jac, spec_centre, spec_half)
+    ``deviations`` (P, k) [m or rad] are point j's as-built parameter deviations (for the study:
+    the worst position corner, from :func:`serial_links.all_at_once`).
+    """
     nominal = robot.pose(q)
     n = len(q)
     before, after, after_rot, after_pos = (np.full(n, np.nan) for _ in range(4))
     q_comp = np.full((n, robot.n_actuated), np.nan)
     reasons = [""] * n
     for j in range(n):
-        dev = spec_centre + signs[j, 0] * spec_half
-        built = robot.variant(**{k: robot.parameters[k] + d for k, d in zip(names, dev, strict=True)})
+        built = robot.variant(**{k: robot.parameters[k] + d for k, d in zip(names, deviations[j], strict=True)})
         before[j] = np.linalg.norm(built.fk(q[j]) - nominal[j, :3, 3])
         sol = built.solve_ik_pose(nominal[j], q[j])
         if not sol.ok[0]:
