@@ -4,18 +4,24 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 import xacro
+from xacro import substitution_args
 
-from .errors import InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
+from .errors import DeltatolError, InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
+from .packages import find_package, search_paths
 
 PARAMETER_KINDS = ("length", "offset", "angle")
-_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
+#: the namespace URIs xacro files declare (ROS-Industrial uses all three)
+XACRO_NAMESPACES = ("http://www.ros.org/wiki/xacro", "http://ros.org/wiki/xacro", "http://wiki.ros.org/xacro")
 _ARG_REF = "$(arg "
+_XACRO_LOCK = threading.Lock()  # xacro keeps its state in module globals
 
 
 def robots_dir() -> Path:
@@ -30,7 +36,7 @@ def bundled_robots() -> list[str]:
 
 
 def resolve(name_or_path: str | Path) -> Path:
-    """Path of a bundled model by name, or of a user's ``.urdf`` / ``.urdf.xacro`` file."""
+    """Path of a bundled model by name, or of a user's ``.urdf`` / ``.xacro`` file."""
     text = str(name_or_path)
     if text in bundled_robots():
         return robots_dir() / text / f"{text}.urdf.xacro"
@@ -52,13 +58,20 @@ class Description:
             position [m]) or ``angle`` [rad]. A xacro declares non-length arguments with a
             top-level ``<deltatol_parameter name="..." kind="angle"/>``; a plain URDF's
             parameters are its joint origins, ``<joint>.x|y|z`` (offset) and
-            ``<joint>.roll|pitch|yaw`` (angle).
+            ``<joint>.roll|pitch|yaw`` (angle), and so are those of a xacro without numeric
+            arguments (after expansion).
+        package_paths: folders searched for ROS packages (``$(find pkg)``), besides
+            ROS_PACKAGE_PATH and AMENT_PREFIX_PATH.
+        origins: True when the parameters are joint origins (edited in the URDF text),
+            False when they are xacro arguments (given to the expansion).
     """
 
     path: Path
     defaults: dict[str, float]
     derived: dict[str, str]
     kinds: dict[str, str] = field(default_factory=dict)
+    package_paths: tuple[Path, ...] = ()
+    origins: bool = False
 
     def kind(self, name: str) -> str:
         return self.kinds.get(name, "length")
@@ -99,23 +112,41 @@ class Description:
     def urdf(self, overrides: dict[str, float]) -> str:
         """The URDF text of the model with ``overrides`` applied."""
         checked = self.check_overrides(overrides)
+        if self.origins:
+            return _rewrite_origins(self.source_urdf(), checked) if checked else self.source_urdf()
+        return self._expand(checked)
+
+    def source_urdf(self) -> str:
+        """The URDF as the file gives it (a xacro expanded with its default arguments)."""
         if self.path.suffix == ".urdf":
-            return _rewrite_origins(self.path.read_text(), self.values(checked)) if checked else self.path.read_text()
-        key = tuple(sorted(checked.items()))
-        return _expand(str(self.path), self.path.stat().st_mtime_ns, key)
+            return self.path.read_text()
+        return self._expand({})
+
+    def _expand(self, arguments: dict[str, float]) -> str:
+        key = tuple(sorted(arguments.items()))
+        return _expand(str(self.path), self.path.stat().st_mtime_ns, key, self.package_paths)
 
 
-def describe(name_or_path: str | Path) -> Description:
-    """Read a description's parameters (xacro arguments with numeric defaults)."""
+def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = ()) -> Description:
+    """Read a description's parameters.
+
+    A xacro's parameters are its arguments with numeric defaults; a plain URDF's, and those
+    of a xacro without numeric arguments, are its joint origins (``<joint>.x`` ...).
+    ``package_paths`` are searched for ``$(find pkg)`` before ROS_PACKAGE_PATH and
+    AMENT_PREFIX_PATH.
+    """
     path = resolve(name_or_path)
+    paths = tuple(Path(p).expanduser().resolve() for p in package_paths)
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         raise ModelError(f"{path}: not valid XML ({exc})") from None
     if path.suffix == ".urdf":
-        return _origin_parameters(path, root)
+        return _origin_parameters(path, root, paths)
     raw = {
-        el.attrib["name"]: el.attrib.get("default", "") for el in root.iter(f"{_XACRO_NS}arg") if "name" in el.attrib
+        el.attrib["name"]: el.attrib.get("default", "")
+        for el in root.iter()
+        if _xacro_tag(el.tag) == "arg" and "name" in el.attrib
     }
     defaults: dict[str, float] = {}
     derived: dict[str, str] = {}
@@ -140,17 +171,30 @@ def describe(name_or_path: str | Path) -> Description:
     for key, kind in kinds.items():
         if kind not in PARAMETER_KINDS:
             raise ModelError(f"{path}: parameter {key!r} has kind {kind!r}; valid kinds: {', '.join(PARAMETER_KINDS)}")
-    return Description(path, defaults, derived, kinds)
+    if not defaults:  # no numeric arguments: the expanded URDF's joint origins
+        expanded = _expand(str(path), path.stat().st_mtime_ns, (), paths)
+        return _origin_parameters(path, ET.fromstring(expanded), paths)
+    return Description(path, defaults, derived, kinds, paths)
+
+
+def _xacro_tag(tag: str) -> str | None:
+    """The local name of a xacro element (any of the namespace spellings), else None."""
+    if tag.startswith("{"):
+        uri, _, local = tag[1:].partition("}")
+        if uri.rstrip("/#") in XACRO_NAMESPACES:
+            return local
+    return None
 
 
 _AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
 
-def _origin_parameters(path: Path, root: ET.Element) -> Description:
-    """A plain URDF's joint origins as parameters ``<joint>.x`` ... ``<joint>.yaw``."""
+def _origin_parameters(path: Path, root: ET.Element, package_paths: tuple[Path, ...]) -> Description:
+    """Joint origins as parameters ``<joint>.x`` ... ``<joint>.yaw`` (the ``<joint>`` children
+    of ``<robot>`` only: the joints named in transmissions are not joints)."""
     defaults: dict[str, float] = {}
     kinds: dict[str, str] = {}
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         name = joint.attrib.get("name", "")
         origin = joint.find("origin")
         xyz = _floats(origin.attrib.get("xyz", "0 0 0") if origin is not None else "0 0 0")
@@ -158,34 +202,59 @@ def _origin_parameters(path: Path, root: ET.Element) -> Description:
         for axis, value in zip(_AXES, xyz + rpy, strict=True):
             defaults[f"{name}.{axis}"] = value
             kinds[f"{name}.{axis}"] = "offset" if axis in "xyz" else "angle"
-    return Description(path, defaults, {}, kinds)
+    if not defaults:
+        raise ModelError(f"{path}: no joints, so no parameters")
+    return Description(path, defaults, {}, kinds, package_paths, origins=True)
 
 
 def _floats(text: str) -> list[float]:
-    values = [float(v) for v in text.split()]
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
     if len(values) != 3:
         raise ModelError(f"an origin needs three numbers, got {text!r}")
     return values
 
 
-def _rewrite_origins(urdf: str, values: dict[str, float]) -> str:
+def _rewrite_origins(urdf: str, overrides: dict[str, float]) -> str:
+    """``urdf`` with the overridden joint origins rewritten; nothing else changes."""
     root = ET.fromstring(urdf)
-    for joint in root.iter("joint"):
+    for joint in root.findall("joint"):
         name = joint.attrib.get("name", "")
+        if not any(f"{name}.{axis}" in overrides for axis in _AXES):
+            continue
         origin = joint.find("origin")
         if origin is None:
             origin = ET.SubElement(joint, "origin")
-        numbers = [repr(values[f"{name}.{axis}"]) for axis in _AXES]
+        xyz = _floats(origin.attrib.get("xyz", "0 0 0"))
+        rpy = _floats(origin.attrib.get("rpy", "0 0 0"))
+        numbers = [repr(overrides.get(f"{name}.{axis}", v)) for axis, v in zip(_AXES, xyz + rpy, strict=True)]
         origin.attrib["xyz"] = " ".join(numbers[:3])
         origin.attrib["rpy"] = " ".join(numbers[3:])
     return ET.tostring(root, encoding="unicode")
 
 
 @functools.lru_cache(maxsize=256)
-def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...]) -> str:
+def _expand(
+    path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], package_paths: tuple[Path, ...]
+) -> str:
     del mtime_ns  # part of the cache key only
     mappings = {k: repr(v) for k, v in overrides}
-    try:
-        return str(xacro.process_file(path, mappings=mappings).toxml())
-    except Exception as exc:  # xacro raises a variety of exception types
-        raise ModelError(f"xacro could not expand {path}: {exc}") from None
+    paths = search_paths(package_paths)
+
+    def find(package: str) -> str:
+        return str(find_package(package, paths))
+
+    with _XACRO_LOCK:
+        original = substitution_args._eval_find
+        # $(find pkg) without ROS: deltatol's package search
+        substitution_args._eval_find = substitution_args._eval_dict["find"] = find
+        try:
+            return str(xacro.process_file(path, mappings=mappings).toxml())
+        except DeltatolError:
+            raise
+        except Exception as exc:  # xacro raises a variety of exception types
+            raise ModelError(f"xacro could not expand {path}: {exc}") from None
+        finally:
+            substitution_args._eval_find = substitution_args._eval_dict["find"] = original

@@ -100,6 +100,23 @@ class ModelError(DeltatolError):
     """A robot description deltatol cannot use (bad URDF, unsupported joint, bad closure)."""
 
 
-def _short(rows: Sequence[int], most: int = 10) -> str:
+def _short(rows: Sequence[object], most: int = 10) -> str:
     text = ", ".join(str(r) for r in rows[:most])
     return text + (f", ... ({len(rows)} in all)" if len(rows) > most else "")
+
+
+class ToolFrameError(DeltatolError):
+    """A tool frame the model does not have, or no tool frame given where no default exists."""
+
+    def __init__(self, name: str | None, candidates: Sequence[str]) -> None:
+        self.name = name
+        self.candidates = list(candidates)
+        shown = _short(self.candidates, 12)
+        if name is None:
+            text = (
+                "the model has no frame 'tool0' and more than one end link: name the tool frame "
+                f"(--tool FRAME, or load(..., tool_frame=...)); candidates, end links first: {shown}"
+            )
+        else:
+            text = f"unknown tool frame {name!r}; candidates, end links first: {shown}"
+        super().__init__(text)

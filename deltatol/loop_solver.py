@@ -59,20 +59,22 @@ class LoopSolver:
         model: pin.Model,
         constraints: list[object],
         actuated: list[str],
-        tool_frame: str,
+        tool_frame: int | str,
     ) -> None:
         if model.nq != model.nv:
             raise ModelError(
                 f"model {model.name!r} has nq={model.nq} != nv={model.nv}; deltatol supports "
                 "revolute and prismatic joints only (no continuous, spherical or floating joints)"
             )
-        if not model.existFrame(tool_frame):
-            raise ModelError(f"model {model.name!r} has no frame {tool_frame!r}")
+        if isinstance(tool_frame, str):
+            if not model.existFrame(tool_frame):
+                raise ModelError(f"model {model.name!r} has no frame {tool_frame!r}")
+            tool_frame = model.getFrameId(tool_frame)
         self.model = model
         self.data = model.createData()
         self.constraints = constraints
         self.constraint_datas = [c.createData() for c in constraints]  # type: ignore[attr-defined]
-        self.tool_frame = model.getFrameId(tool_frame)
+        self.tool_frame = int(tool_frame)
         self._closure_cache: tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None] = (np.zeros(0), None)
         names = list(model.names)
         for name in actuated:

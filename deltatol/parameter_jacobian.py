@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from .errors import ModelError, UnknownParameterError
 from .robot import Robot
+from .structure import build_model
 
 _STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-7}  # [m], [m], [rad] difference steps
 
@@ -70,9 +71,9 @@ class ParameterJacobian:
         kind = robot.description.kind(name)
         step = _STEP[kind]
         value = robot.parameters[name]
-        plus = pin.buildModelFromXML(robot.description.urdf({**robot.overrides, name: value + step}))
+        plus, _ = build_model(robot.description.urdf({**robot.overrides, name: value + step}), robot.lock)
         if kind == "angle":
-            minus = pin.buildModelFromXML(robot.description.urdf({**robot.overrides, name: value - step}))
+            minus, _ = build_model(robot.description.urdf({**robot.overrides, name: value - step}), robot.lock)
             span = 2 * step
         else:
             minus, span = robot.model, step

@@ -7,6 +7,7 @@ metres for lengths and prismatic joints, radians for revolute joints.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,7 +19,15 @@ from .arrays import as_rows
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
 from .loop_solver import LoopSolver, SolveReport
-from .structure import LoopClosure, constraint_models, parse_actuated, parse_closures
+from .structure import (
+    LoopClosure,
+    actuated_joints,
+    build_model,
+    constraint_models,
+    parse_closures,
+    parse_joints,
+    tool_frame_id,
+)
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
 
@@ -60,21 +69,26 @@ class Robot:
         self,
         description: Description,
         overrides: dict[str, float] | None = None,
-        tool_frame: str = "tool0",
+        tool_frame: str | None = None,
+        lock: Mapping[str, float] | None = None,
     ) -> None:
         overrides = description.check_overrides(dict(overrides or {}))
         self.description = description
         self.overrides = overrides
+        #: joints held at fixed values [rad or m] (removed from the Pinocchio model)
+        self.lock: dict[str, float] = dict(lock or {})
         self.urdf = description.urdf(overrides)
-        try:
-            self.model = pin.buildModelFromXML(self.urdf)
-        except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"Pinocchio could not read {description.path}: {exc}") from None
+        self.model, self.continuous = build_model(self.urdf, self.lock)
         self.closures: list[LoopClosure] = parse_closures(self.urdf)
-        names = list(self.model.names)[1:]
-        self.actuated: list[str] = parse_actuated(self.urdf) or names
+        if self.closures and any(j.mimic for j in parse_joints(self.urdf)):
+            raise ModelError(
+                f"{description.path}: mimic joints in a closed-loop model are not supported "
+                "(Pinocchio 4.1's constraint Jacobians are wrong with mimic joints)"
+            )
+        tool = tool_frame_id(self.model, self.urdf, tool_frame)
+        self.actuated: list[str] = actuated_joints(self.model, self.urdf, tool, bool(self.closures))
         self.constraints = constraint_models(self.model, self.closures)
-        self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool_frame)
+        self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool)
         self.home = self._assemble_home()
         self._home_mode = self._working_mode(self.home)
         self._warm = self.home.copy()
@@ -118,10 +132,11 @@ class Robot:
 
     def variant(self, **overrides: float) -> Robot:
         """The same robot with further parameter overrides (an as-built variant)."""
-        return Robot(self.description, {**self.overrides, **overrides}, self._tool_name)
+        return Robot(self.description, {**self.overrides, **overrides}, self.tool_name, self.lock)
 
     @property
-    def _tool_name(self) -> str:
+    def tool_name(self) -> str:
+        """Name of the tool frame."""
         return str(self.model.frames[self.solver.tool_frame].name)
 
     def closed_form(self) -> closed_form.DeltaGeometry:
@@ -352,6 +367,22 @@ class Robot:
         return f"Robot({self.name!r}{', ' + changed if changed else ''})"
 
 
-def load(name_or_path: str | Path, tool_frame: str = "tool0", **overrides: float) -> Robot:
-    """Load a bundled robot by name, or a ``.urdf`` / ``.urdf.xacro`` file, with overrides [m]."""
-    return Robot(describe(name_or_path), overrides, tool_frame)
+def load(
+    name_or_path: str | Path,
+    tool_frame: str | None = None,
+    lock: Mapping[str, float] | None = None,
+    package_paths: Sequence[str | Path] = (),
+    **overrides: float,
+) -> Robot:
+    """Load a bundled robot by name, or a ``.urdf`` / ``.xacro`` file, with overrides [m or rad].
+
+    Args:
+        name_or_path: a bundled model's name or a description file.
+        tool_frame: the frame whose origin is the tool point (default: ``tool0``, else the
+            one end link of a serial chain).
+        lock: joint name -> value [rad or m] for joints to hold (a gripper, a second arm).
+        package_paths: folders holding ROS packages, for ``$(find pkg)`` in xacros (besides
+            ROS_PACKAGE_PATH and AMENT_PREFIX_PATH).
+        overrides: parameter name -> value [m or rad].
+    """
+    return Robot(describe(name_or_path, package_paths), overrides, tool_frame, lock)

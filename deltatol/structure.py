@@ -9,19 +9,23 @@ reads an explicit declaration of each pair, a top-level element that URDF parser
 
 ``type`` is ``point`` (the two frame origins coincide: 3 equations) or ``frame`` (the frames
 coincide: 6 equations). Frame pairs named by the convention but not declared are closed as
-``point``. Actuated joints are those named in ``<transmission>`` elements; a model without
-transmissions actuates every movable joint.
+``point``.
+
+Only the ``<joint>`` children of ``<robot>`` are joints: the ``<joint name=...>`` elements
+inside ``<transmission>``, ``<ros2_control>`` or ``<gazebo>`` blocks only name them.
+Declared actuators are the joints named by ``<transmission>`` and ``<ros2_control>`` blocks.
 """
 
 from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import pinocchio as pin
 
-from .errors import ModelError
+from .errors import ModelError, ToolFrameError
 
 CLOSURE_TYPES = ("point", "frame")
 _PAIR = re.compile(r"^(closedloop\d+)_([AB])$")
@@ -64,15 +68,96 @@ def parse_closures(urdf: str) -> list[LoopClosure]:
     return list(closures.values())
 
 
+@dataclass(frozen=True)
+class JointDecl:
+    """One ``<joint>`` of a URDF: its name, type and, for a mimic joint, its leader."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    mimic: str | None = None
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+def parse_joints(urdf: str | ET.Element) -> list[JointDecl]:
+    """The joints of a URDF (``<joint>`` children of ``<robot>`` only), in document order."""
+    root = _parse(urdf) if isinstance(urdf, str) else urdf
+    joints = []
+    for el in root.findall("joint"):
+        parent, child, mimic = el.find("parent"), el.find("child"), el.find("mimic")
+        joints.append(
+            JointDecl(
+                el.attrib.get("name", ""),
+                el.attrib.get("type", ""),
+                parent.attrib.get("link", "") if parent is not None else "",
+                child.attrib.get("link", "") if child is not None else "",
+                mimic.attrib.get("joint") if mimic is not None else None,
+                _number(mimic, "multiplier", 1.0),
+                _number(mimic, "offset", 0.0),
+            )
+        )
+    return joints
+
+
+def _number(el: ET.Element | None, key: str, default: float) -> float:
+    if el is None or key not in el.attrib:
+        return default
+    try:
+        return float(el.attrib[key])
+    except ValueError:
+        raise ModelError(f"<mimic {key}={el.attrib[key]!r}> is not a number") from None
+
+
 def parse_actuated(urdf: str) -> list[str]:
-    """Joint names named by ``<transmission>`` elements, in document order."""
+    """Joints named by ``<transmission>`` and ``<ros2_control>`` blocks, in document order."""
+    root = _parse(urdf)
     names: list[str] = []
-    for tr in _parse(urdf).iter("transmission"):
-        for joint in tr.iter("joint"):
+    for block in [*root.findall("transmission"), *root.findall("ros2_control")]:
+        for joint in block.findall("joint"):
             name = joint.attrib.get("name")
             if name and name not in names:
                 names.append(name)
     return names
+
+
+#: joint types deltatol cannot analyse, and why
+UNSUPPORTED_JOINTS = {
+    "floating": "a floating base: deltatol analyses fixed-base robots (fix the base, or cut the model at the arm)",
+    "planar": "a planar joint (3 DOF): split it into two prismatic and one revolute joint",
+    "spherical": "a spherical joint: write it as three revolute joints with dummy links",
+    "ball": "a ball joint: write it as three revolute joints with dummy links",
+}
+#: a continuous joint becomes a revolute joint with these limits [rad]: unbounded in practice
+CONTINUOUS_LIMIT = 1.0e6
+
+
+def kinematic_urdf(urdf: str) -> tuple[str, list[str]]:
+    """The URDF Pinocchio is given, and the names of its continuous joints.
+
+    Continuous joints become revolute joints with limits of +-``CONTINUOUS_LIMIT`` rad (one
+    angle per joint instead of Pinocchio's (cos, sin) pair; same kinematics). Floating, planar
+    and ball joints are refused with the reason.
+    """
+    root = _parse(urdf)
+    continuous = []
+    for el in root.findall("joint"):
+        kind = el.attrib.get("type", "")
+        name = el.attrib.get("name", "")
+        if kind in UNSUPPORTED_JOINTS:
+            raise ModelError(f"joint {name!r} is {UNSUPPORTED_JOINTS[kind]}")
+        if kind == "continuous":
+            continuous.append(name)
+            el.attrib["type"] = "revolute"
+            limit = el.find("limit")
+            if limit is None:
+                limit = ET.SubElement(el, "limit", {"effort": "0", "velocity": "0"})
+            limit.attrib["lower"] = repr(-CONTINUOUS_LIMIT)
+            limit.attrib["upper"] = repr(CONTINUOUS_LIMIT)
+    if not continuous:
+        return urdf, []
+    return ET.tostring(root, encoding="unicode"), continuous
 
 
 def constraint_models(model: pin.Model, closures: list[LoopClosure]) -> list[object]:
@@ -91,7 +176,111 @@ def constraint_models(model: pin.Model, closures: list[LoopClosure]) -> list[obj
 
 
 def _parse(urdf: str) -> ET.Element:
+    """The root element of a URDF text."""
     try:
         return ET.fromstring(urdf)
     except ET.ParseError as exc:
         raise ModelError(f"not a valid URDF XML document: {exc}") from None
+
+
+def build_model(urdf: str, lock: Mapping[str, float] | None = None) -> tuple[pin.Model, list[str]]:
+    """The Pinocchio model of a URDF text, and the names of its continuous joints.
+
+    Mimic joints follow their leaders (Pinocchio's ``mimic=True``: they take no
+    configuration entry of their own). ``lock`` holds joints at fixed values [rad or m]
+    (Pinocchio's reduced model); a locked leader locks its mimic joints too.
+    """
+    text, continuous = kinematic_urdf(urdf)
+    try:
+        model = pin.buildModelFromXML(text, mimic=True)
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(f"Pinocchio could not read the URDF: {exc}") from None
+    if model.njoints <= 1:
+        raise ModelError(f"model {model.name!r} has no movable joint")
+    if not lock:
+        return model, continuous
+    joints = {j.name: j for j in parse_joints(text)}
+    movable = [n for n in list(model.names)[1:] if model.joints[model.getJointId(n)].nv > 0]
+    q_ref = pin.neutral(model)
+    ids = []
+    for name, value in lock.items():
+        decl = joints.get(name)
+        if decl is not None and decl.mimic is not None:
+            raise ModelError(f"cannot lock {name!r}: it is a mimic joint of {decl.mimic!r}; lock {decl.mimic!r} instead")
+        if name not in movable:
+            raise ModelError(f"cannot lock {name!r}: not a movable joint; movable joints are {', '.join(movable)}")
+        joint = model.joints[model.getJointId(name)]
+        q_ref[joint.idx_q] = float(value)
+        ids.append(model.getJointId(name))
+        ids += [model.getJointId(d.name) for d in joints.values() if d.mimic == name]
+    try:
+        return pin.buildReducedModel(model, sorted(set(ids)), q_ref), continuous
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(f"Pinocchio could not lock {', '.join(lock)}: {exc}") from None
+
+
+#: frame types searched for a tool frame, most wanted first
+_FRAME_PREFERENCE = ("BODY", "OP_FRAME", "FIXED_JOINT", "JOINT", "SENSOR")
+
+
+def leaf_links(urdf: str) -> list[str]:
+    """Links no joint hangs from (the ends of the tree), in document order."""
+    joints = parse_joints(urdf)
+    parents = {j.parent for j in joints}
+    return [el.attrib.get("name", "") for el in _parse(urdf).findall("link") if el.attrib.get("name") not in parents]
+
+
+def tool_frame_id(model: pin.Model, urdf: str, name: str | None) -> int:
+    """Frame index of the tool: ``name``, else ``tool0``, else the one leaf link of a chain.
+
+    A name shared by several frames (a joint and a link) means the link.
+
+    Raises:
+        ToolFrameError: no such frame, or no default; lists the candidates, leaf links first.
+    """
+    leaves = [n for n in leaf_links(urdf) if not _PAIR.match(n) and model.existFrame(n)]
+    if name is None:
+        if model.existFrame("tool0"):
+            name = "tool0"
+        elif len(leaves) == 1:
+            name = leaves[0]
+        else:
+            raise ToolFrameError(None, _candidates(model, leaves))
+    matches = {str(f.type).split(".")[-1]: i for i, f in enumerate(model.frames) if f.name == name}
+    for kind in _FRAME_PREFERENCE:
+        if kind in matches:
+            return matches[kind]
+    raise ToolFrameError(name, _candidates(model, leaves))
+
+
+def _candidates(model: pin.Model, leaves: list[str]) -> list[str]:
+    bodies = [f.name for f in model.frames if str(f.type).endswith("BODY") and not _PAIR.match(f.name)]
+    return leaves + [b for b in bodies if b not in leaves]
+
+
+def actuated_joints(model: pin.Model, urdf: str, tool_frame: int, closed_loop: bool) -> list[str]:
+    """The joints a study moves, in model order.
+
+    A closed-loop model: the joints named by transmissions (else every movable joint). A
+    serial model: the movable joints that carry the tool frame (with the leaders of mimic
+    joints among them); joints on other branches (a second arm, a gripper jaw) are held.
+    Mimic joints are never actuated: they follow their leaders.
+    """
+    movable = [n for n in list(model.names)[1:] if model.joints[model.getJointId(n)].nv > 0]
+    if closed_loop:
+        declared = [n for n in parse_actuated(urdf) if n in movable]
+        return declared or movable
+    decls = {j.name: j for j in parse_joints(urdf)}
+    support = [str(model.names[j]) for j in model.supports[model.frames[tool_frame].parentJoint]]
+    carrying = set(support)
+    for name in support:
+        leader = decls[name].mimic if name in decls else None
+        if leader is not None:
+            carrying.add(leader)
+    chain = [n for n in movable if n in carrying]
+    if not chain:
+        raise ModelError(
+            f"no movable joint carries the tool frame {model.frames[tool_frame].name!r}; "
+            f"movable joints are {', '.join(movable) or '(none)'}"
+        )
+    return chain
