@@ -13,13 +13,48 @@ from . import variants
 from .description import bundled_robots
 from .errors import DeltatolError, InvalidParameterError
 from .output import prepare_dir, write_csv, write_text
-from .robot import load
+from .robot import Robot, load
 from .tolerance import DISTRIBUTIONS, Tolerance, ToleranceSpec, parse_quantity
 
 
+def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """ROBOT and the options every command that reads a description takes."""
+    parser.add_argument("robot", help=f"bundled name ({', '.join(bundled_robots())}) or a URDF/xacro path")
+    parser.add_argument("--tool", metavar="FRAME", help="tool frame (default: tool0, else the one end link)")
+    parser.add_argument(
+        "--lock",
+        action="append",
+        default=[],
+        metavar="JOINT=VALUE",
+        help="hold a joint (a gripper, another arm) at a value with unit (0deg, 20mm); repeatable",
+    )
+    parser.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="folder holding ROS packages, for $(find pkg) and package:// meshes (besides "
+        "ROS_PACKAGE_PATH and AMENT_PREFIX_PATH); repeatable",
+    )
+
+
+def _load_robot(args: argparse.Namespace) -> Robot:
+    """The robot named by ROBOT, --tool, --lock and --package-path."""
+    lock = {}
+    for item in args.lock:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InvalidParameterError("--lock", item, "write JOINT=VALUE, e.g. panda_finger_joint1=0mm")
+        lock[name.strip()] = parse_quantity(value)
+    return load(args.robot, tool_frame=args.tool, lock=lock, package_paths=args.package_path)
+
+
 def _info(args: argparse.Namespace) -> None:
-    robot = load(args.robot)
+    robot = _load_robot(args)
     print(f"{robot.name}: {robot.description.path}")
+    print(f"  tool frame: {robot.tool_name}")
+    if robot.lock:
+        print(f"  locked joints: {', '.join(robot.lock)}")
     print(f"  actuated joints: {', '.join(robot.actuated)}")
     unit = ["mm" if p else "deg" for p in robot.solver.prismatic]
     for name, lo, hi, u in zip(robot.actuated, robot.lower, robot.upper, unit, strict=True):
@@ -76,7 +111,7 @@ def parse_tolerances(items: Sequence[str], distribution: str, sigma: str | None)
 
 
 def _variants(args: argparse.Namespace) -> None:
-    robot = load(args.robot)
+    robot = _load_robot(args)
     spec = parse_tolerances(args.tol, args.distribution, args.sigma).check(robot.description, robot.parameters)
     deviations = variants.generate(spec, args.mode, args.n, args.seed)
     out = prepare_dir(args.out)
@@ -86,9 +121,14 @@ def _variants(args: argparse.Namespace) -> None:
     for i, over in enumerate(tqdm(variants.overrides(nominal, spec, deviations), desc="variants", unit="urdf")):
         file = f"{robot.name}_{i:0{width}d}.urdf"
         write_text(out / file, robot.description.urdf({**robot.overrides, **over}))
-        rows.append([i, file, *(over[n] for n in spec.names)])
+        rows.append([i, file, *(over[n] for n in spec.names), *(over[n] - nominal[n] for n in spec.names)])
     units = ["rad" if robot.description.kind(n) == "angle" else "m" for n in spec.names]
-    header = ["variant", "file", *(f"{n}_{u}" for n, u in zip(spec.names, units, strict=True))]
+    header = [
+        "variant",
+        "file",
+        *(f"{n}_{u}" for n, u in zip(spec.names, units, strict=True)),  # as-built values
+        *(f"{n}_deviation_{u}" for n, u in zip(spec.names, units, strict=True)),
+    ]
     write_csv(out / "index.csv", header, rows)
     print(f"wrote {len(rows)} URDF variants of {robot.name} and index.csv to {out}")
 
@@ -137,7 +177,7 @@ def _calibrate(args: argparse.Namespace) -> None:
     from . import study_io
 
     names = [n.strip() for n in args.parameters.split(",")] if args.parameters else None
-    summary = study_io.calibrate(args.robot, args.measurements, args.out, names)
+    summary = study_io.calibrate(_load_robot(args), args.measurements, args.out, names)
     print(
         f"{args.robot}: {summary['poses']} poses, rank {summary['rank']} of {len(summary['parameters'])} "  # type: ignore[arg-type]
         f"parameters; RMS residual {summary['rms_before_um']:.2f} -> {summary['rms_after_um']:.2f} um; "
@@ -148,7 +188,7 @@ def _calibrate(args: argparse.Namespace) -> None:
 def _view(args: argparse.Namespace) -> None:
     from . import scenes
 
-    robot = load(args.robot)
+    robot = _load_robot(args)
     q = None
     if args.q:
         q = np.array([parse_quantity(v) for v in args.q.split(",")])
@@ -156,7 +196,7 @@ def _view(args: argparse.Namespace) -> None:
         data = scenes.load_workspace_study(args.study)
         scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation)
     else:
-        scene = scenes.robot_scene(args.robot, q)
+        scene = scenes.robot_scene(robot, q)
     if args.html:
         scene.save_html(args.html, f"deltatol: {args.robot}")
         scene.close()
@@ -184,12 +224,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="deltatol", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="describe a robot model: joints, limits, parameters")
-    info.add_argument("robot", help=f"bundled name ({', '.join(bundled_robots())}) or a URDF/xacro path")
+    _add_robot_arguments(info)
     info.set_defaults(func=_info)
     check = sub.add_parser("check", help="compute the papers' reference poses on the bundled models")
     check.set_defaults(func=_check)
     var = sub.add_parser("variants", help="write perturbed-link URDF variants and an index CSV")
-    var.add_argument("robot", help="bundled name or a URDF/xacro path")
+    _add_robot_arguments(var)
     var.add_argument(
         "--tol",
         action="append",
@@ -222,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--quiet", action="store_true", help="no progress bars")
     study.set_defaults(func=_study)
     cal = sub.add_parser("calibrate", help="identify as-built parameters from measured tool positions")
-    cal.add_argument("robot", help="bundled name or a URDF/xacro path")
+    _add_robot_arguments(cal)
     cal.add_argument(
         "--measurements",
         required=True,
@@ -232,7 +272,7 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--parameters", help="comma-separated parameters to identify (default: the geometric lengths)")
     cal.set_defaults(func=_calibrate)
     view = sub.add_parser("view", help="meshcat scene of a robot (and a study's workspace) in the browser")
-    view.add_argument("robot", help="bundled name or a URDF/xacro path")
+    _add_robot_arguments(view)
     view.add_argument("--q", help="actuated joints, comma separated, with units (20deg,30deg,40deg); bare = SI")
     view.add_argument("--study", help="a delta-tolerance study folder: its workspace coloured by error")
     view.add_argument("--html", help="write the scene as one self-contained HTML file instead of serving it")

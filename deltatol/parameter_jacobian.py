@@ -71,9 +71,9 @@ class ParameterJacobian:
         kind = robot.description.kind(name)
         step = _STEP[kind]
         value = robot.parameters[name]
-        plus, _ = build_model(robot.description.urdf({**robot.overrides, name: value + step}), robot.lock)
+        plus = build_model(robot.description.urdf({**robot.overrides, name: value + step}), robot.lock).model
         if kind == "angle":
-            minus, _ = build_model(robot.description.urdf({**robot.overrides, name: value - step}), robot.lock)
+            minus = build_model(robot.description.urdf({**robot.overrides, name: value - step}), robot.lock).model
             span = 2 * step
         else:
             minus, span = robot.model, step

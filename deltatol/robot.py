@@ -78,7 +78,10 @@ class Robot:
         #: joints held at fixed values [rad or m] (removed from the Pinocchio model)
         self.lock: dict[str, float] = dict(lock or {})
         self.urdf = description.urdf(overrides)
-        self.model, self.continuous = build_model(self.urdf, self.lock)
+        built = build_model(self.urdf, self.lock)
+        self.model = built.model
+        #: continuous joints (unbounded revolute)
+        self.continuous = built.continuous
         self.closures: list[LoopClosure] = parse_closures(self.urdf)
         if self.closures and any(j.mimic for j in parse_joints(self.urdf)):
             raise ModelError(
@@ -86,7 +89,7 @@ class Robot:
                 "(Pinocchio 4.1's constraint Jacobians are wrong with mimic joints)"
             )
         tool = tool_frame_id(self.model, self.urdf, tool_frame)
-        self.actuated: list[str] = actuated_joints(self.model, self.urdf, tool, bool(self.closures))
+        self.actuated: list[str] = actuated_joints(built, self.urdf, tool, bool(self.closures))
         self.constraints = constraint_models(self.model, self.closures)
         self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool)
         self.home = self._assemble_home()

@@ -76,8 +76,10 @@ def workspace_scene(
     return scene
 
 
-def robot_scene(name: str, q: np.ndarray | None = None) -> Scene:
-    robot = load(name)
+def robot_scene(robot: Robot | str, q: np.ndarray | None = None) -> Scene:
+    """A scene of one robot (a model, or a bundled name / description file) at ``q`` (default: home)."""
+    if isinstance(robot, str):
+        robot = load(robot)
     scene = Scene(robot)
     scene.show(q if q is not None else robot.home[robot.solver.actuated_idx])
     return scene

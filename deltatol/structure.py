@@ -23,6 +23,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError, ToolFrameError
@@ -133,21 +134,26 @@ UNSUPPORTED_JOINTS = {
 CONTINUOUS_LIMIT = 1.0e6
 
 
-def kinematic_urdf(urdf: str) -> tuple[str, list[str]]:
+def kinematic_urdf(urdf: str, lock: Mapping[str, float] | None = None) -> tuple[str, list[str]]:
     """The URDF Pinocchio is given, and the names of its continuous joints.
 
     Continuous joints become revolute joints with limits of +-``CONTINUOUS_LIMIT`` rad (one
-    angle per joint instead of Pinocchio's (cos, sin) pair; same kinematics). Floating, planar
-    and ball joints are refused with the reason.
+    angle per joint instead of Pinocchio's (cos, sin) pair; same kinematics). A locked joint
+    becomes a fixed joint whose origin includes its motion to the locked value [rad or m]
+    (its mimic joints too). Floating, planar and ball joints are refused with the reason.
     """
     root = _parse(urdf)
+    elements = {el.attrib.get("name", ""): el for el in root.findall("joint")}
+    decls = {j.name: j for j in parse_joints(root)}
+    held = _held_values(decls, dict(lock or {}))
     continuous = []
-    for el in root.findall("joint"):
+    for name, el in elements.items():
         kind = el.attrib.get("type", "")
-        name = el.attrib.get("name", "")
         if kind in UNSUPPORTED_JOINTS:
             raise ModelError(f"joint {name!r} is {UNSUPPORTED_JOINTS[kind]}")
-        if kind == "continuous":
+        if name in held:
+            _fix_at(el, held[name])
+        elif kind == "continuous":
             continuous.append(name)
             el.attrib["type"] = "revolute"
             limit = el.find("limit")
@@ -155,9 +161,58 @@ def kinematic_urdf(urdf: str) -> tuple[str, list[str]]:
                 limit = ET.SubElement(el, "limit", {"effort": "0", "velocity": "0"})
             limit.attrib["lower"] = repr(-CONTINUOUS_LIMIT)
             limit.attrib["upper"] = repr(CONTINUOUS_LIMIT)
-    if not continuous:
+    if not continuous and not held:
         return urdf, []
     return ET.tostring(root, encoding="unicode"), continuous
+
+
+def _held_values(decls: dict[str, JointDecl], lock: dict[str, float]) -> dict[str, float]:
+    """Locked joints and their mimic joints -> value [rad or m]."""
+    movable = [n for n, d in decls.items() if d.type in ("revolute", "continuous", "prismatic")]
+    held = {}
+    for name, value in lock.items():
+        decl = decls.get(name)
+        if decl is not None and decl.mimic is not None:
+            raise ModelError(f"cannot lock {name!r}: it is a mimic joint of {decl.mimic!r}; lock {decl.mimic!r} instead")
+        if name not in movable:
+            raise ModelError(f"cannot lock {name!r}: not a movable joint; movable joints are {', '.join(movable)}")
+        held[name] = float(value)
+        for follower in decls.values():
+            if follower.mimic == name:
+                held[follower.name] = follower.multiplier * float(value) + follower.offset
+    return held
+
+
+def _fix_at(el: ET.Element, value: float) -> None:
+    """Turn a revolute or prismatic joint element into a fixed one at ``value`` [rad or m]."""
+    origin = el.find("origin")
+    xyz = np.array(_triple(origin, "xyz"))
+    rot = pin.rpy.rpyToMatrix(*_triple(origin, "rpy"))
+    axis_el = el.find("axis")
+    axis = np.array(_triple(axis_el, "xyz", "1 0 0"))
+    axis = axis / np.linalg.norm(axis)
+    if el.attrib.get("type") == "prismatic":
+        xyz = xyz + rot @ (axis * value)
+    else:
+        rot = rot @ pin.exp3(axis * value)
+    if origin is None:
+        origin = ET.SubElement(el, "origin")
+    origin.attrib["xyz"] = " ".join(repr(float(v)) for v in xyz)
+    origin.attrib["rpy"] = " ".join(repr(float(v)) for v in pin.rpy.matrixToRpy(rot))
+    el.attrib["type"] = "fixed"
+    for child in [c for c in el if c.tag in ("axis", "limit", "mimic", "dynamics", "safety_controller", "calibration")]:
+        el.remove(child)
+
+
+def _triple(el: ET.Element | None, key: str, default: str = "0 0 0") -> list[float]:
+    text = el.attrib.get(key, default) if el is not None else default
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise ModelError(f"<{key}> needs three numbers, got {text!r}")
+    return values
 
 
 def constraint_models(model: pin.Model, closures: list[LoopClosure]) -> list[object]:
@@ -183,40 +238,45 @@ def _parse(urdf: str) -> ET.Element:
         raise ModelError(f"not a valid URDF XML document: {exc}") from None
 
 
-def build_model(urdf: str, lock: Mapping[str, float] | None = None) -> tuple[pin.Model, list[str]]:
-    """The Pinocchio model of a URDF text, and the names of its continuous joints.
+@dataclass(frozen=True)
+class BuiltModel:
+    """A URDF's Pinocchio model and what was done to read it.
+
+    Attributes:
+        model: the Pinocchio model (``nq == nv``).
+        continuous: names of continuous joints (revolute with +-``CONTINUOUS_LIMIT`` limits).
+        unfollowed_mimics: mimic joints Pinocchio could not tie to their leaders (a leader
+            on another branch); they are plain joints here, and must not carry the tool.
+    """
+
+    model: pin.Model
+    continuous: tuple[str, ...]
+    unfollowed_mimics: tuple[str, ...]
+
+
+def build_model(urdf: str, lock: Mapping[str, float] | None = None) -> BuiltModel:
+    """The Pinocchio model of a URDF text.
 
     Mimic joints follow their leaders (Pinocchio's ``mimic=True``: they take no
-    configuration entry of their own). ``lock`` holds joints at fixed values [rad or m]
-    (Pinocchio's reduced model); a locked leader locks its mimic joints too.
+    configuration entry of their own); where Pinocchio 4.1 cannot order a mimic joint after
+    its leader, the model is read without mimic joints and they are listed. ``lock`` holds
+    joints at fixed values [rad or m]; a locked leader locks its mimic joints too.
     """
-    text, continuous = kinematic_urdf(urdf)
+    text, continuous = kinematic_urdf(urdf, lock)
+    mimics = tuple(j.name for j in parse_joints(text) if j.mimic is not None)
+    unfollowed: tuple[str, ...] = ()
     try:
-        model = pin.buildModelFromXML(text, mimic=True)
+        try:
+            model = pin.buildModelFromXML(text, mimic=True)
+        except ValueError as exc:
+            if "mimic" not in str(exc):
+                raise
+            model, unfollowed = pin.buildModelFromXML(text), mimics
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"Pinocchio could not read the URDF: {exc}") from None
-    if model.njoints <= 1:
+    if not any(model.joints[j].nv > 0 for j in range(1, model.njoints)):
         raise ModelError(f"model {model.name!r} has no movable joint")
-    if not lock:
-        return model, continuous
-    joints = {j.name: j for j in parse_joints(text)}
-    movable = [n for n in list(model.names)[1:] if model.joints[model.getJointId(n)].nv > 0]
-    q_ref = pin.neutral(model)
-    ids = []
-    for name, value in lock.items():
-        decl = joints.get(name)
-        if decl is not None and decl.mimic is not None:
-            raise ModelError(f"cannot lock {name!r}: it is a mimic joint of {decl.mimic!r}; lock {decl.mimic!r} instead")
-        if name not in movable:
-            raise ModelError(f"cannot lock {name!r}: not a movable joint; movable joints are {', '.join(movable)}")
-        joint = model.joints[model.getJointId(name)]
-        q_ref[joint.idx_q] = float(value)
-        ids.append(model.getJointId(name))
-        ids += [model.getJointId(d.name) for d in joints.values() if d.mimic == name]
-    try:
-        return pin.buildReducedModel(model, sorted(set(ids)), q_ref), continuous
-    except (RuntimeError, ValueError) as exc:
-        raise ModelError(f"Pinocchio could not lock {', '.join(lock)}: {exc}") from None
+    return BuiltModel(model, tuple(continuous), unfollowed)
 
 
 #: frame types searched for a tool frame, most wanted first
@@ -258,7 +318,7 @@ def _candidates(model: pin.Model, leaves: list[str]) -> list[str]:
     return leaves + [b for b in bodies if b not in leaves]
 
 
-def actuated_joints(model: pin.Model, urdf: str, tool_frame: int, closed_loop: bool) -> list[str]:
+def actuated_joints(built: BuiltModel, urdf: str, tool_frame: int, closed_loop: bool) -> list[str]:
     """The joints a study moves, in model order.
 
     A closed-loop model: the joints named by transmissions (else every movable joint). A
@@ -266,6 +326,7 @@ def actuated_joints(model: pin.Model, urdf: str, tool_frame: int, closed_loop: b
     joints among them); joints on other branches (a second arm, a gripper jaw) are held.
     Mimic joints are never actuated: they follow their leaders.
     """
+    model = built.model
     movable = [n for n in list(model.names)[1:] if model.joints[model.getJointId(n)].nv > 0]
     if closed_loop:
         declared = [n for n in parse_actuated(urdf) if n in movable]
@@ -278,6 +339,12 @@ def actuated_joints(model: pin.Model, urdf: str, tool_frame: int, closed_loop: b
         if leader is not None:
             carrying.add(leader)
     chain = [n for n in movable if n in carrying]
+    stray = [n for n in built.unfollowed_mimics if n in carrying]
+    if stray:
+        raise ModelError(
+            f"the tool frame {model.frames[tool_frame].name!r} hangs from mimic joint(s) {', '.join(stray)} whose "
+            "leaders Pinocchio 4.1 cannot order before them; choose another tool frame or --lock their leaders"
+        )
     if not chain:
         raise ModelError(
             f"no movable joint carries the tool frame {model.frames[tool_frame].name!r}; "

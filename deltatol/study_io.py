@@ -648,13 +648,14 @@ def default_calibration_parameters(robot: Robot) -> list[str]:
 
 
 def calibrate(
-    robot_name: str, measurements: str | Path, out_dir: str | Path, names: list[str] | None = None
+    robot: Robot | str, measurements: str | Path, out_dir: str | Path, names: list[str] | None = None
 ) -> dict[str, object]:
     """Identify a robot's as-built parameters from a measurement file; write them with uncertainty."""
     from .calibration import identify
     from .measurements import read_measurements
 
-    robot = load(robot_name)
+    if isinstance(robot, str):
+        robot = load(robot)
     q, measured = read_measurements(measurements, robot.actuated)
     names = names or default_calibration_parameters(robot)
     out = prepare_dir(out_dir)
@@ -675,7 +676,7 @@ def calibrate(
         ],
     )
     summary = {
-        "robot": robot_name,
+        "robot": robot.name,
         "poses": len(q),
         "parameters": names,
         "rank": ident.rank,
