@@ -236,9 +236,7 @@ def _rewrite_origins(urdf: str, overrides: dict[str, float]) -> str:
 
 
 @functools.lru_cache(maxsize=256)
-def _expand(
-    path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], package_paths: tuple[Path, ...]
-) -> str:
+def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], package_paths: tuple[Path, ...]) -> str:
     del mtime_ns  # part of the cache key only
     mappings = {k: repr(v) for k, v in overrides}
     paths = search_paths(package_paths)

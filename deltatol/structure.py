@@ -173,7 +173,9 @@ def _held_values(decls: dict[str, JointDecl], lock: dict[str, float]) -> dict[st
     for name, value in lock.items():
         decl = decls.get(name)
         if decl is not None and decl.mimic is not None:
-            raise ModelError(f"cannot lock {name!r}: it is a mimic joint of {decl.mimic!r}; lock {decl.mimic!r} instead")
+            raise ModelError(
+                f"cannot lock {name!r}: it is a mimic joint of {decl.mimic!r}; lock {decl.mimic!r} instead"
+            )
         if name not in movable:
             raise ModelError(f"cannot lock {name!r}: not a movable joint; movable joints are {', '.join(movable)}")
         held[name] = float(value)

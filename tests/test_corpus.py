@@ -43,7 +43,14 @@ REFUSED = {
 
 def _rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw))
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -112,7 +119,9 @@ def test_corpus_file(path: Path, tmp_path: Path) -> None:
     tool = ""
     try:
         description = deltatol.describe(path)
-        reference = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False)
+        reference = yourdfpy.URDF.load(
+            str(path), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
+        )
         tool, chain = _deepest_leaf(reference)
         robot = deltatol.Robot(description, tool_frame=tool)
     except deltatol.DeltatolError as exc:
@@ -149,7 +158,10 @@ def test_corpus_file(path: Path, tmp_path: Path) -> None:
     # variants differ from the source only where index.csv says
     key = f"{moved}.z"
     out = tmp_path / "variants"
-    assert main(["variants", str(path), "--tool", tool, "--tol", f"{key}=0.1mm", "--mode", "corners", "--out", str(out)]) == 0
+    assert (
+        main(["variants", str(path), "--tool", tool, "--tol", f"{key}=0.1mm", "--mode", "corners", "--out", str(out)])
+        == 0
+    )
     with (out / "index.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2
@@ -159,9 +171,13 @@ def test_corpus_file(path: Path, tmp_path: Path) -> None:
         assert len(written) == len(source)
         changed = [(a, b) for a, b in zip(source, written, strict=True) if a != b]
         assert len(changed) == 1, changed
-        (tag, attrib), (tag2, attrib2) = changed[0]
+        (tag, before), (tag2, after) = changed[0]
         assert tag == tag2 == "origin"
-        assert float(attrib2["xyz"].split()[2]) == float(row[f"{key}_m"])
+        xyz_before = [float(v) for v in before.get("xyz", "0 0 0").split()]
+        xyz_after = [float(v) for v in after["xyz"].split()]
+        assert xyz_after[:2] == xyz_before[:2] and xyz_after[2] == float(row[f"{key}_m"])
+        rpy_before = [float(v) for v in before.get("rpy", "0 0 0").split()]
+        assert [float(v) for v in after.get("rpy", "0 0 0").split()] == rpy_before
         assert abs(float(row[f"{key}_deviation_m"])) == pytest.approx(1e-4, abs=1e-15)
         assert float(row[f"{key}_m"]) == pytest.approx(description.defaults[key] + float(row[f"{key}_deviation_m"]))
 
@@ -173,7 +189,7 @@ def _file(stem: str) -> Path:
 def test_tool_on_an_unfollowed_mimic_joint_is_refused() -> None:
     """Romeo's finger joints mimic a leader on another branch, which Pinocchio 4.1 cannot tie:
     a tool on such a finger is refused with the reason; the other fingers' mimics do not matter."""
-    with pytest.raises(deltatol.ModelError, match="LFinger12, LFinger13.*cannot order"):
+    with pytest.raises(deltatol.ModelError, match=r"LFinger12, LFinger13.*cannot order"):
         deltatol.load(_file("romeo"), tool_frame="LFinger13Link")
     assert "LFinger13" not in deltatol.load(_file("romeo"), tool_frame="LWristRollLink").actuated
 

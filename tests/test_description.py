@@ -8,12 +8,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol.cli import main
 from deltatol.description import XACRO_NAMESPACES
-
-from helpers import TWO_LINK_URDF
 
 
 def test_bundled_delta_written_out_keeps_its_motor_origins(tmp_path: Path) -> None:
