@@ -40,6 +40,29 @@ class InvalidParameterError(DeltatolError):
         super().__init__(f"invalid value {value!r} for parameter {name!r}: {reason}")
 
 
+class UnitError(InvalidParameterError):
+    """A quantity with a unit that is unknown or of the wrong dimension (a length in degrees, an
+    angle in micrometres, a bool for a number). Names the parameter (or column), its kind, the
+    unit given and the accepted units; also an ``InvalidParameterError``."""
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        name: str = "",
+        value: object = None,
+        kind: str = "",
+        unit: str = "",
+        accepted: Sequence[str] = (),
+    ) -> None:
+        self.name = name
+        self.value = value
+        self.kind = kind
+        self.unit = unit
+        self.accepted = list(accepted)
+        DeltatolError.__init__(self, message)
+
+
 class ShapeError(DeltatolError):
     """An array argument of the wrong shape."""
 

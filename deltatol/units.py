@@ -1,0 +1,160 @@
+"""Units of the values users type (CLI options, measurement files, API strings), with dimension checks.
+
+``parse_quantity("50um", "length") -> 5e-05`` [m]; ``parse_quantity("0.01deg", "angle")`` [rad].
+A length (kinds ``length`` and ``offset``, and prismatic joints) takes only length units, an
+angle (and revolute joints) only angle units; a bare number is already SI (m or rad); a bool
+is never a number. Conversion factors come from pint's unit definitions, read exactly (decimal)
+so that ``50um`` is the float ``5e-05`` and ``1in`` is ``0.0254``.
+
+pint takes about half a second to import and set up: it is imported on the first quantity that
+carries a unit, never at import time of deltatol, and its registry is built once.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from collections.abc import Iterable
+from decimal import Decimal
+from numbers import Real
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidParameterError, UnitError
+
+#: parameter kind -> the dimension of its values
+KINDS = {"length": "length", "offset": "length", "angle": "angle"}
+#: the usual units of each dimension (any other unit of the same dimension pint knows is accepted too)
+LENGTH_UNITS = ("m", "mm", "um", "µm", "nm", "in")
+ANGLE_UNITS = ("rad", "mrad", "urad", "deg", "arcmin", "arcsec")
+UNITS = {"length": LENGTH_UNITS, "angle": ANGLE_UNITS}
+#: the SI unit of each dimension (what a bare number is, and what every value is converted to)
+SI = {"length": "m", "angle": "rad"}
+_ROOT = {"length": "meter", "angle": "radian"}
+
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*((?:[^\W\d]|°)*)\s*$")
+
+
+def dimension(kind: str) -> str:
+    """``length`` or ``angle``: the dimension of a parameter kind (``offset`` is a length)."""
+    try:
+        return KINDS[kind]
+    except KeyError:
+        raise InvalidParameterError("kind", kind, f"valid kinds are {', '.join(KINDS)}") from None
+
+
+def joint_kinds(prismatic: Iterable[bool]) -> list[str]:
+    """The kind of each joint's values: ``length`` for a prismatic joint, ``angle`` for a revolute one."""
+    return ["length" if bool(p) else "angle" for p in prismatic]
+
+
+def parse_quantity(value: str | float, kind: str, name: str | None = None, what: str = "parameter") -> float:
+    """A quantity of a parameter of ``kind`` (``length``, ``offset`` or ``angle``) -> its SI value.
+
+    ``value`` is a string with an optional unit (``0.25mm``, ``100 um``, ``100µm``, ``0.01deg``,
+    ``1in``) or a number; a bare number is SI (m or rad). Raises ``UnitError`` for a unit of the
+    wrong dimension, an unknown unit or a bool; ``name`` (the parameter, or the joint with
+    ``what="joint"``) goes into the message.
+    """
+    dim = dimension(kind)
+    label = name or "quantity"
+    if isinstance(value, (bool, np.bool_)):
+        raise UnitError(
+            f"{_subject(name, kind, what)}: {value!r} is a bool, not a number; write a number "
+            f"[{SI[dim]}] or one with a unit ({', '.join(UNITS[dim])})",
+            name=label,
+            value=value,
+            kind=kind,
+            accepted=UNITS[dim],
+        )
+    if isinstance(value, Real):
+        return float(value)
+    if not isinstance(value, str):
+        raise InvalidParameterError(label, value, f"not a number; write a number [{SI[dim]}] or one with a unit")
+    match = _QUANTITY.match(value)
+    if not match:
+        raise InvalidParameterError(
+            label,
+            value,
+            f"write a number with an optional unit, e.g. {_example(dim)} ({kind}: {', '.join(UNITS[dim])}; "
+            f"a bare number is {SI[dim]})",
+        )
+    number, unit = match.groups()
+    if not unit:
+        return float(number)
+    return float(Decimal(number) * _factor(unit, kind, name, value, what))
+
+
+def unit_factor(unit: str, kind: str, name: str | None = None, what: str = "parameter") -> float:
+    """The SI value of one ``unit`` (``mm`` -> 0.001) for a value of ``kind``; ``UnitError`` if
+    the unit is unknown or of another dimension."""
+    return float(_factor(unit, kind, name, unit, what))
+
+
+def unit_dimension(unit: str) -> str | None:
+    """``length``, ``angle``, another dimension's name, or None if pint does not know ``unit``."""
+    parsed = _parse_unit(unit)
+    return None if parsed is None else parsed[1]
+
+
+def _factor(unit: str, kind: str, name: str | None, value: object, what: str = "parameter") -> Decimal:
+    dim = dimension(kind)
+    parsed = _parse_unit(unit)
+    if parsed is not None and parsed[1] == dim:
+        return parsed[0]
+    given = "not a unit deltatol knows" if parsed is None else _unit_phrase(parsed[1])
+    raise UnitError(
+        f"{_subject(name, kind, what)}: {value!r} is in {unit!r}, {given}; write {_article(dim)} {dim} unit: "
+        f"{', '.join(UNITS[dim])} (or another {dim} unit pint knows; a bare number is {SI[dim]})",
+        name=name or "quantity",
+        value=value,
+        kind=kind,
+        unit=unit,
+        accepted=UNITS[dim],
+    )
+
+
+def _article(word: str) -> str:
+    return "an" if word[0] in "aeiou" else "a"
+
+
+def _subject(name: str | None, kind: str, what: str = "parameter") -> str:
+    dim = KINDS[kind]
+    text = f"{_article(kind)} {kind}" + ("" if kind == dim else f" (a {dim})") + f" [{SI[dim]}]"
+    return f"{what} {name!r} is {text}" if name else f"the quantity is {text}"
+
+
+def _unit_phrase(dim: str) -> str:
+    if dim in _ROOT:
+        return f"{_article(dim)} {dim} unit"
+    return "a pure number" if dim == "dimensionless" else f"a unit of {dim}"
+
+
+def _example(dim: str) -> str:
+    return "0.25mm or 50um" if dim == "length" else "0.01deg or 50urad"
+
+
+@functools.cache
+def _parse_unit(unit: str) -> tuple[Decimal, str] | None:
+    """(SI value of the unit, its dimension: ``length``, ``angle`` or pint's name of another), or
+    None if pint does not know it. pint has no angle dimension (radians are pure numbers): an
+    angle unit is one whose root unit is the radian."""
+    registry = _registry()
+    try:
+        parsed = registry.parse_units(unit)
+        factor, root = registry.get_root_units(parsed)
+    except Exception:  # pint raises several types (undefined unit, syntax) for what is not a unit
+        return None
+    root_name = str(root)
+    for dim, root_unit in _ROOT.items():
+        if root_name == root_unit:
+            return Decimal(factor), dim
+    return Decimal(factor), str(parsed.dimensionality)
+
+
+@functools.cache
+def _registry() -> Any:
+    import pint  # slow to import: only when a unit is first read
+
+    return pint.UnitRegistry(non_int_type=Decimal)
