@@ -10,11 +10,12 @@ import numpy as np
 from tqdm import tqdm
 
 from . import variants
-from .description import bundled_robots
-from .errors import DeltatolError, InvalidParameterError
+from .description import Description, bundled_robots
+from .errors import DeltatolError, InvalidParameterError, UnknownParameterError
 from .output import prepare_dir, write_csv, write_text
 from .robot import load
-from .tolerance import DISTRIBUTIONS, Tolerance, ToleranceSpec, parse_quantity
+from .tolerance import DISTRIBUTIONS, Tolerance, ToleranceSpec
+from .units import joint_kinds, parse_quantity
 
 
 def _info(args: argparse.Namespace) -> None:
@@ -57,27 +58,41 @@ def _check(args: argparse.Namespace) -> None:
         print(f"  note: {exc}")
 
 
-def parse_tolerances(items: Sequence[str], distribution: str, sigma: str | None) -> ToleranceSpec:
-    """``NAME=VALUE`` (symmetric +-VALUE) or ``NAME=LOW:HIGH`` items; values take units (``0.1mm``)."""
+def parse_tolerances(
+    items: Sequence[str], distribution: str, sigma: str | None, description: Description
+) -> ToleranceSpec:
+    """``NAME=VALUE`` (symmetric +-VALUE) or ``NAME=LOW:HIGH`` items of ``description``'s parameters.
+
+    Values and ``sigma`` take units of the parameter's dimension (``0.1mm`` on a length,
+    ``0.01deg`` on an angle; a bare number is SI): a unit of the wrong dimension is a ``UnitError``.
+    """
+    valid = list(description.defaults)
     tols = []
     for item in items:
         name, sep, value = item.partition("=")
+        name = name.strip()
         if not sep or not name:
             raise InvalidParameterError("--tol", item, "write NAME=VALUE or NAME=LOW:HIGH, e.g. upper_arm_1=50um")
+        if name not in valid:
+            raise UnknownParameterError(name, valid, description.name)
+        kind = description.kind(name)
         if ":" in value:
-            low, high = (parse_quantity(v) for v in value.split(":", 1))
+            low, high = (parse_quantity(v, kind, name) for v in value.split(":", 1))
         else:
-            half = parse_quantity(value)
+            half = parse_quantity(value, kind, name)
             if half <= 0:
                 raise InvalidParameterError(name, value, "a symmetric tolerance must be positive")
             low, high = -half, half
-        tols.append(Tolerance(name.strip(), low, high, distribution, parse_quantity(sigma) if sigma else None))
+        spread = parse_quantity(sigma, kind, name) if sigma else None
+        tols.append(Tolerance(name, low, high, distribution, spread))
     return ToleranceSpec(tuple(tols))
 
 
 def _variants(args: argparse.Namespace) -> None:
     robot = load(args.robot)
-    spec = parse_tolerances(args.tol, args.distribution, args.sigma).check(robot.description, robot.parameters)
+    spec = parse_tolerances(args.tol, args.distribution, args.sigma, robot.description).check(
+        robot.description, robot.parameters
+    )
     deviations = variants.generate(spec, args.mode, args.n, args.seed)
     out = prepare_dir(args.out)
     nominal = robot.parameters
@@ -151,7 +166,17 @@ def _view(args: argparse.Namespace) -> None:
     robot = load(args.robot)
     q = None
     if args.q:
-        q = np.array([parse_quantity(v) for v in args.q.split(",")])
+        values = args.q.split(",")
+        if len(values) != len(robot.actuated):
+            raise InvalidParameterError(
+                "--q",
+                args.q,
+                f"give {len(robot.actuated)} values, one per actuated joint ({', '.join(robot.actuated)})",
+            )
+        kinds = joint_kinds(robot.solver.prismatic)
+        q = np.array(
+            [parse_quantity(v, k, j, what="joint") for v, k, j in zip(values, kinds, robot.actuated, strict=True)]
+        )
     if args.study:
         data = scenes.load_workspace_study(args.study)
         scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation)
@@ -195,14 +220,19 @@ def build_parser() -> argparse.ArgumentParser:
         action="append",
         required=True,
         metavar="NAME=VALUE",
-        help="tolerance: NAME=VALUE (+-VALUE) or NAME=LOW:HIGH; units such as 0.25mm, 100um, "
-        "0.01deg; a bare number is SI (m or rad); repeat for several parameters",
+        help="tolerance: NAME=VALUE (+-VALUE) or NAME=LOW:HIGH; units of the parameter's dimension: "
+        "0.25mm, 100um, 1in on a length, 0.01deg, 50urad on an angle; a bare number is SI (m or rad); "
+        "repeat for several parameters",
     )
     var.add_argument("--mode", choices=variants.MODES, default="corners")
     var.add_argument("--n", type=int, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
     var.add_argument("--seed", type=int, default=0)
     var.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform")
-    var.add_argument("--sigma", default=None, help="standard deviation for normal distributions (with unit)")
+    var.add_argument(
+        "--sigma",
+        default=None,
+        help="standard deviation for normal distributions, with a unit of each parameter's dimension",
+    )
     var.add_argument("--out", required=True, help="output folder")
     var.set_defaults(func=_variants)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
@@ -233,7 +263,11 @@ def build_parser() -> argparse.ArgumentParser:
     cal.set_defaults(func=_calibrate)
     view = sub.add_parser("view", help="meshcat scene of a robot (and a study's workspace) in the browser")
     view.add_argument("robot", help="bundled name or a URDF/xacro path")
-    view.add_argument("--q", help="actuated joints, comma separated, with units (20deg,30deg,40deg); bare = SI")
+    view.add_argument(
+        "--q",
+        help="actuated joints, comma separated, with units: angles for revolute joints (20deg,30deg,40deg), "
+        "lengths for prismatic ones (120mm); bare = SI",
+    )
     view.add_argument("--study", help="a delta-tolerance study folder: its workspace coloured by error")
     view.add_argument("--html", help="write the scene as one self-contained HTML file instead of serving it")
     view.add_argument("--no-animation", action="store_true", help="no animation through the workspace")

@@ -68,15 +68,15 @@ class Description:
         return self.path.name.split(".")[0]
 
     def check_overrides(self, overrides: dict[str, float]) -> dict[str, float]:
-        """Validate parameter overrides; return them as floats [m]."""
+        """Validate parameter overrides (numbers [m or rad], or strings with a unit of the
+        parameter's dimension, ``"400mm"``, ``"0.01deg"``; not bools); return them as floats [SI]."""
+        from .units import parse_quantity
+
         checked: dict[str, float] = {}
         for key, value in overrides.items():
             if key not in self.defaults:
                 raise UnknownParameterError(key, list(self.defaults), self.name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise InvalidParameterError(key, value, "not a number") from None
+            number = parse_quantity(value, self.kind(key), name=key)
             if not math.isfinite(number):
                 raise InvalidParameterError(key, value, "must be finite")
             if self.kind(key) == "length" and number <= 0.0:

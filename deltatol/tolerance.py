@@ -7,45 +7,21 @@ Bounds are deviations from the nominal value in SI units ([m] for lengths and of
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from numbers import Real
 
 import numpy as np
 
 from .description import Description
 from .errors import InvalidParameterError, UnknownParameterError
+from .units import parse_quantity as parse_quantity  # re-exported: the one unit layer is deltatol.units
 
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal")
 #: a bound at least this fraction of a length's nominal value is refused as absurd
 ABSURD_LENGTH_FRACTION = 0.1
 #: an angular bound at least this large [rad] is refused as absurd (about 5.7 deg)
 ABSURD_ANGLE = 0.1
-
-_UNITS = {
-    "m": 1.0,
-    "mm": 1e-3,
-    "um": 1e-6,
-    "µm": 1e-6,
-    "nm": 1e-9,
-    "rad": 1.0,
-    "mrad": 1e-3,
-    "urad": 1e-6,
-    "deg": math.pi / 180.0,
-    "arcmin": math.pi / 10800.0,
-    "arcsec": math.pi / 648000.0,
-}
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-zµ]*)\s*$")
-
-
-def parse_quantity(text: str) -> float:
-    """``0.25mm``, ``100um``, ``0.01deg`` -> SI value; a bare number is already SI (m or rad)."""
-    match = _QUANTITY.match(str(text))
-    if not match or match.group(2) not in ("", *_UNITS):
-        raise InvalidParameterError(
-            "quantity", text, f"write a number with an optional unit, one of {', '.join(_UNITS)}"
-        )
-    return float(match.group(1)) * _UNITS.get(match.group(2), 1.0)
 
 
 @dataclass(frozen=True)
@@ -68,6 +44,11 @@ class Tolerance:
     sigma: float | None = None
 
     def __post_init__(self) -> None:
+        for label, value in (("lower bound", self.lower), ("upper bound", self.upper), ("sigma", self.sigma)):
+            if value is not None and not _is_number(value):
+                raise InvalidParameterError(
+                    self.name, value, f"the {label} must be a number [m or rad], not a {type(value).__name__}"
+                )
         for label, value in (("lower", self.lower), ("upper", self.upper)):
             if not math.isfinite(value):
                 raise InvalidParameterError(self.name, value, f"the {label} bound must be finite")
@@ -160,6 +141,10 @@ class ToleranceSpec:
         """+-value on each named parameter [m or rad]."""
         tols = []
         for name, value in values.items():
+            if not _is_number(value):
+                raise InvalidParameterError(
+                    name, value, f"a symmetric tolerance must be a number [m or rad], not a {type(value).__name__}"
+                )
             if not (math.isfinite(value) and value > 0):
                 raise InvalidParameterError(name, value, "a symmetric tolerance must be a positive number")
             tols.append(Tolerance(name, -value, value, distribution))
@@ -179,3 +164,8 @@ class ToleranceSpec:
                 raise UnknownParameterError(name, list(nominal))
             values[name] = ratio * nominal[name]
         return cls.symmetric(values)
+
+
+def _is_number(value: object) -> bool:
+    """A real number; a bool is not one (``True`` would be 1 m)."""
+    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))

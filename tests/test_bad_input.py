@@ -24,7 +24,7 @@ def test_unknown_parameter_lists_valid() -> None:
     assert "d1" in str(info.value)
 
 
-@pytest.mark.parametrize("value", [0.0, -0.1, float("nan"), float("inf"), "abc"])
+@pytest.mark.parametrize("value", [0.0, -0.1, float("nan"), float("inf"), "abc", True, "0.4deg", None])
 def test_bad_lengths(value: object) -> None:
     with pytest.raises(deltatol.InvalidParameterError) as info:
         deltatol.load("delta_revolute", upper_arm_1=value)  # type: ignore[arg-type]
@@ -90,6 +90,7 @@ def test_every_error_is_a_deltatol_error() -> None:
         deltatol.AssemblyError,
         deltatol.UnreachableError,
         deltatol.ModelError,
+        deltatol.UnitError,
     ):
         assert issubclass(cls, deltatol.DeltatolError)
 

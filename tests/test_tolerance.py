@@ -17,17 +17,23 @@ from deltatol.tolerance import Tolerance, ToleranceSpec, parse_quantity
 
 
 @pytest.mark.parametrize(
-    ("text", "value"),
-    [("0.25mm", 0.25e-3), ("100um", 1e-4), ("1e-4", 1e-4), ("0.01deg", np.radians(0.01)), ("-20 um", -2e-5)],
+    ("text", "kind", "value"),
+    [
+        ("0.25mm", "length", 0.25e-3),
+        ("100um", "offset", 1e-4),
+        ("1e-4", "length", 1e-4),
+        ("0.01deg", "angle", np.radians(0.01)),
+        ("-20 um", "length", -2e-5),
+    ],
 )
-def test_quantities_take_units(text: str, value: float) -> None:
-    assert parse_quantity(text) == pytest.approx(value, rel=1e-12)
+def test_quantities_take_units(text: str, kind: str, value: float) -> None:
+    assert parse_quantity(text, kind) == pytest.approx(value, rel=1e-12)
 
 
-@pytest.mark.parametrize("text", ["0.25 furlong", "mm", "", "1..2mm"])
+@pytest.mark.parametrize("text", ["0.25 furlongz", "mm", "", "1..2mm", "0.01deg"])
 def test_bad_quantities(text: str) -> None:
     with pytest.raises(deltatol.InvalidParameterError, match="unit"):
-        parse_quantity(text)
+        parse_quantity(text, "length")
 
 
 @pytest.mark.parametrize("robot", ["abb_irb2600", "kuka_kr6"])

@@ -200,14 +200,15 @@ def _write(path: Path, header: list[str], rows: list[list[object]]) -> Path:
 
 
 ROW = [10.0, 20.0, 30.0, 1.0, 2.0, -1200.0]
+XYZ = ["x_mm", "y_mm", "z_mm"]
 
 
 @pytest.mark.parametrize(
     ("header", "column", "accepted"),
     [
         (["motor_1_deg", "motor_2_deg", "motor_3_deg", "x_deg", "y_mm", "z_mm"], "x_deg", "x_m, x_mm, x_um"),
-        (["motor_1_mm", "motor_2_deg", "motor_3_deg", "x_mm", "y_mm", "z_mm"], "motor_1_mm", "motor_1_rad, motor_1_deg"),
-        (["motor_1_deg", "motor_2_deg", "motor_3_um", "x_mm", "y_mm", "z_mm"], "motor_3_um", "motor_3_rad, motor_3_deg"),
+        (["motor_1_mm", "motor_2_deg", "motor_3_deg", *XYZ], "motor_1_mm", "motor_1_rad, motor_1_deg"),
+        (["motor_1_deg", "motor_2_deg", "motor_3_um", *XYZ], "motor_3_um", "motor_3_rad, motor_3_deg"),
     ],
 )
 def test_measurement_columns_of_the_wrong_dimension(
