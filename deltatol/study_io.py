@@ -653,9 +653,10 @@ def calibrate(
     """Identify a robot's as-built parameters from a measurement file; write them with uncertainty."""
     from .calibration import identify
     from .measurements import read_measurements
+    from .units import joint_kinds
 
     robot = load(robot_name)
-    q, measured = read_measurements(measurements, robot.actuated)
+    q, measured = read_measurements(measurements, robot.actuated, joint_kinds(robot.solver.prismatic))
     names = names or default_calibration_parameters(robot)
     out = prepare_dir(out_dir)
     ident = identify(robot, q, measured, names)

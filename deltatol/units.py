@@ -98,12 +98,18 @@ def unit_dimension(unit: str) -> str | None:
     return None if parsed is None else parsed[1]
 
 
+def describe_unit(unit: str) -> str:
+    """``'an angle unit'``, ``'a length unit'``, ``'a unit of [mass]'``, ... for messages."""
+    parsed = _parse_unit(unit)
+    return "not a unit deltatol knows" if parsed is None else _unit_phrase(parsed[1])
+
+
 def _factor(unit: str, kind: str, name: str | None, value: object, what: str = "parameter") -> Decimal:
     dim = dimension(kind)
     parsed = _parse_unit(unit)
     if parsed is not None and parsed[1] == dim:
         return parsed[0]
-    given = "not a unit deltatol knows" if parsed is None else _unit_phrase(parsed[1])
+    given = describe_unit(unit)
     raise UnitError(
         f"{_subject(name, kind, what)}: {value!r} is in {unit!r}, {given}; write {_article(dim)} {dim} unit: "
         f"{', '.join(UNITS[dim])} (or another {dim} unit pint knows; a bare number is {SI[dim]})",

@@ -137,6 +137,9 @@ def test_identification_with_noise_reports_uncertainty(
         identify(robot, q[:3], noisy[:3], DELTA_NAMES)
 
 
+KINDS = ["angle", "angle", "angle"]  # the revolute Delta's motors
+
+
 def _write(path: Path, header: list[str], rows: list[list[object]]) -> Path:
     with open(path, "w", newline="") as handle:
         w = csv.writer(handle)
@@ -153,7 +156,7 @@ def test_measurement_files_and_cli(
     header = ["motor_1_deg", "motor_2_deg", "motor_3_deg", "x_mm", "y_mm", "z_mm", "comment"]
     rows = [[*np.degrees(qi), *(pi * 1e3), "ok"] for qi, pi in zip(q, p, strict=True)]
     good = _write(tmp_path / "m.csv", header, rows)
-    q_read, p_read = read_measurements(good, robot.actuated)
+    q_read, p_read = read_measurements(good, robot.actuated, KINDS)
     assert np.allclose(q_read, q, atol=1e-12) and np.allclose(p_read, p, atol=1e-12)
     out = tmp_path / "cal"
     assert main(["calibrate", "delta_revolute", "--measurements", str(good), "--out", str(out)]) == 0
@@ -167,13 +170,13 @@ def test_measurement_files_and_cli(
 
     missing = _write(tmp_path / "missing.csv", header[:5], [r[:5] for r in rows])
     with pytest.raises(MeasurementError, match=r"'z'.*z_m"):
-        read_measurements(missing, robot.actuated)
+        read_measurements(missing, robot.actuated, KINDS)
     bad = [list(r) for r in rows]
     bad[3][4] = "nan"
     with pytest.raises(MeasurementError, match=r"row 5, column 'y_mm'"):
-        read_measurements(_write(tmp_path / "nan.csv", header, bad), robot.actuated)
+        read_measurements(_write(tmp_path / "nan.csv", header, bad), robot.actuated, KINDS)
     bad[3][4] = "abc"
     with pytest.raises(MeasurementError, match="not a number"):
-        read_measurements(_write(tmp_path / "text.csv", header, bad), robot.actuated)
+        read_measurements(_write(tmp_path / "text.csv", header, bad), robot.actuated, KINDS)
     few = _write(tmp_path / "few.csv", header, rows[:2])
     assert main(["calibrate", "delta_revolute", "--measurements", str(few), "--out", str(out)]) == 2
