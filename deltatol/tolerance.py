@@ -9,12 +9,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from numbers import Real
 
 import numpy as np
 
 from .description import Description
 from .errors import InvalidParameterError, UnknownParameterError
+from .units import is_number
 from .units import parse_quantity as parse_quantity  # re-exported: the one unit layer is deltatol.units
 
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal")
@@ -45,7 +45,7 @@ class Tolerance:
 
     def __post_init__(self) -> None:
         for label, value in (("lower bound", self.lower), ("upper bound", self.upper), ("sigma", self.sigma)):
-            if value is not None and not _is_number(value):
+            if value is not None and not is_number(value):
                 raise InvalidParameterError(
                     self.name, value, f"the {label} must be a number [m or rad], not a {type(value).__name__}"
                 )
@@ -141,7 +141,7 @@ class ToleranceSpec:
         """+-value on each named parameter [m or rad]."""
         tols = []
         for name, value in values.items():
-            if not _is_number(value):
+            if not is_number(value):
                 raise InvalidParameterError(
                     name, value, f"a symmetric tolerance must be a number [m or rad], not a {type(value).__name__}"
                 )
@@ -164,8 +164,3 @@ class ToleranceSpec:
                 raise UnknownParameterError(name, list(nominal))
             values[name] = ratio * nominal[name]
         return cls.symmetric(values)
-
-
-def _is_number(value: object) -> bool:
-    """A real number; a bool is not one (``True`` would be 1 m)."""
-    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))

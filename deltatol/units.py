@@ -59,7 +59,7 @@ def parse_quantity(value: str | float, kind: str, name: str | None = None, what:
     """
     dim = dimension(kind)
     label = name or "quantity"
-    if isinstance(value, (bool, np.bool_)):
+    if _is_bool(value):
         raise UnitError(
             f"{_subject(name, kind, what)}: {value!r} is a bool, not a number; write a number "
             f"[{SI[dim]}] or one with a unit ({', '.join(UNITS[dim])})",
@@ -68,7 +68,7 @@ def parse_quantity(value: str | float, kind: str, name: str | None = None, what:
             kind=kind,
             accepted=UNITS[dim],
         )
-    if isinstance(value, Real):
+    if is_number(value):
         return float(value)
     if not isinstance(value, str):
         raise InvalidParameterError(label, value, f"not a number; write a number [{SI[dim]}] or one with a unit")
@@ -84,6 +84,19 @@ def parse_quantity(value: str | float, kind: str, name: str | None = None, what:
     if not unit:
         return float(number)
     return float(Decimal(number) * _factor(unit, kind, name, value, what))
+
+
+def is_number(value: object) -> bool:
+    """A real number (Python, numpy scalar or 0-d array, Decimal); a bool is not one (``True`` would be 1 m)."""
+    if _is_bool(value):
+        return False
+    if isinstance(value, np.ndarray):
+        return value.shape == () and value.dtype.kind in "iuf"
+    return isinstance(value, (Real, Decimal))
+
+
+def _is_bool(value: object) -> bool:
+    return isinstance(value, (bool, np.bool_)) or (isinstance(value, np.ndarray) and value.dtype.kind == "b")
 
 
 def unit_factor(unit: str, kind: str, name: str | None = None, what: str = "parameter") -> float:

@@ -35,6 +35,8 @@ from deltatol.units import parse_quantity, unit_factor
         ("1e-4", "angle", 1e-4),
         (0.125, "angle", 0.125),
         (np.float64(0.5), "length", 0.5),
+        (np.array(0.5), "length", 0.5),
+        (3, "length", 3.0),
     ],
 )
 def test_right_dimension_converts_exactly(text: str | float, kind: str, si: float) -> None:
@@ -72,7 +74,7 @@ def test_wrong_dimension_or_unknown_unit_is_refused(text: str, kind: str, unit: 
     assert isinstance(err, deltatol.InvalidParameterError) and isinstance(err, deltatol.DeltatolError)
 
 
-@pytest.mark.parametrize("value", [True, False, np.bool_(True)])
+@pytest.mark.parametrize("value", [True, False, np.bool_(True), np.array(True)])
 def test_bools_are_not_numbers(value: object) -> None:
     with pytest.raises(deltatol.UnitError, match=r"'upper_arm_1' is a length.*bool"):
         parse_quantity(value, "length", name="upper_arm_1")  # type: ignore[arg-type]
@@ -82,6 +84,12 @@ def test_bools_are_not_numbers(value: object) -> None:
 def test_malformed_quantities(text: str) -> None:
     with pytest.raises(deltatol.InvalidParameterError, match="write a number with an optional unit"):
         parse_quantity(text, "length")
+
+
+@pytest.mark.parametrize("value", [None, [0.1], np.array([0.1, 0.2]), {"m": 1}])
+def test_non_numbers(value: object) -> None:
+    with pytest.raises(deltatol.InvalidParameterError, match="not a number"):
+        parse_quantity(value, "angle", name="twist_2")  # type: ignore[arg-type]
 
 
 def test_unknown_kind() -> None:
