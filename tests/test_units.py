@@ -176,10 +176,9 @@ def test_cli_angle_tolerance_in_degrees(tmp_path: Path) -> None:
     with open(out / "index.csv") as handle:
         rows = list(csv.DictReader(handle))
     nominal = deltatol.describe("abb_irb2600").defaults
-    assert {round(float(r["twist_2_rad"]) - nominal["twist_2"], 18) for r in rows} == {
-        round(-math.radians(0.01), 18),
-        round(math.radians(0.01), 18),
-    }
+    assert nominal["twist_2"] == 0.0
+    twists = sorted({float(r["twist_2_rad"]) for r in rows})
+    assert twists == pytest.approx([-math.pi / 18000, math.pi / 18000], rel=1e-15, abs=0)
     assert {float(r["d1_m"]) for r in rows} == {nominal["d1"] - 0.0254, nominal["d1"] + 0.0254}
 
 
@@ -262,6 +261,11 @@ def test_calibrate_cli_refuses_mm_on_a_revolute_joint(tmp_path: Path, capsys: py
 
 
 def test_pint_is_not_imported_by_the_cli() -> None:
-    code = "import sys, deltatol.cli; print('pint' in sys.modules)"
+    # deltatol --help stays fast; numbers (SI) never need pint, only a value with a unit does
+    code = (
+        "import sys, deltatol.cli; deltatol.cli.build_parser().format_help(); "
+        "deltatol.describe('abb_irb2600').check_overrides({'d1': 0.44, 'twist_2': '0.01'}); "
+        "print('pint' in sys.modules)"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
