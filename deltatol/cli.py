@@ -256,7 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument(
         "--measurements",
         required=True,
-        help="CSV: <joint>_rad|deg (or _m|mm) per actuated joint and x_m, y_m, z_m (or _mm, _um)",
+        help="CSV: <joint>_rad|_deg per revolute joint (<joint>_m|_mm per prismatic one) and x_m, y_m, z_m "
+        "(or _mm, _um)",
     )
     cal.add_argument("--out", required=True, help="output folder")
     cal.add_argument("--parameters", help="comma-separated parameters to identify (default: the geometric lengths)")
