@@ -70,13 +70,13 @@ class Robot:
         description: Description,
         overrides: dict[str, float] | None = None,
         tool_frame: str | None = None,
-        lock: Mapping[str, float] | None = None,
+        lock: Mapping[str, float | str] | None = None,
     ) -> None:
         overrides = description.check_overrides(dict(overrides or {}))
         self.description = description
         self.overrides = overrides
         #: joints held at fixed values [rad or m] (removed from the Pinocchio model)
-        self.lock: dict[str, float] = dict(lock or {})
+        self.lock: dict[str, float | str] = dict(lock or {})
         self.urdf = description.urdf(overrides)
         built = build_model(self.urdf, self.lock)
         self.model = built.model
@@ -373,7 +373,7 @@ class Robot:
 def load(
     name_or_path: str | Path,
     tool_frame: str | None = None,
-    lock: Mapping[str, float] | None = None,
+    lock: Mapping[str, float | str] | None = None,
     package_paths: Sequence[str | Path] = (),
     **overrides: float,
 ) -> Robot:

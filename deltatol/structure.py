@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import ModelError, ToolFrameError
+from .units import parse_quantity
 
 CLOSURE_TYPES = ("point", "frame")
 _PAIR = re.compile(r"^(closedloop\d+)_([AB])$")
@@ -134,7 +135,7 @@ UNSUPPORTED_JOINTS = {
 CONTINUOUS_LIMIT = 1.0e6
 
 
-def kinematic_urdf(urdf: str, lock: Mapping[str, float] | None = None) -> tuple[str, list[str]]:
+def kinematic_urdf(urdf: str, lock: Mapping[str, float | str] | None = None) -> tuple[str, list[str]]:
     """The URDF Pinocchio is given, and the names of its continuous joints.
 
     Continuous joints become revolute joints with limits of +-``CONTINUOUS_LIMIT`` rad (one
@@ -166,7 +167,7 @@ def kinematic_urdf(urdf: str, lock: Mapping[str, float] | None = None) -> tuple[
     return ET.tostring(root, encoding="unicode"), continuous
 
 
-def _held_values(decls: dict[str, JointDecl], lock: dict[str, float]) -> dict[str, float]:
+def _held_values(decls: dict[str, JointDecl], lock: dict[str, float | str]) -> dict[str, float]:
     """Locked joints and their mimic joints -> value [rad or m]."""
     movable = [n for n, d in decls.items() if d.type in ("revolute", "continuous", "prismatic")]
     held = {}
@@ -178,10 +179,12 @@ def _held_values(decls: dict[str, JointDecl], lock: dict[str, float]) -> dict[st
             )
         if name not in movable:
             raise ModelError(f"cannot lock {name!r}: not a movable joint; movable joints are {', '.join(movable)}")
-        held[name] = float(value)
+        kind = "length" if decl is not None and decl.type == "prismatic" else "angle"
+        number = parse_quantity(value, kind, name=name, what="locked joint")
+        held[name] = number
         for follower in decls.values():
             if follower.mimic == name:
-                held[follower.name] = follower.multiplier * float(value) + follower.offset
+                held[follower.name] = follower.multiplier * number + follower.offset
     return held
 
 
@@ -256,7 +259,7 @@ class BuiltModel:
     unfollowed_mimics: tuple[str, ...]
 
 
-def build_model(urdf: str, lock: Mapping[str, float] | None = None) -> BuiltModel:
+def build_model(urdf: str, lock: Mapping[str, float | str] | None = None) -> BuiltModel:
     """The Pinocchio model of a URDF text.
 
     Mimic joints follow their leaders (Pinocchio's ``mimic=True``: they take no

@@ -122,3 +122,13 @@ def test_every_command_takes_tool_and_lock(tmp_path: Path, capsys: pytest.Captur
     assert main(["variants", str(path), "--tool", "l1", "--tol", "j1.x=0.1mm", "--out", str(tmp_path / "v")]) == 0
     assert main(["info", str(path), "--lock", "j9=0"]) == 2
     assert "cannot lock 'j9': not a movable joint; movable joints are j1, j2" in capsys.readouterr().err
+
+
+def test_lock_values_take_the_joints_unit(tmp_path: Path) -> None:
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK_URDF)
+    locked = deltatol.load(path, lock={"j2": "90deg"})
+    assert np.allclose(locked.fk([0.0]), [0.5, 0.0, 0.0], atol=1e-12)  # the tool sits on j2's axis
+    assert np.allclose(deltatol.load(path, tool_frame="tool0", lock={"j1": "90deg"}).fk([0.0]), [0.0, 0.5, 0.0])
+    with pytest.raises(deltatol.UnitError, match=r"'j2'.*'10mm'"):
+        deltatol.load(path, lock={"j2": "10mm"})
