@@ -110,7 +110,7 @@ def support_bound(z: np.ndarray, g0: np.ndarray, directions: int = 4000) -> np.n
     Lipschitz with constant ``|g0| + sum_i |z_i|``, so its maximum over a Fibonacci sphere of
     directions plus that constant times the sphere's covering radius bounds it (3-D only).
     """
-    n_poses, d, _ = z.shape
+    d = z.shape[1]
     if d != 3:
         return np.linalg.norm(g0, axis=1) + np.linalg.norm(z, axis=1).sum(axis=1)
     i = np.arange(directions) + 0.5
