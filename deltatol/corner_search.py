@@ -26,8 +26,9 @@ from .errors import InvalidParameterError
 
 #: largest number of parameters whose 2^k corners are all visited
 BRUTE_FORCE_MAX_PARAMETERS = 22
-#: corners kept per pose (candidates within the margin of the linear maximum)
-KEEP = 32
+#: corners kept per pose (candidates within the margin of the linear maximum); poses with
+#: more are searched again keeping more, up to the last figure
+KEEP = (32, 512, 4096)
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,15 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float) -> CornerS
         raise InvalidParameterError("z", z.shape, "3-D errors (a position or a rotation): shape (N, 3, k)")
     if k <= BRUTE_FORCE_MAX_PARAMETERS:
         symmetric = bool(np.all(g0 == 0.0))
-        codes, sq, count, complete = _gray_search(z, g0, margins, KEEP, symmetric)
+        codes, sq, count, complete = _gray_search(z, g0, margins, KEEP[0], symmetric)
+        for keep in KEEP[1:]:
+            again = np.flatnonzero(~complete)
+            if not again.size:
+                break
+            more = _gray_search(z[again], g0[again], margins[again], keep, symmetric)
+            codes = np.pad(codes, ((0, 0), (0, keep - codes.shape[1])), mode="edge")
+            sq = np.pad(sq, ((0, 0), (0, keep - sq.shape[1])), mode="edge")
+            codes[again], sq[again], count[again], complete[again] = more
         width = int(count.max())
         codes, sq = codes[:, :width], sq[:, :width]
         signs = ((codes[:, :, None] >> np.arange(k)) & 1) * 2.0 - 1.0

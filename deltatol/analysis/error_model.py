@@ -1,0 +1,66 @@
+"""What the analysis needs from a robot: the tool error of parameter deviations, at poses.
+
+An error model answers, for poses ``q`` (N, n) and the toleranced parameters:
+
+- ``linear(q)``: (N, d, k) first-order error per unit deviation (d = 3: the tool point [m];
+  the rows are the error of the as-built robot's tool point at the same joint values);
+- ``exact(q, deviations)``: (N, M, d) the exact error of M as-built variants per pose, and
+  (N, M) whether each was solved;
+- ``remainder(q, centre, half_width)``: (N,) a bound of ``|exact - linear|`` over the box
+  (second order with a safety factor; 0 where the error is affine in the parameters).
+
+Implementations: the rod-platform fast path of Delta robots, and Pinocchio for any model.
+Pure math, no I/O.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+#: the remainder bound is this many times the second-order Taylor term (room for the third order)
+REMAINDER_SAFETY = 2.0
+#: an absolute floor of the remainder bound [m]: the exact solves' rounding
+REMAINDER_FLOOR = 1e-12
+
+
+class ErrorModel(Protocol):
+    """The tool error of parameter deviations (see the module docstring)."""
+
+    names: list[str]
+
+    def linear(self, q: np.ndarray) -> np.ndarray: ...
+
+    def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray: ...
+
+
+def hessian_remainder(hessian: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+    """(N,) bound of the second-order term over the box, times ``REMAINDER_SAFETY``, plus the floor.
+
+    ``hessian`` (N, d, k, k) are the second derivatives of the error; over the box
+    ``centre +- half_width`` each component's quadratic term is at most
+    ``1/2 sum_ij |H_ij| a_i a_j`` with ``a = |centre| + half_width``.
+    """
+    a = np.abs(centre) + half_width
+    per_component = 0.5 * np.einsum("ndij,i,j->nd", np.abs(hessian), a, a)
+    return REMAINDER_SAFETY * np.linalg.norm(per_component, axis=1) + REMAINDER_FLOOR
+
+
+def finite_difference_hessian(linear_at: object, q: np.ndarray, k: int, steps: np.ndarray) -> np.ndarray:
+    """(N, d, k, k) second derivatives by central differences of the first ones.
+
+    ``linear_at(q, deviation (k,))`` returns the (N, d, k) first derivatives of the as-built
+    robot with that deviation; ``steps`` (k,) are the difference steps.
+    """
+    columns = []
+    for i in range(k):
+        step = np.zeros(k)
+        step[i] = steps[i]
+        plus = linear_at(q, step)  # type: ignore[operator]
+        minus = linear_at(q, -step)  # type: ignore[operator]
+        columns.append((plus - minus) / (2 * steps[i]))
+    hessian = np.stack(columns, axis=-1)  # (N, d, k, k): [..., j, i] = d2 e / d p_j d p_i
+    return 0.5 * (hessian + np.swapaxes(hessian, 2, 3))

@@ -1,0 +1,78 @@
+"""The exact worst case over a tolerance box at every pose, and the corner that gives it.
+
+For each pose: the first-order error ``e(s) = g0 + Z s`` over the corners ``s``; a remainder
+bound ``rho`` of the exact error's distance from it; every corner within ``2 rho`` of the
+largest first-order error (``corner_search``); the exact error of each of those corners.
+Their largest is the worst corner, proven, where the search kept every such corner.
+Pure math, no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import corner_search
+from .error_model import ErrorModel
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """The worst corner per pose.
+
+    Attributes:
+        error: (N,) exact error of the worst corner [m]; NaN where no candidate was solved.
+        vector: (N, 3) that error as a vector [m].
+        signs: (N, k) the worst corner (+-1 per parameter: the parameter at its upper / lower bound).
+        linear: (N,) its first-order error [m].
+        remainder: (N,) the bound of ``|exact - first order|`` used [m].
+        proven: (N,) True where every corner that could be the worst was solved exactly.
+        upper_bound: (N,) an upper bound of the worst exact error [m] (equal to ``error``
+            where proven).
+        candidates: (N,) how many corners were solved exactly.
+    """
+
+    error: np.ndarray
+    vector: np.ndarray
+    signs: np.ndarray
+    linear: np.ndarray
+    remainder: np.ndarray
+    proven: np.ndarray
+    upper_bound: np.ndarray
+    candidates: np.ndarray
+
+
+def worst_case(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
+    """Exact worst corner of the box ``[lower, upper]`` (deviations [m or rad]) at poses ``q``."""
+    centre = 0.5 * (lower + upper)
+    half = 0.5 * (upper - lower)
+    g = model.linear(q)[:, :3]
+    z = g * half[None, None, :]
+    g0 = g @ centre
+    rho = model.remainder(q, centre, half)
+    found = corner_search.search(z, g0, 2.0 * rho)
+    deviations = centre[None, None, :] + found.signs * half[None, None, :]
+    exact, ok = model.exact(q, deviations)
+    exact = exact[:, :, :3]
+    norms = np.linalg.norm(exact, axis=2)
+    real = np.arange(found.signs.shape[1])[None, :] < found.count[:, None]
+    usable = real & ok
+    scored = np.where(usable, norms, -np.inf)
+    best = np.argmax(scored, axis=1)
+    rows = np.arange(len(q))
+    solved = usable[rows, best]
+    error = np.where(solved, norms[rows, best], np.nan)
+    all_solved = (usable == real).all(axis=1)
+    proven = found.complete & all_solved
+    upper_bound = np.where(proven, error, found.upper_bound + rho)
+    return WorstCase(
+        error=error,
+        vector=np.where(solved[:, None], exact[rows, best], np.nan),
+        signs=found.signs[rows, best],
+        linear=found.linear[rows, best],
+        remainder=rho,
+        proven=proven,
+        upper_bound=upper_bound,
+        candidates=usable.sum(axis=1),
+    )
