@@ -20,7 +20,7 @@ from .errors import ModelError, UnknownParameterError
 from .robot import Robot
 from .structure import build_model
 
-_STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-7}  # [m], [m], [rad] difference steps
+_STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-5}  # [m], [m], [rad] difference steps
 
 
 @dataclass(frozen=True)
