@@ -87,3 +87,40 @@ def save_figure(fig: object, path: str | Path) -> Path:
     with atomic_open(path, "wb") as handle:
         fig.savefig(handle, format="png", dpi=130, bbox_inches="tight")  # type: ignore[attr-defined]
     return Path(path)
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Build a result folder beside ``path`` and swap it in whole on success.
+
+    On an error (or a kill) the half-built folder is a hidden ``.NAME.*.partial`` sibling that
+    is removed, and ``path`` keeps what it held before: a reader sees the old folder or the
+    new one, never a mixture.
+    """
+    import shutil
+
+    target = Path(path)
+    prepare_dir(target.parent if str(target.parent) else Path("."))
+    try:
+        build = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".partial"))
+    except OSError as exc:
+        raise OutputError(target, exc.strerror or str(exc)) from None
+    try:
+        yield build
+        os.chmod(build, 0o777 & ~_umask())
+        if target.exists():
+            old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".old"))
+            os.replace(target, old / "previous")
+            os.replace(build, target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(build, target)
+    except BaseException:
+        shutil.rmtree(build, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask

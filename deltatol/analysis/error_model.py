@@ -7,7 +7,8 @@ An error model answers, for poses ``q`` (N, n) and the toleranced parameters:
 - ``exact(q, deviations)``: (N, M, d) the exact error of M as-built variants per pose, and
   (N, M) whether each was solved;
 - ``remainder(q, centre, half_width)``: (N,) a bound of ``|exact - linear|`` over the box
-  (second order with a safety factor; 0 where the error is affine in the parameters).
+  (second order with a safety factor; 0 where the error is affine in the parameters);
+- ``tool_points(q)``: (N, 3) the nominal tool points [m].
 
 Implementations: the rod-platform fast path of Delta robots, and Pinocchio for any model.
 Pure math, no I/O.
@@ -35,6 +36,8 @@ class ErrorModel(Protocol):
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
     def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray: ...
+
+    def tool_points(self, q: np.ndarray) -> np.ndarray: ...
 
 
 def hessian_remainder(hessian: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:

@@ -1,0 +1,122 @@
+"""An analysis written to a folder: CSV tables, summary.json, figures (all or nothing).
+
+Files: ``worst_case.csv`` (a row per pose: joint columns ``<joint>_deg`` or ``<joint>_mm``,
+``x_mm, y_mm, z_mm``, ``error_um``, ``proven``, ``bound_um``, the worst corner's signs),
+``statistics.csv`` (per pose: ``rss_um`` and, with Monte Carlo, ``p_within, p_low, p_high``),
+``contributions.csv`` (per parameter: ``parameter, worst_case_um, percent_variance, rank``)
+and ``summary.json`` (the robot, its parameters, the spec, the figures that matter).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .analysis.engine import Analysis
+from .output import atomic_dir, write_csv, write_text
+
+UM = 1e6
+MM = 1e3
+
+
+def joint_columns(analysis: Analysis) -> tuple[list[str], np.ndarray]:
+    """Joint column names with their unit, and the values in those units."""
+    robot = analysis.robot
+    names = [f"{n}_mm" if p else f"{n}_deg" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)]
+    scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
+    return names, analysis.q * scale
+
+
+def summary(analysis: Analysis) -> dict[str, object]:
+    """The figures of an analysis that a person reads first, JSON-ready (units in the keys)."""
+    worst = analysis.worst
+    pose = analysis.worst_pose
+    robot = analysis.robot
+    out: dict[str, object] = {
+        "robot": robot.name,
+        "description": str(robot.description.path),
+        "tool_frame": robot.tool_name,
+        "parameters": robot.parameters,
+        "tolerances": [
+            {"parameter": t.name, "lower": t.lower, "upper": t.upper, "distribution": t.distribution, "sigma": t.std}
+            for t in analysis.spec.tolerances
+        ],
+        "poses": len(analysis.q),
+        "error_model": analysis.method,
+        "worst_error_um": float(worst.error[pose] * UM),
+        "worst_pose_joints": dict(zip(robot.actuated, analysis.q[pose].tolist(), strict=True)),
+        "worst_corner": dict(zip(analysis.spec.names, worst.signs[pose].tolist(), strict=True)),
+        "proven_poses": int(worst.proven.sum()),
+        "largest_upper_bound_um": float(np.nanmax(worst.upper_bound) * UM),
+        "largest_rss_um": float(analysis.moments.rss.max() * UM),
+        "ranking": [analysis.spec.names[i] for i in np.argsort(analysis.contributions.rank)],
+        "timings_s": analysis.timings,
+    }
+    if analysis.requirement is not None:
+        meets = analysis.meets_requirement
+        out["requirement_um"] = analysis.requirement * UM
+        out["poses_meeting_requirement_worst_case"] = int(meets.sum())  # type: ignore[union-attr]
+    if analysis.probability is not None:
+        prob = analysis.probability
+        low = int(np.argmin(prob.p_within))
+        out["lowest_probability"] = {
+            "p_within": float(prob.p_within[low]),
+            "p_low": float(prob.p_low[low]),
+            "p_high": float(prob.p_high[low]),
+            "pose": low,
+            "samples": int(prob.samples[low]),
+        }
+        out["mean_probability"] = float(prob.p_within.mean())
+        out["failed_samples"] = int(prob.failed.sum())
+    return out
+
+
+def write(analysis: Analysis, out_dir: str | Path) -> Path:
+    """Write the analysis folder whole (built beside, swapped in at the end)."""
+    joints, values = joint_columns(analysis)
+    worst = analysis.worst
+    names = analysis.spec.names
+    with atomic_dir(out_dir) as folder:
+        write_csv(
+            folder / "worst_case.csv",
+            [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", *(f"sign_{n}" for n in names)],
+            (
+                [
+                    *(f"{v:.6g}" for v in values[i]),
+                    *(f"{v:.6f}" for v in analysis.points[i] * MM),
+                    f"{worst.error[i] * UM:.4f}",
+                    bool(worst.proven[i]),
+                    f"{worst.upper_bound[i] * UM:.4f}",
+                    *(int(s) for s in worst.signs[i]),
+                ]
+                for i in range(len(analysis.q))
+            ),
+        )
+        prob = analysis.probability
+        header = [*joints, "rss_um"] + (["p_within", "p_low", "p_high", "samples"] if prob is not None else [])
+        write_csv(
+            folder / "statistics.csv",
+            header,
+            (
+                [*(f"{v:.6g}" for v in values[i]), f"{analysis.moments.rss[i] * UM:.4f}"]
+                + (
+                    [f"{prob.p_within[i]:.4f}", f"{prob.p_low[i]:.4f}", f"{prob.p_high[i]:.4f}", int(prob.samples[i])]
+                    if prob is not None
+                    else []
+                )
+                for i in range(len(analysis.q))
+            ),
+        )
+        c = analysis.contributions
+        write_csv(
+            folder / "contributions.csv",
+            ["parameter", "worst_case_um", "percent_variance", "rank"],
+            (
+                [n, f"{c.worst_case[k] * UM:.4f}", f"{c.percent_variance[k]:.2f}", int(c.rank[k])]
+                for k, n in sorted(enumerate(names), key=lambda kn: c.rank[kn[0]])
+            ),
+        )
+        write_text(folder / "summary.json", json.dumps(summary(analysis), indent=2) + "\n")
+    return Path(out_dir)
