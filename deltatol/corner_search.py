@@ -9,9 +9,10 @@ corner's is above). Re-solving the candidates exactly proves the worst corner.
 
 Up to ``BRUTE_FORCE_MAX_PARAMETERS`` parameters, every corner is visited in Gray-code order
 (one generator flips per step: six flops), compiled with numba and parallel over poses;
-with ``g0 = 0`` (symmetric bounds) half the corners suffice. Beyond that, the zonotope's
-vertex candidates with an ascent give the linear worst corner but not the candidate set: the
-result is then labelled unproven, with an upper bound from the support function.
+with ``g0 = 0`` (symmetric bounds) half the corners suffice. Beyond that, every vertex of the
+zonotope is a candidate (the largest linear error is at one, so it is exact), but corners
+that are not vertices may come within the margin too: the result is then labelled unproven,
+its exact worst error within ``2 rho`` of the reported one.
 """
 
 from __future__ import annotations
@@ -24,8 +25,9 @@ import numpy as np
 from . import worst_case
 from .errors import InvalidParameterError
 
-#: largest number of parameters whose 2^k corners are all visited
-BRUTE_FORCE_MAX_PARAMETERS = 22
+#: largest number of parameters whose 2^k corners are all visited (2^15 steps per pose with
+#: symmetric bounds); beyond, the zonotope's vertices (8 C(k, 2) candidates) are enumerated
+BRUTE_FORCE_MAX_PARAMETERS = 16
 #: corners kept per pose (candidates within the margin of the linear maximum); poses with
 #: more are searched again keeping more, up to the last figure
 KEEP = (32, 512, 4096)
@@ -94,22 +96,18 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float) -> CornerS
 
 
 def _vertex_search(z: np.ndarray, g0: np.ndarray) -> CornerSearch:
-    """Zonotope vertex candidates and an ascent; unproven, with a support-function bound."""
+    """Every zonotope vertex: the largest linear error exactly; unproven beyond it."""
     n, _, k = z.shape
-    cands = worst_case.candidate_signs(z)
-    errors = g0[:, None, :] + np.einsum("ndk,nmk->nmd", z, cands)
-    norms = np.linalg.norm(errors, axis=2)
-    best = np.take_along_axis(cands, np.argmax(norms, axis=1)[:, None, None], axis=1)
-    for _ in range(2 * k):
-        e = g0[:, None, :] + np.einsum("ndk,ntk->ntd", z, best)
-        new = np.sign(np.einsum("ntd,ndk->ntk", e, z))
-        new[new == 0] = best[new == 0]
-        if np.array_equal(new, best):
-            break
-        best = new
-    e = g0 + np.einsum("ndk,nk->nd", z, best[:, 0])
-    linear = np.linalg.norm(e, axis=1)[:, None]
-    return CornerSearch(best, linear, np.ones(n, dtype=np.int64), np.zeros(n, dtype=bool), support_bound(z, g0))
+    best = np.empty((n, 1, k))
+    linear = np.empty((n, 1))
+    for start in range(0, n, 256):  # bounded memory: 8 C(k, 2) candidates per pose
+        rows = slice(start, min(n, start + 256))
+        cands = worst_case.candidate_signs(z[rows])
+        norms = np.linalg.norm(g0[rows, None, :] + np.einsum("ndk,nmk->nmd", z[rows], cands), axis=2)
+        top = np.argmax(norms, axis=1)
+        best[rows, 0] = np.take_along_axis(cands, top[:, None, None], axis=1)[:, 0]
+        linear[rows, 0] = np.take_along_axis(norms, top[:, None], axis=1)[:, 0]
+    return CornerSearch(best, linear, np.ones(n, dtype=np.int64), np.zeros(n, dtype=bool), linear[:, 0].copy())
 
 
 def support_bound(z: np.ndarray, g0: np.ndarray, directions: int = 4000) -> np.ndarray:

@@ -42,9 +42,11 @@ def test_beyond_brute_force_the_result_is_labelled_and_bounded() -> None:
     z = rng.normal(size=(5, 3, k))
     found = corner_search.search(z, np.zeros((5, 3)), 0.0)
     assert not found.complete.any()
-    # a random sample of corners never beats the bound, and the found corner is a real corner
-    sample = rng.choice([-1.0, 1.0], size=(20000, k))
-    norms = np.linalg.norm(np.einsum("ndk,mk->nmd", z, sample), axis=2)
-    assert np.all(norms.max(axis=1) <= found.upper_bound)
+    # the largest linear error is exact: no corner beats it (brute force over all 2^k)
+    corners = _all_corners(k)
+    for p in range(5):
+        assert np.linalg.norm(z[p] @ corners.T, axis=0).max() == pytest.approx(found.upper_bound[p], rel=1e-12)
     lin = np.linalg.norm(np.einsum("ndk,nk->nd", z, found.signs[:, 0]), axis=1)
-    assert np.allclose(lin, found.linear[:, 0]) and np.all(lin >= norms.max(axis=1) * 0.999)
+    assert np.allclose(lin, found.linear[:, 0])
+    # the support-function bound holds too
+    assert np.all(corner_search.support_bound(z, np.zeros((5, 3))) >= found.upper_bound - 1e-12)

@@ -25,9 +25,10 @@ UR5 = Path(
 
 
 def _expanded_errors(robot: deltatol.Robot, names: list[str], q: np.ndarray, deviations: np.ndarray) -> np.ndarray:
-    """Tool-point errors [m] of as-built models expanded from the description (independent)."""
+    """Tool-point errors [m] and rotation errors [rad] of as-built models expanded from the
+    description (independent of the edits)."""
     nominal = robot.parameters
-    out = np.empty((len(q), len(deviations), 3))
+    out = np.empty((len(q), len(deviations), 6))
     for j, d in enumerate(deviations):
         values = {**{n: nominal[n] + float(v) for n, v in zip(names, d, strict=True)}}
         model = build_model(robot.description.urdf(values)).model
@@ -36,7 +37,10 @@ def _expanded_errors(robot: deltatol.Robot, names: list[str], q: np.ndarray, dev
             full = robot.home.copy()
             full[robot.solver.actuated_idx] = qa
             pin.framesForwardKinematics(model, data, full)
-            out[i, j] = data.oMf[robot.solver.tool_frame].translation - robot.fk(qa)
+            built = data.oMf[robot.solver.tool_frame]
+            nominal_pose = robot.pose(qa)
+            out[i, j, :3] = built.translation - nominal_pose[:3, 3]
+            out[i, j, 3:] = pin.log3(built.rotation @ nominal_pose[:3, :3].T)
     return out
 
 
@@ -67,7 +71,9 @@ def test_edits_are_exact_and_the_worst_case_is_the_brute_force_one(
     assert ok.all() and np.abs(exact - reference).max() < 1e-12
     result = worst_case(model, q, lower, upper)
     assert result.proven.all()
-    assert np.allclose(result.error, np.linalg.norm(reference, axis=2).max(axis=1), rtol=0, atol=1e-12)
+    assert np.allclose(result.error, np.linalg.norm(reference[:, :, :3], axis=2).max(axis=1), rtol=0, atol=1e-12)
     # the remainder bound holds at every corner
     linear = np.einsum("ndk,mk->nmd", model.linear(q), corners)
-    assert (np.linalg.norm(reference - linear, axis=2).max(axis=1) <= result.remainder).all()
+    assert (np.linalg.norm(reference[:, :, :3] - linear[:, :, :3], axis=2).max(axis=1) <= result.remainder).all()
+    # the first-order rotation agrees with the exact one to second order
+    assert np.abs(reference[:, :, 3:] - linear[:, :, 3:]).max() < 10 * half**2

@@ -53,7 +53,6 @@ class PinocchioErrorModel:
         self.jacobian = ParameterJacobian(robot, self.names)
         model = robot.model
         self._model = model.copy()
-        self._data = self._model.createData()
         self._tool = robot.solver.tool_frame
         self._order = _composition_order(robot, self.names)
         self._joint_edits = self._edits(model.jointPlacements, "joints")
@@ -71,14 +70,94 @@ class PinocchioErrorModel:
                 twist[k, 3:] = dw
         return [_Edit(i, t, placements[i].copy()) for i, t in sorted(by_index.items())]  # type: ignore[index]
 
-    # ------------------------------------------------------------------ first order
-    def linear(self, q: np.ndarray) -> np.ndarray:
-        """(N, 3, k) d tool point / d parameters at poses ``q`` (N, n) [m per unit]."""
-        full = np.repeat(self._home[None], len(q), axis=0)
-        full[:, self._actuated] = q
-        return np.stack([self.jacobian.at(c)[:3] for c in full])
+    # ------------------------------------------------------------------ per pose
+    def _world_twists(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World twists (N, E, k, 6) of the edits on the tool's chain, in composition order,
+        and the nominal tool points (N, 3) and rotations (N, 3, 3).
 
-    # ------------------------------------------------------------------ exact
+        An edit ``E`` of a placement whose parent frame sits at ``P`` (nominal, at the pose)
+        acts on the tool as ``P E P^-1``: the as-built tool is the product of these world
+        edits, in chain order, applied to the nominal tool frame (exact: the prefixes of a
+        serial chain are the nominal ones).
+        """
+        model, data = self.robot.model, self.robot.data
+        edits = self._chain_edits
+        n = len(q)
+        rot = np.empty((n, len(edits), 3, 3))
+        pos = np.empty((n, len(edits), 3))
+        tool_r = np.empty((n, 3, 3))
+        tool_p = np.empty((n, 3))
+        full = self._home.copy()
+        parents = [p for _, p in edits]
+        for i, qa in enumerate(q):
+            full[self._actuated] = qa
+            pin.forwardKinematics(model, data, full)
+            for e, parent in enumerate(parents):
+                placement = data.oMi[parent]
+                rot[i, e] = placement.rotation
+                pos[i, e] = placement.translation
+            tool = pin.updateFramePlacement(model, data, self._tool)
+            tool_r[i] = tool.rotation
+            tool_p[i] = tool.translation
+        twists = np.stack([edit.twists for edit, _ in edits]) if edits else np.zeros((0, len(self.names), 6))
+        w = np.einsum("neab,ekb->neka", rot, twists[:, :, 3:])
+        v = np.einsum("neab,ekb->neka", rot, twists[:, :, :3]) + np.cross(pos[:, :, None, :], w)
+        return np.concatenate([v, w], axis=3), tool_p, tool_r
+
+    @property
+    def _chain_edits(self) -> list[tuple[_Edit, int]]:
+        """The edits that move the tool, with the joint their parent frame moves with, in chain order."""
+        model = self.robot.model
+        support = set(model.supports[model.frames[self._tool].parentJoint])
+        chain = [(e, model.parents[e.index]) for e in self._joint_edits if e.index in support]
+        chain += [(e, model.frames[e.index].parentJoint) for e in self._frame_edits if e.index == self._tool]
+        return chain
+
+    def linear(self, q: np.ndarray) -> np.ndarray:
+        """(N, 6, k) d(tool point [m], tool rotation [rad]) / d parameters at poses ``q`` (N, n)."""
+        twists, point, _ = self._world_twists(q)
+        v, w = twists[..., :3], twists[..., 3:]
+        dp = (v + np.cross(w, point[:, None, None, :])).sum(axis=1)  # (N, k, 3)
+        return np.concatenate([dp, w.sum(axis=1)], axis=2).transpose(0, 2, 1)
+
+    def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, M, 6) tool errors (point [m], rotation vector [rad]) of the variants ``deviations`` (N, M, k)."""
+        twists, point, _ = self._world_twists(q)
+        n, m, _ = deviations.shape
+        p = np.broadcast_to(point[:, None, :], (n, m, 3)).copy()
+        rot = np.broadcast_to(np.eye(3), (n, m, 3, 3)).copy()
+        for e in reversed(range(twists.shape[1])):  # rightmost edit first
+            for k in reversed(self._order):
+                xi = twists[:, e, k]  # (N, 6)
+                if not xi.any():
+                    continue
+                r, t = _exp6(deviations[:, :, k, None] * xi[:, None, :])
+                p = np.einsum("nmab,nmb->nma", r, p) + t
+                rot = np.einsum("nmab,nmbc->nmac", r, rot)
+        error = np.concatenate([p - point[:, None, :], _log3(rot)], axis=2)
+        return error, np.ones((n, m), dtype=bool)
+
+    def tool_points(self, q: np.ndarray) -> np.ndarray:
+        """(N, 3) nominal tool points [m]."""
+        return self._world_twists(q)[1]
+
+    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+        """(N,) bound of ``|exact - linear|`` of the tool point over the box [m].
+
+        The tool point is ``prod_i exp(d_i zeta_i) p``; its second-order part is at most
+        ``(sum_i |w_i| a_i) (sum_j |u_j| a_j)`` with ``w_i`` the turn of twist ``i``, ``u_j`` the
+        first-order displacement of twist ``j`` at the tool point and ``a`` the box's reach
+        from nominal. Lengths alone (no turns) give 0: the tool point is affine in them.
+        """
+        twists, point, _ = self._world_twists(q)
+        a = np.abs(centre) + half_width
+        w = twists[..., 3:]
+        u = twists[..., :3] + np.cross(w, point[:, None, None, :])
+        turn = (np.linalg.norm(w, axis=3) * a).sum(axis=(1, 2))
+        shift = (np.linalg.norm(u, axis=3) * a).sum(axis=(1, 2))
+        return REMAINDER_SAFETY * turn * shift + REMAINDER_FLOOR
+
+    # ------------------------------------------------------------------ checks
     def _edited(self, edit: _Edit, deviation: np.ndarray) -> pin.SE3:
         placement = edit.nominal
         for k in reversed(self._order):  # the first in the order ends up leftmost
@@ -87,6 +166,7 @@ class PinocchioErrorModel:
         return placement
 
     def _apply(self, deviation: np.ndarray) -> None:
+        """Edit the private model copy's placements to the as-built variant ``deviation``."""
         for edit in self._joint_edits:
             self._model.jointPlacements[edit.index] = self._edited(edit, deviation)
         for edit in self._frame_edits:
@@ -94,79 +174,6 @@ class PinocchioErrorModel:
             frame.placement = self._edited(edit, deviation)
             self._model.frames[edit.index] = frame
 
-    def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, M, 3) tool-point errors [m] of the as-built variants ``deviations`` (N, M, k)."""
-        n, m, _ = deviations.shape
-        nominal = self.tool_points(q)
-        out = np.empty((n, m, 3))
-        full = self._home.copy()
-        for j in range(m):
-            for i in range(n):
-                self._apply(deviations[i, j])
-                full[self._actuated] = q[i]
-                pin.forwardKinematics(self._model, self._data, full)
-                out[i, j] = pin.updateFramePlacement(self._model, self._data, self._tool).translation - nominal[i]
-        self._apply(np.zeros(len(self.names)))
-        return out, np.ones((n, m), dtype=bool)
-
-    def tool_points(self, q: np.ndarray) -> np.ndarray:
-        """(N, 3) nominal tool points [m]."""
-        model, data = self.robot.model, self.robot.data
-        full = self._home.copy()
-        out = np.empty((len(q), 3))
-        for i, qa in enumerate(q):
-            full[self._actuated] = qa
-            pin.forwardKinematics(model, data, full)
-            out[i] = pin.updateFramePlacement(model, data, self._tool).translation
-        return out
-
-    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
-        """(N,) bound of ``|exact - linear|`` over the box [m].
-
-        Each edited joint placement turns by at most ``t_j`` about its parent's origin, at a
-        lever of at most ``r_j`` from the tool, and shifts by at most ``v_j``; the tool point's
-        second-order part is at most ``sum_j (t_j^2 r_j / 2 + t_j v_j) + T D`` with ``T`` the sum
-        of the turns and ``D`` the first-order displacement bound (the turns of one placement
-        carry the displacements of the others). Lengths alone (no turns) give 0: affine.
-        """
-        a = np.abs(centre) + half_width
-        second = np.zeros(len(q))
-        turns = np.zeros(len(q))
-        displacement = np.zeros(len(q))
-        for edit in self._joint_edits:
-            t = np.linalg.norm(edit.twists[:, 3:], axis=1) @ a
-            v = np.linalg.norm(edit.twists[:, :3], axis=1) @ a
-            if t == 0.0:
-                displacement += v
-                continue
-            reach = self._reach(q, edit.index)
-            second += 0.5 * t**2 * reach + t * v
-            turns += t
-            displacement += v + t * reach
-        for edit in self._frame_edits:
-            t = np.linalg.norm(edit.twists[:, 3:], axis=1) @ a
-            v = np.linalg.norm(edit.twists[:, :3], axis=1) @ a
-            lever = float(np.linalg.norm(edit.nominal.translation))
-            second += 0.5 * t**2 * lever + t * v
-            displacement += v + t * lever
-        return REMAINDER_SAFETY * (second + turns * displacement) + REMAINDER_FLOOR
-
-    def _reach(self, q: np.ndarray, joint: int) -> np.ndarray:
-        """(N,) distance [m] from a joint's parent frame origin to the tool point."""
-        model, data = self.robot.model, self.robot.data
-        full = self._home.copy()
-        out = np.empty(len(q))
-        parent = model.parents[joint]
-        for i, qa in enumerate(q):
-            full[self._actuated] = qa
-            pin.forwardKinematics(model, data, full)
-            tool = pin.updateFramePlacement(model, data, self._tool).translation
-            out[i] = np.linalg.norm(tool - data.oMi[parent].translation) + np.linalg.norm(
-                model.jointPlacements[joint].translation
-            )
-        return out
-
-    # ------------------------------------------------------------------ checks
     def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         """Parameters whose edited placements differ from the expanded description.
 
@@ -216,6 +223,43 @@ def _composition_order(robot: Robot, names: list[str]) -> list[int]:
         return declared.index(f"{joint}.x"), _ORIGIN_RANK[axis]
 
     return sorted(range(len(names)), key=key)
+
+
+def _exp6(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (..., 3, 3) and translations (..., 3) of twists ``xi`` (..., 6) = (v, w)."""
+    v, w = xi[..., :3], xi[..., 3:]
+    theta2 = (w * w).sum(axis=-1)[..., None, None]
+    theta = np.sqrt(theta2)
+    small = theta2 < 1e-12
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / safe**3)
+    hat = np.zeros((*w.shape[:-1], 3, 3))
+    hat[..., 0, 1], hat[..., 0, 2], hat[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    hat[..., 1, 0], hat[..., 2, 0], hat[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    hat2 = hat @ hat
+    eye = np.eye(3)
+    rotation = eye + a * hat + b * hat2
+    left = eye + b * hat + c * hat2
+    return rotation, np.einsum("...ab,...b->...a", left, v)
+
+
+def _log3(rotation: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) [rad] of rotations (..., 3, 3) (angles below pi)."""
+    cos = np.clip((np.trace(rotation, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(cos)
+    axis = np.stack(
+        [
+            rotation[..., 2, 1] - rotation[..., 1, 2],
+            rotation[..., 0, 2] - rotation[..., 2, 0],
+            rotation[..., 1, 0] - rotation[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    sin = np.sin(theta)
+    scale = np.where(theta < 1e-6, 0.5 + theta**2 / 12.0, theta / (2.0 * np.where(theta < 1e-6, 1.0, sin)))
+    return axis * scale[..., None]
 
 
 def _distance(a: pin.SE3, b: pin.SE3) -> float:
