@@ -154,9 +154,9 @@ def _view(args: argparse.Namespace) -> None:
         q = np.array([parse_quantity(v) for v in args.q.split(",")])
     if args.study:
         data = scenes.load_workspace_study(args.study)
-        scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation)
+        scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation, package_paths=args.package_path)
     else:
-        scene = scenes.robot_scene(args.robot, q)
+        scene = scenes.robot_scene(args.robot, q, package_paths=args.package_path)
     if args.html:
         scene.save_html(args.html, f"deltatol: {args.robot}")
         scene.close()
@@ -237,6 +237,14 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--study", help="a delta-tolerance study folder: its workspace coloured by error")
     view.add_argument("--html", help="write the scene as one self-contained HTML file instead of serving it")
     view.add_argument("--no-animation", action="store_true", help="no animation through the workspace")
+    view.add_argument(
+        "--package-path",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a folder holding the ROS packages of package:// meshes (searched before ROS_PACKAGE_PATH "
+        "and AMENT_PREFIX_PATH); repeatable",
+    )
     view.set_defaults(func=_view)
     rep = sub.add_parser("reproduce", help="run the three papers' studies and write a report")
     rep.add_argument("--out", default="results", help="output folder (default: results)")

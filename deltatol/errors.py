@@ -96,6 +96,16 @@ class UnreachableError(DeltatolError):
         super().__init__(f"target not reachable at rows {_short(self.rows)}: {detail}")
 
 
+class PackageNotFoundError(DeltatolError):
+    """A ROS package (``package://NAME/...``) found in none of the search paths."""
+
+    def __init__(self, name: str, searched: Sequence[object]) -> None:
+        self.name = name
+        self.searched = list(searched)
+        where = ", ".join(str(p) for p in self.searched) or "no folders (give --package-path or set ROS_PACKAGE_PATH)"
+        super().__init__(f"ROS package {name!r} not found; searched {where}")
+
+
 class ModelError(DeltatolError):
     """A robot description deltatol cannot use (bad URDF, unsupported joint, bad closure)."""
 

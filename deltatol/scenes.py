@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +47,12 @@ def workspace_scene(
     q: np.ndarray | None = None,
     magnify: float = 200.0,
     animate: bool = True,
+    package_paths: Sequence[str | Path] = (),
 ) -> Scene:
     """The robot, the workspace coloured by the largest level's worst-case error, and desired vs
-    deviated points (error magnified), with an animation through a path of the grid."""
-    scene = Scene(robot)
+    deviated points (error magnified), with an animation through a path of the grid.
+    ``package_paths``: folders with the ROS packages of the robot's ``package://`` meshes."""
+    scene = Scene(robot, package_paths=package_paths)
     qs = study["q"]
     scene.show(q if q is not None else qs[len(qs) // 2])
     tol_um = float(study["tolerances"][-1] * 1e6)
@@ -76,8 +79,9 @@ def workspace_scene(
     return scene
 
 
-def robot_scene(name: str, q: np.ndarray | None = None) -> Scene:
+def robot_scene(name: str, q: np.ndarray | None = None, package_paths: Sequence[str | Path] = ()) -> Scene:
+    """The robot ``name`` (bundled or a URDF/xacro path) at actuated joints ``q`` (default: home)."""
     robot = load(name)
-    scene = Scene(robot)
+    scene = Scene(robot, package_paths=package_paths)
     scene.show(q if q is not None else robot.home[robot.solver.actuated_idx])
     return scene

@@ -8,16 +8,23 @@ file that opens without a server.
 from __future__ import annotations
 
 import html as html_lib
+import warnings
 import webbrowser
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 import pinocchio as pin
 
+from . import packages
 from .errors import DeltatolError
 from .output import write_text
 from .robot import Robot
+
+#: edge of the box drawn in place of a mesh that cannot be found and has no collision shape [m]
+MISSING_MESH_BOX = 0.05
 
 
 class ViewerError(DeltatolError):
@@ -30,9 +37,11 @@ class Scene:
     Args:
         robot: the model to draw (closed loops are assembled before drawing).
         zmq_url: an existing meshcat server to use, else one is started on 127.0.0.1.
+        package_paths: folders to look for the ROS packages of ``package://`` meshes in, before
+            ROS_PACKAGE_PATH and AMENT_PREFIX_PATH (see ``deltatol.packages.search_paths``).
     """
 
-    def __init__(self, robot: Robot, zmq_url: str | None = None) -> None:
+    def __init__(self, robot: Robot, zmq_url: str | None = None, package_paths: Sequence[str | Path] = ()) -> None:
         import meshcat
         from pinocchio.visualize import MeshcatVisualizer
 
@@ -41,7 +50,8 @@ class Scene:
             self.viewer = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
         except Exception as exc:  # meshcat raises plain exceptions (ports, zmq)
             raise ViewerError(f"could not start or reach the meshcat server: {exc}") from None
-        visual = pin.buildGeomFromUrdfString(robot.model, robot.urdf, pin.GeometryType.VISUAL)
+        urdf = resolve_meshes(robot.urdf, robot.description.path.parent, packages.search_paths(package_paths))
+        visual = pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL)
         self._visual = visual
         self._visual_data = visual.createData()
         self._viz = MeshcatVisualizer(robot.model, visual, visual)
@@ -146,6 +156,58 @@ class Scene:
         if not opened:
             print(f"no browser could be opened here; visit {self.url}")
         return opened
+
+
+def resolve_meshes(urdf: str, base_dir: Path, paths: Sequence[Path]) -> str:
+    """``urdf`` with every mesh file name made an absolute path, ready for Pinocchio.
+
+    A visual mesh that cannot be found is replaced by the link's collision geometry (when that
+    is a primitive or a mesh that can be found) or else by a box, with one warning per mesh
+    naming its URI and the folders searched. Collision meshes are resolved the same way.
+    """
+    if "<mesh" not in urdf:
+        return urdf
+    root = ET.fromstring(urdf)
+
+    def resolved(geometry: ET.Element | None) -> bool:
+        """Make the geometry's mesh path absolute; False if it is a mesh that cannot be found."""
+        mesh = geometry.find("mesh") if geometry is not None else None
+        if mesh is None:
+            return geometry is not None and len(geometry) > 0
+        path = packages.resolve_uri(mesh.get("filename", ""), base_dir, paths)
+        if path is None:
+            return False
+        mesh.set("filename", str(path.resolve()))
+        return True
+
+    for link in root.iter("link"):
+        fallback: ET.Element | None = None
+        for collision in link.findall("collision"):
+            geometry = collision.find("geometry")
+            if resolved(geometry) and fallback is None:
+                fallback = geometry
+        for visual in link.findall("visual"):
+            geometry = visual.find("geometry")
+            if geometry is None or resolved(geometry):
+                continue
+            mesh = geometry.find("mesh")
+            uri = mesh.get("filename", "") if mesh is not None else ""
+            for child in list(geometry):
+                geometry.remove(child)
+            if fallback is not None:
+                for child in fallback:
+                    geometry.append(ET.fromstring(ET.tostring(child)))
+                shown = "its collision geometry"
+            else:
+                ET.SubElement(geometry, "box", size=" ".join([str(MISSING_MESH_BOX)] * 3))
+                shown = f"a {MISSING_MESH_BOX * 1000:g} mm box"
+            searched = ", ".join(str(p) for p in paths) or "none (give --package-path DIR or set ROS_PACKAGE_PATH)"
+            warnings.warn(
+                f"mesh {uri!r} of link {link.get('name')!r} not found (base folder {base_dir}; package "
+                f"folders searched: {searched}); drawn as {shown}",
+                stacklevel=3,
+            )
+    return ET.tostring(root, encoding="unicode")
 
 
 def _legend_html(label: str, lo: float, hi: float, cmap: str) -> str:
