@@ -69,18 +69,28 @@ def table3_rows() -> list[list[object]]:
     return rows
 
 
+#: ``reproduce --quick``: every study small (a smoke run of the whole pipeline, not the papers' numbers)
+QUICK: dict[str, dict[str, object]] = {
+    "delta": {"grid": 5, "all_parameters_grid": 2, "reliability_samples": 100, "pinocchio_checks": 2},
+    "serial": {"points": 2, "samples": 11, "checks_per_link": 1},
+    "sensitivity": {
+        "grid": 8,
+        "design_steps": 2,
+        "design_grid": 6,
+        "redesign_grid": 6,
+        "redesign_evaluations": 10,
+    },
+    "calibration": {"counts": (10,), "noise_um": (5.0,), "repeats": 1, "test_poses": 50},
+}
+
+
 def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool = True, quick: bool = False) -> Path:
     """Run every study into ``out_dir`` and write ``index.html`` and ``report.md``; returns the index path.
 
     ``quick`` shrinks every grid (a smoke run of the whole pipeline, not the papers' numbers).
     """
     out = prepare_dir(out_dir)
-    small: dict[str, dict[str, object]] = {
-        "delta": {"grid": 7, "all_parameters_grid": 3, "reliability_samples": 200} if quick else {},
-        "serial": {"samples": 101} if quick else {},
-        "sensitivity": {"grid": 10} if quick else {},
-        "calibration": {"counts": (5, 10), "noise_um": (0.0, 5.0), "repeats": 1, "test_poses": 100} if quick else {},
-    }
+    small: dict[str, dict[str, object]] = QUICK if quick else {k: {} for k in QUICK}
     timings: dict[str, float] = {}
 
     def run(name: str, fn, *args, **kwargs):  # type: ignore[no-untyped-def]
@@ -91,13 +101,30 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
         timings[name] = time.perf_counter() - start
         return result
 
-    delta = run("delta-tolerance", study_io.delta_tolerance, out / "delta_tolerance", progress=progress)
+    delta = run(
+        "delta-tolerance", study_io.delta_tolerance, out / "delta_tolerance", progress=progress, **small["delta"]
+    )
     serial = {
-        r: run(f"serial-links {r}", study_io.serial_links, out / f"serial_{r}", r, xlsx=xlsx, progress=progress)
+        r: run(
+            f"serial-links {r}",
+            study_io.serial_links,
+            out / f"serial_{r}",
+            r,
+            xlsx=xlsx,
+            progress=progress,
+            **small["serial"],
+        )
         for r in ("abb_irb2600", "kuka_kr6")
     }
     sens = {
-        r: run(f"sensitivity {r}", study_io.sensitivity, out / f"sensitivity_{r}", r, progress=progress)
+        r: run(
+            f"sensitivity {r}",
+            study_io.sensitivity,
+            out / f"sensitivity_{r}",
+            r,
+            progress=progress,
+            **small["sensitivity"],
+        )
         for r in ("delta_revolute", "delta_prismatic")
     }
     run("calibration", study_io.calibration_study, out / "calibration", progress=progress, **small["calibration"])
@@ -173,7 +200,7 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
             for r in mx
         ],
     )
-    sections.append(("Delta robot: maximum error over the 29,791-pose workspace", h, m))
+    sections.append((f"Delta robot: maximum error over the {delta['poses']:,}-pose workspace", h, m))
     rows = []
     for robot, summ in serial.items():
         from .studies.serial_links import PAPER_TABLE2_MM
@@ -257,12 +284,16 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
         ("sensitivity_delta_revolute/tolerance_maps.png", "Where each tolerance matters"),
         ("calibration/calibration.png", "Calibration"),
     ]
+    n_delta = int(delta["grid_per_motor"])  # type: ignore[call-overload]
+    first = next(iter(serial.values()))
+    n_plane = int(next(iter(sens.values()))["grid"])  # type: ignore[call-overload]
     settings = {
-        "delta grid": "31^3 motor angles, -40..80 deg",
+        "mode": "quick (small grids: a smoke run, not the papers' numbers)" if quick else "full",
+        "delta grid": f"{n_delta}^3 motor angles, -40..80 deg",
         "tolerances": "10..100 um on the six arm lengths",
-        "serial survey": "12 seeded points (seed 0), 10,001 samples per link",
+        "serial survey": f"{first['points']} seeded points (seed 0), {first['samples_per_link']:,} samples per link",
         "xlsx": xlsx,
-        "sensitivity grid": "40 x 40",
+        "sensitivity grid": f"{n_plane} x {n_plane}",
         "scenes": scenes_ok,
     }
     body = "".join(f"<h2>{html.escape(t)}</h2>{h}" for t, h, _ in sections)

@@ -37,9 +37,14 @@ def delta_tolerance(
     reliability_tolerance: float = 50e-6,
     reliability_epsilon: float = 0.2e-3,
     reliability_samples: int = 2000,
+    pinocchio_checks: int = 12,
     progress: bool = True,
 ) -> dict[str, object]:
-    """Study 1 of the Delta-tolerance paper; writes its files to ``out_dir``, returns the summary."""
+    """Study 1 of the Delta-tolerance paper; writes its files to ``out_dir``, returns the summary.
+
+    ``pinocchio_checks``: poses whose compensation is cross-checked by constrained IK on the
+    as-built Pinocchio model (one model per pose).
+    """
     out = prepare_dir(out_dir)
     started = time.perf_counter()
     robot = load("delta_revolute")
@@ -153,7 +158,7 @@ def delta_tolerance(
         out / "reliability.png",
     )
 
-    compensation = compensation_files(out, robot, study)
+    compensation = compensation_files(out, robot, study, pinocchio_checks)
     from .output import atomic_open
 
     with atomic_open(out / "workspace.npz", "wb") as handle:
@@ -218,9 +223,14 @@ def serial_links(
     seed: int = 0,
     angle_tolerance: float = np.radians(0.01),
     xlsx: bool = True,
+    checks_per_link: int = 3,
     progress: bool = True,
 ) -> dict[str, object]:
-    """Study 2 of the serial-robot paper for one arm; writes its files to ``out_dir``."""
+    """Study 2 of the serial-robot paper for one arm; writes its files to ``out_dir``.
+
+    ``checks_per_link``: as-built Pinocchio models per link that verify the swept rows (3: both
+    ends and the middle of the range; 1: the lower end).
+    """
     from .studies import serial_links as sl
     from .tolerance import ToleranceSpec
 
@@ -236,7 +246,7 @@ def serial_links(
     positions = result.positions()
     norms = result.deviation_norms()
     rows_seconds = time.perf_counter() - rows_started + result.seconds
-    gap = sl.verify_sweep(robot, result)
+    gap = sl.verify_sweep(robot, result, checks_per_link)
 
     # the table: (point, link, sample) rows with the paper's Table 3 columns
     n_rows = result.n_rows
@@ -417,7 +427,9 @@ def _write_table(path: Path, header: list[str], table: np.ndarray, progress: boo
             np.savetxt(handle, table[lo : lo + 50000], fmt=fmt, delimiter=",")
 
 
-def compensation_files(out: Path, robot: Robot, study: dt.WorkspaceStudy) -> dict[str, object]:
+def compensation_files(
+    out: Path, robot: Robot, study: dt.WorkspaceStudy, pinocchio_checks: int = 12
+) -> dict[str, object]:
     """Table 1's compensation and the whole-workspace compensation of every level of ``study``."""
     from .studies import compensation as cp
 
@@ -520,7 +532,7 @@ def compensation_files(out: Path, robot: Robot, study: dt.WorkspaceStudy) -> dic
     )
     # Pinocchio cross-check: constrained IK on the as-built model at a few poses of the last
     # level (``level`` and ``comp`` are the loop's last)
-    picks = [i for i in np.linspace(0, len(q) - 1, 12).astype(int) if not np.isnan(comp.after[i])]
+    picks = [i for i in np.linspace(0, len(q) - 1, pinocchio_checks).astype(int) if not np.isnan(comp.after[i])]
     gap = 0.0
     for i in picks:
         dev = level.tolerance * level.signs[i]
@@ -700,8 +712,22 @@ PAPER_DESIGN = {
 }
 
 
-def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: bool = True) -> dict[str, object]:
-    """Study 3 of the sensitivity paper for one Delta; writes its files to ``out_dir``."""
+def sensitivity(
+    out_dir: str | Path,
+    robot_name: str,
+    grid: int = 40,
+    design_steps: int = 11,
+    design_grid: int = 20,
+    redesign_grid: int = 16,
+    redesign_evaluations: int = 200,
+    progress: bool = True,
+) -> dict[str, object]:
+    """Study 3 of the sensitivity paper for one Delta; writes its files to ``out_dir``.
+
+    ``grid``: points per side of the plane's maps; ``design_steps`` lengths per link in the +-10 %
+    design sweep, each on a ``design_grid`` plane grid; the redesign optimises on a
+    ``redesign_grid`` plane grid with at most ``redesign_evaluations`` maps.
+    """
     from .studies import sensitivity as ss
 
     out = prepare_dir(out_dir)
@@ -756,7 +782,7 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
             for idx in ss.INDICES
         ],
     )
-    sweep = ss.design_sweep(robot)
+    sweep = ss.design_sweep(robot, steps=design_steps, n=design_grid)
     names = [k for k in sweep if k != "factor"]
     write_csv(
         out / "design_sweep.csv",
@@ -779,11 +805,12 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
             "paper": sign,
             "agrees": bool(np.sign(curve[-1] - curve[0]) == sign),
         }
-    red = ss.redesign(robot)
+    red = ss.redesign(robot, n=redesign_grid, max_evaluations=redesign_evaluations)
     summary: dict[str, object] = {
         "study": "sensitivity",
         "robot": robot_name,
         "grid": grid,
+        "design_sweep": {"steps": design_steps, "grid": design_grid},
         "plane": {"z_mm": ss.PLANES[robot_name][0] * MM, "half_extent_mm": ss.PLANES[robot_name][1] * MM},
         "usable_points": int(m.ok.sum()),
         "unusable": {r: m.reasons.count(r) for r in set(m.reasons) if r},
@@ -796,6 +823,8 @@ def sensitivity(out_dir: str | Path, robot_name: str, grid: int = 40, progress: 
         "(prismatic); Sobol total-effect indices of |J dq|, normalised by their maximum",
         "redesign": {
             "objective": "mean kinematic sensitivity over the plane, every point usable",
+            "grid": redesign_grid,
+            "max_evaluations": redesign_evaluations,
             "before": red.before,
             "after": red.after,
             "objective_before": red.objective_before,

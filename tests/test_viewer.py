@@ -123,6 +123,17 @@ def test_reproduce_quick_writes_the_report(tmp_path: Path) -> None:
     ):
         assert title in page
     assert (tmp_path / "report.md").read_text().startswith("# deltatol")
+    assert "quick (small grids" in page  # the report says it is a smoke run
+    # every study was run small, not only some
+    summaries = [json.loads(p.read_text()) for p in tmp_path.glob("*/summary.json")]
+    assert {s["study"] for s in summaries} >= {"delta-tolerance", "serial-links", "sensitivity"}
+    for s in summaries:
+        if s["study"] == "delta-tolerance":
+            assert s["poses"] <= 7**3
+        elif s["study"] == "serial-links":
+            assert s["rows"] <= 6 * 4 * 101
+        elif s["study"] == "sensitivity":
+            assert s["grid"] <= 10 and s["design_sweep"]["steps"] <= 3 and s["redesign"]["max_evaluations"] <= 20
     assert (tmp_path / "scene_delta_workspace.html").is_file()
     # the report's Table 3 rows: our Pz against the paper's, to its printed four decimals
     rows = report.table3_rows()

@@ -214,8 +214,15 @@ class Redesign:
     reachable_after: float  # fraction of plane points usable with the new design
 
 
-def redesign(robot: Robot, objective: str = "kinematic_sensitivity", span: float = 0.2, n: int = 16) -> Redesign:
-    """Link lengths within +-span minimising the plane's mean ``objective``, keeping it all reachable."""
+def redesign(
+    robot: Robot,
+    objective: str = "kinematic_sensitivity",
+    span: float = 0.2,
+    n: int = 16,
+    max_evaluations: int = 200,
+) -> Redesign:
+    """Link lengths within +-span minimising the plane's mean ``objective``, keeping it all reachable
+    (``n`` x ``n`` plane points, at most ``max_evaluations`` maps in the optimiser)."""
     links = DESIGN_LINKS[robot.name]
     x0 = np.array([robot.parameters[k] for k in links])
 
@@ -235,7 +242,7 @@ def redesign(robot: Robot, objective: str = "kinematic_sensitivity", span: float
         x0,
         method="Powell",
         bounds=[(v * (1 - span), v * (1 + span)) for v in x0],
-        options={"xtol": 1e-4, "ftol": 1e-6, "maxfev": 200},
+        options={"xtol": 1e-4, "ftol": 1e-6, "maxfev": max_evaluations},
     )
     best, frac, after = evaluate(res.x)
     x_best = res.x

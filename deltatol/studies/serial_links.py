@@ -97,18 +97,20 @@ def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = 10001
     return Sweep(q, nominal, columns, spec, samples, time.perf_counter() - start)
 
 
-def verify_sweep(robot: Robot, result: Sweep) -> float:
+def verify_sweep(robot: Robot, result: Sweep, checks_per_link: int = 3) -> float:
     """Largest gap [m] between the swept rows and Pinocchio FK of as-built models, at each link's
-    two ends and middle of its range, at every survey point."""
+    two ends and middle of its range (``checks_per_link`` 1: the lower end, 2: both ends), at
+    every survey point."""
     gap = 0.0
     positions = result.positions()
     n = result.samples
     for k, tol in enumerate(result.spec.tolerances):
-        for s, dev in (
+        checks = [
             (0, tol.lower),
-            (n // 2, tol.lower + (tol.upper - tol.lower) * (n // 2) / (n - 1)),
             (n - 1, tol.upper),
-        ):
+            (n // 2, tol.lower + (tol.upper - tol.lower) * (n // 2) / max(n - 1, 1)),
+        ]
+        for s, dev in checks[:checks_per_link]:
             built = robot.variant(**{tol.name: robot.parameters[tol.name] + dev})
             exact = built.fk(result.q, check_limits=False)
             gap = max(gap, float(np.abs(exact - positions[:, k, s]).max()))
