@@ -46,12 +46,15 @@ class Scene:
         from pinocchio.visualize import MeshcatVisualizer
 
         self.robot = robot
+        urdf = resolve_meshes(robot.urdf, robot.description.path.parent, packages.search_paths(package_paths))
+        try:
+            visual = pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL)
+        except (RuntimeError, ValueError) as exc:  # e.g. a mesh file that assimp cannot read
+            raise ViewerError(f"could not load the visual geometry of {robot.description.path}: {exc}") from None
         try:
             self.viewer = meshcat.Visualizer(zmq_url=zmq_url) if zmq_url else meshcat.Visualizer()
         except Exception as exc:  # meshcat raises plain exceptions (ports, zmq)
             raise ViewerError(f"could not start or reach the meshcat server: {exc}") from None
-        urdf = resolve_meshes(robot.urdf, robot.description.path.parent, packages.search_paths(package_paths))
-        visual = pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL)
         self._visual = visual
         self._visual_data = visual.createData()
         self._viz = MeshcatVisualizer(robot.model, visual, visual)

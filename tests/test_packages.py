@@ -157,3 +157,11 @@ def test_view_draws_meshes_and_missing_ones(workspace: Path, tmp_path: Path) -> 
     with pytest.warns(UserWarning, match="not found"):
         code = main(["view", str(tmp_path / "meshy.urdf"), "--package-path", str(tmp_path / "x"), "--html", str(page)])
     assert code == 0
+
+
+def test_an_unreadable_mesh_is_an_error_not_a_traceback(tmp_path: Path) -> None:
+    from deltatol.cli import main
+
+    (tmp_path / "bad.stl").write_bytes(b"not a mesh at all")
+    (tmp_path / "meshy.urdf").write_text(_urdf("bad.stl"))
+    assert main(["view", str(tmp_path / "meshy.urdf"), "--html", str(tmp_path / "x.html")]) == 2
