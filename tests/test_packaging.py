@@ -37,7 +37,8 @@ def _subpackages() -> list[str]:
 @pytest.mark.skipif(not INSTALLED, reason="DELTATOL_INSTALLED_TEST=1 is set by .ci/run, which tests the wheel")
 def test_deltatol_comes_from_the_installed_wheel_not_the_repository() -> None:
     location = Path(deltatol.__file__).resolve()
-    assert not location.is_relative_to(REPO), f"deltatol was imported from the source tree: {location}"
+    assert not location.is_relative_to(REPO / "deltatol"), f"deltatol was imported from the source tree: {location}"
+    assert not location.is_relative_to(REPO), f"deltatol is installed inside the repository: {location}"
     assert "site-packages" in location.parts
     assert str(REPO) not in sys.path and "" not in sys.path and "." not in sys.path
 
