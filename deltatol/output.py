@@ -82,8 +82,23 @@ def write_xlsx(path: str | Path, sheet: str, header: Sequence[str], rows: Iterab
     return Path(path)
 
 
+#: resolution of the saved figures [dots per inch]; ``figure_dpi`` changes it for a block
+FIGURE_DPI = 130
+
+
+@contextlib.contextmanager
+def figure_dpi(dpi: int) -> Iterator[None]:
+    """Save figures at ``dpi`` inside the block (``reproduce --quick``: coarse, faster figures)."""
+    global FIGURE_DPI
+    before, FIGURE_DPI = FIGURE_DPI, dpi
+    try:
+        yield
+    finally:
+        FIGURE_DPI = before
+
+
 def save_figure(fig: object, path: str | Path) -> Path:
-    """Save a matplotlib figure as PNG atomically."""
+    """Save a matplotlib figure as PNG atomically, at ``FIGURE_DPI``."""
     with atomic_open(path, "wb") as handle:
-        fig.savefig(handle, format="png", dpi=130, bbox_inches="tight")  # type: ignore[attr-defined]
+        fig.savefig(handle, format="png", dpi=FIGURE_DPI, bbox_inches="tight")  # type: ignore[attr-defined]
     return Path(path)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import study_io
-from .output import prepare_dir, write_text
+from .output import FIGURE_DPI, figure_dpi, prepare_dir, write_text
 from .robot import load
 
 TABLE3_MM = [  # the serial-robot paper's Table 3: d1, Pz, Deviation (Px = -11.504, Py = 159.7782)
@@ -82,13 +82,20 @@ QUICK: dict[str, dict[str, object]] = {
     },
     "calibration": {"counts": (10,), "noise_um": (5.0,), "repeats": 1, "test_poses": 50},
 }
+QUICK_DPI = 60  # the figures of a quick report [dots per inch]
 
 
 def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool = True, quick: bool = False) -> Path:
     """Run every study into ``out_dir`` and write ``index.html`` and ``report.md``; returns the index path.
 
-    ``quick`` shrinks every grid (a smoke run of the whole pipeline, not the papers' numbers).
+    ``quick`` shrinks every grid (a smoke run of the whole pipeline, not the papers' numbers) and
+    saves the figures at a coarser resolution.
     """
+    with figure_dpi(QUICK_DPI if quick else FIGURE_DPI):
+        return _reproduce(out_dir, xlsx, progress, quick)
+
+
+def _reproduce(out_dir: str | Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     out = prepare_dir(out_dir)
     small: dict[str, dict[str, object]] = QUICK if quick else {k: {} for k in QUICK}
     timings: dict[str, float] = {}
