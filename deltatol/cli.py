@@ -219,9 +219,9 @@ def _view(args: argparse.Namespace) -> None:
         )
     if args.study:
         data = scenes.load_workspace_study(args.study)
-        scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation)
+        scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation, package_paths=args.package_path)
     else:
-        scene = scenes.robot_scene(robot, q)
+        scene = scenes.robot_scene(robot, q, package_paths=args.package_path)
     if args.html:
         scene.save_html(args.html, f"deltatol: {args.robot}")
         scene.close()
