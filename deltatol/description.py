@@ -124,7 +124,7 @@ class Description:
 
     def _expand(self, arguments: dict[str, float]) -> str:
         key = tuple(sorted(arguments.items()))
-        return _expand(str(self.path), self.path.stat().st_mtime_ns, key, self.package_paths)
+        return _expand(str(self.path), self.path.stat().st_mtime_ns, key, tuple(search_paths(self.package_paths)))
 
 
 def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = ()) -> Description:
@@ -172,7 +172,7 @@ def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = ())
         if kind not in PARAMETER_KINDS:
             raise ModelError(f"{path}: parameter {key!r} has kind {kind!r}; valid kinds: {', '.join(PARAMETER_KINDS)}")
     if not defaults:  # no numeric arguments: the expanded URDF's joint origins
-        expanded = _expand(str(path), path.stat().st_mtime_ns, (), paths)
+        expanded = _expand(str(path), path.stat().st_mtime_ns, (), tuple(search_paths(paths)))
         return _origin_parameters(path, ET.fromstring(expanded), paths)
     return Description(path, defaults, derived, kinds, paths)
 
@@ -236,10 +236,10 @@ def _rewrite_origins(urdf: str, overrides: dict[str, float]) -> str:
 
 
 @functools.lru_cache(maxsize=256)
-def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], package_paths: tuple[Path, ...]) -> str:
+def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], paths: tuple[Path, ...]) -> str:
+    """A xacro's expansion, cached by file, time stamp, arguments and the package folders searched."""
     del mtime_ns  # part of the cache key only
     mappings = {k: repr(v) for k, v in overrides}
-    paths = search_paths(package_paths)
 
     def find(package: str) -> str:
         return str(find_package(package, paths))

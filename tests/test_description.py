@@ -132,3 +132,33 @@ def test_lock_values_take_the_joints_unit(tmp_path: Path) -> None:
     assert np.allclose(deltatol.load(path, tool_frame="tool0", lock={"j1": "90deg"}).fk([0.0]), [0.0, 0.5, 0.0])
     with pytest.raises(deltatol.UnitError, match=r"'j2'.*'10mm'"):
         deltatol.load(path, lock={"j2": "10mm"})
+
+
+def test_find_pkg_in_a_xacro_without_ros(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``$(find pkg)`` resolves through --package-path and ROS_PACKAGE_PATH; an unknown
+    package is a clear error naming it and the folders searched."""
+    pkg = tmp_path / "ws" / "my_arm_support"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "package.xml").write_text("<package><name>my_arm_support</name></package>")
+    ns = XACRO_NAMESPACES[2]
+    (pkg / "urdf" / "macro.xacro").write_text(
+        f'<robot xmlns:xacro="{ns}"><xacro:macro name="arm">'
+        '<link name="base_link"/><link name="tool0"/>'
+        '<joint name="j1" type="revolute"><parent link="base_link"/><child link="tool0"/>'
+        '<origin xyz="0.25 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="0" velocity="1"/></joint>'
+        "</xacro:macro></robot>"
+    )
+    top = tmp_path / "arm.xacro"
+    top.write_text(
+        f'<robot name="arm" xmlns:xacro="{ns}"><xacro:include filename="$(find my_arm_support)/urdf/macro.xacro"/>'
+        "<xacro:arm/></robot>"
+    )
+    robot = deltatol.load(top, package_paths=[tmp_path / "ws"])
+    assert robot.parameters["j1.x"] == 0.25 and np.allclose(robot.fk([0.0]), [0.25, 0, 0])
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
+    assert deltatol.describe(top).defaults["j1.x"] == 0.25
+    monkeypatch.delenv("ROS_PACKAGE_PATH")
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    with pytest.raises(deltatol.DeltatolError, match="my_arm_support"):
+        deltatol.describe(top)
+    assert main(["info", str(top), "--package-path", str(tmp_path / "ws")]) == 0
