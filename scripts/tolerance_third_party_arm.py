@@ -49,10 +49,8 @@ def main() -> None:
     out = analysis_files.write(result, args.out)
     pose = result.worst_pose
     print(f"{robot.name}: {len(spec)} toleranced parameters over {len(q)} poses")
-    print(
-        f"worst case {result.worst.error[pose] * 1e6:.1f} um at pose {pose} "
-        f"({'proven' if result.worst.proven[pose] else 'within ' + format(2e6 * result.worst.remainder[pose], '.2g') + ' um'})"
-    )
+    margin = "proven" if result.worst.proven[pose] else f"within {2e6 * result.worst.remainder[pose]:.2g} um"
+    print(f"worst case {result.worst.error[pose] * 1e6:.1f} um at pose {pose} ({margin})")
     assert result.probability is not None
     print(f"lowest P(|error| <= 0.1 mm) over the poses: {result.probability.p_within.min():.3f}")
     ranking = [spec.names[i] for i in np.argsort(result.contributions.rank)][:5]
