@@ -62,13 +62,20 @@ def _info(args: argparse.Namespace) -> None:
         scale = np.degrees(1.0) if u == "deg" else 1000.0
         print(f"    {name:10s} [{lo * scale:9.3f}, {hi * scale:9.3f}] {u}")
     print(f"  loop closures: {len(robot.closures)}")
-    print("  parameters:")
+    desc = robot.description
+    print("  parameters (independent: no other parameter follows it; sets default of: toleranced alone, it moves")
+    print("  those together, a common-mode tolerance, and cannot be toleranced with them):")
     for key, value in robot.parameters.items():
-        follows = robot.description.derived.get(key)
-        shown = (
-            f"{np.degrees(value):10.4f} deg" if robot.description.kind(key) == "angle" else f"{value * 1e3:10.4f} mm"
-        )
-        print(f"    {key:18s} {shown}" + (f"   (follows {follows})" if follows else ""))
+        follows = desc.derived.get(key)
+        shown = f"{np.degrees(value):10.4f} deg" if desc.kind(key) == "angle" else f"{value * 1e3:10.4f} mm"
+        followers = desc.followers(key, direct=True)
+        if desc.role(key) == "limit":
+            role = "joint range (a limit, not toleranced)"
+        elif followers:
+            role = f"sets default of: {', '.join(followers)}"
+        else:
+            role = "independent"
+        print(f"    {key:18s} {shown}   {role}" + (f"; follows {follows}" if follows else ""))
 
 
 def _check(args: argparse.Namespace) -> None:

@@ -18,9 +18,15 @@ from .errors import DeltatolError, InvalidParameterError, ModelError, UnknownPar
 from .packages import find_package, search_paths
 
 PARAMETER_KINDS = ("length", "offset", "angle")
+#: what a parameter is: ``geometry`` (a dimension of a part: it can be toleranced) or ``limit``
+#: (a joint range, e.g. a Delta's ``motor_lower``: a setting, not a manufactured dimension)
+PARAMETER_ROLES = ("geometry", "limit")
 #: the namespace URIs xacro files declare (ROS-Industrial uses all three)
 XACRO_NAMESPACES = ("http://www.ros.org/wiki/xacro", "http://ros.org/wiki/xacro", "http://wiki.ros.org/xacro")
 _ARG_REF = "$(arg "
+#: ``$(find deltatol)`` in any xacro is the installed package's robots folder (``robots_dir()``),
+#: so a user's description can include ``$(find deltatol)/common/delta_legs.xacro``
+BUNDLED_PACKAGE = "deltatol"
 _XACRO_LOCK = threading.Lock()  # xacro keeps its state in module globals
 
 
@@ -60,6 +66,9 @@ class Description:
             parameters are its joint origins, ``<joint>.x|y|z`` (offset) and
             ``<joint>.roll|pitch|yaw`` (angle), and so are those of a xacro without numeric
             arguments (after expansion).
+        roles: parameter name -> ``limit`` for the parameters that set joint ranges rather
+            than geometry (``<deltatol_parameter name="motor_lower" kind="angle" role="limit"/>``);
+            every other parameter is ``geometry``. Tolerance specifications refuse limits.
         package_paths: folders searched for ROS packages (``$(find pkg)``), besides
             ROS_PACKAGE_PATH and AMENT_PREFIX_PATH.
         origins: True when the parameters are joint origins (edited in the URDF text),
@@ -72,9 +81,44 @@ class Description:
     kinds: dict[str, str] = field(default_factory=dict)
     package_paths: tuple[Path, ...] = ()
     origins: bool = False
+    roles: dict[str, str] = field(default_factory=dict)
 
     def kind(self, name: str) -> str:
         return self.kinds.get(name, "length")
+
+    def role(self, name: str) -> str:
+        """``geometry`` or ``limit`` (a joint range parameter, not a manufactured dimension)."""
+        return self.roles.get(name, "geometry")
+
+    @property
+    def limits(self) -> list[str]:
+        """The parameters that set joint ranges (role ``limit``), in declaration order."""
+        return [k for k in self.defaults if self.role(k) == "limit"]
+
+    def followers(self, name: str, direct: bool = False) -> list[str]:
+        """The parameters whose default follows ``name``, directly or through others (only
+        directly with ``direct=True``), in declaration order (``upper_arm`` -> ``upper_arm_1,
+        upper_arm_2, upper_arm_3``)."""
+        if direct:
+            return [k for k in self.defaults if self.derived.get(k) == name]
+        out: list[str] = []
+        for key in self.defaults:
+            source = self.derived.get(key)
+            while source is not None and source != name:
+                source = self.derived.get(source)
+            if source == name:
+                out.append(key)
+        return out
+
+    def leaders(self, name: str) -> list[str]:
+        """The chain of parameters ``name``'s default follows, nearest first
+        (``lower_arm_1a`` -> ``lower_arm_1, lower_arm``); empty for an independent one."""
+        chain: list[str] = []
+        source = self.derived.get(name)
+        while source is not None and source not in chain:
+            chain.append(source)
+            source = self.derived.get(source)
+        return chain
 
     @property
     def name(self) -> str:
@@ -112,9 +156,24 @@ class Description:
     def urdf(self, overrides: dict[str, float]) -> str:
         """The URDF text of the model with ``overrides`` applied."""
         checked = self.check_overrides(overrides)
+        self._check_ranges(checked)
         if self.origins:
             return _rewrite_origins(self.source_urdf(), checked) if checked else self.source_urdf()
         return self._expand(checked)
+
+    def _check_ranges(self, overrides: dict[str, float]) -> None:
+        """A range given by limit parameters ``<stem>_lower`` and ``<stem>_upper`` must not be empty."""
+        limits = self.limits
+        if not limits:
+            return
+        values = self.values(overrides)
+        for low in limits:
+            stem = low.removesuffix("_lower")
+            high = f"{stem}_upper"
+            if low != stem and high in limits and values[low] > values[high]:
+                raise InvalidParameterError(
+                    low, values[low], f"the range {low} .. {high} is empty: {high} = {values[high]!r} is below it"
+                )
 
     def source_urdf(self) -> str:
         """The URDF as the file gives it (a xacro expanded with its default arguments)."""
@@ -171,10 +230,18 @@ def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = ())
     for key, kind in kinds.items():
         if kind not in PARAMETER_KINDS:
             raise ModelError(f"{path}: parameter {key!r} has kind {kind!r}; valid kinds: {', '.join(PARAMETER_KINDS)}")
+    roles = {
+        el.attrib["name"]: el.attrib["role"]
+        for el in root.iter("deltatol_parameter")
+        if el.attrib.get("name") in defaults and "role" in el.attrib
+    }
+    for key, role in roles.items():
+        if role not in PARAMETER_ROLES:
+            raise ModelError(f"{path}: parameter {key!r} has role {role!r}; valid roles: {', '.join(PARAMETER_ROLES)}")
     if not defaults:  # no numeric arguments: the expanded URDF's joint origins
         expanded = _expand(str(path), path.stat().st_mtime_ns, (), paths)
         return _origin_parameters(path, ET.fromstring(expanded), paths)
-    return Description(path, defaults, derived, kinds, paths)
+    return Description(path, defaults, derived, kinds, paths, roles=roles)
 
 
 def _xacro_tag(tag: str) -> str | None:
@@ -242,6 +309,8 @@ def _expand(path: str, mtime_ns: int, overrides: tuple[tuple[str, float], ...], 
     paths = search_paths(package_paths)
 
     def find(package: str) -> str:
+        if package == BUNDLED_PACKAGE:  # the installed deltatol's robots folder, with common/
+            return str(robots_dir())
         return str(find_package(package, paths))
 
     with _XACRO_LOCK:

@@ -22,13 +22,14 @@ class UnknownRobotError(DeltatolError):
 
 
 class UnknownParameterError(DeltatolError):
-    """A parameter name the model does not have."""
+    """A parameter name the model does not have (or a glob pattern that matches none)."""
 
-    def __init__(self, name: str, choices: Sequence[str], robot: str = "") -> None:
+    def __init__(self, name: str, choices: Sequence[str], robot: str = "", pattern: bool = False) -> None:
         self.name = name
         self.choices = list(choices)
         where = f" of {robot}" if robot else ""
-        super().__init__(f"unknown parameter {name!r}{where}; valid parameters are {', '.join(self.choices)}")
+        what = f"pattern {name!r} matches no parameter" if pattern else f"unknown parameter {name!r}"
+        super().__init__(f"{what}{where}; valid parameters are {', '.join(self.choices)}")
 
 
 class InvalidParameterError(DeltatolError):
@@ -61,6 +62,31 @@ class UnitError(InvalidParameterError):
         self.unit = unit
         self.accepted = list(accepted)
         DeltatolError.__init__(self, message)
+
+
+class ParameterConflictError(InvalidParameterError):
+    """Parameters that cannot be toleranced together: one named twice, or one whose default
+    follows another that is also toleranced. Names both (``names``) and the items or entries
+    that gave them (``items``); also an ``InvalidParameterError``."""
+
+    def __init__(self, names: Sequence[str], items: Sequence[str], reason: str) -> None:
+        self.name = names[0]
+        self.names = list(names)
+        self.items = list(items)
+        self.value = self.items
+        DeltatolError.__init__(self, reason)
+
+
+class ToleranceFileError(DeltatolError):
+    """A tolerance file (TOML) that cannot be used: names the file, the entry (``[tolerances]
+    "upper_arm_?"``) and what is valid there. ``cause`` is the underlying deltatol error, if any."""
+
+    def __init__(self, path: object, entry: str, reason: str, cause: Exception | None = None) -> None:
+        self.path = path
+        self.entry = entry
+        self.cause = cause
+        where = f"{path}: {entry}: " if entry else f"{path}: "
+        super().__init__(where + reason)
 
 
 class ShapeError(DeltatolError):

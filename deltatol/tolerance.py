@@ -2,18 +2,59 @@
 
 Bounds are deviations from the nominal value in SI units ([m] for lengths and offsets,
 [rad] for angles): the as-built value lies in ``[nominal + lower, nominal + upper]``.
+
+Written by users as ``PATTERN=BOUND[@DISTRIBUTION[(SIGMA)]]`` items (``ToleranceSpec.parse``)
+or a TOML file (``ToleranceSpec.from_toml``):
+
+- ``PATTERN`` is a parameter name or an fnmatch glob over the model's parameters
+  (``upper_arm_?``, ``lower_arm_*``, ``lower_arm_[12]a``); a glob expands over the geometric
+  parameters only (never the joint-range ones, see below); a pattern that matches nothing is
+  an ``UnknownParameterError`` listing the parameters.
+- ``BOUND`` is ``30um`` (symmetric, +-30 um; must be positive) or ``-20um:40um`` (asymmetric,
+  ``LOWER:UPPER``, ``LOWER <= UPPER``); each value is parsed by ``units.parse_quantity``
+  against the parameter's kind (a length, an offset or an angle; a bare number is SI).
+- ``@DISTRIBUTION`` (optional) overrides the default distribution for that item: ``@uniform``,
+  ``@normal``, ``@truncnormal``, with an optional standard deviation ``@truncnormal(10um)``;
+  without one, sigma is the spec-wide ``sigma`` or a sixth of the width.
+
+Rules (``check``):
+
+- a parameter matched by two items (or two file entries) is a ``ParameterConflictError``
+  naming both;
+- **derived parameters**: a parameter that sets the default of others (``upper_arm`` ->
+  ``upper_arm_1, _2, _3``; ``lower_arm`` -> ``lower_arm_1`` -> ``lower_arm_1a``, ``_1b``)
+  cannot be toleranced together with one that follows it, directly or transitively: the
+  follower's own deviation would replace the leader's on that part (its override wins) while
+  the spec counts both, i.e. the same part counted twice. Tolerancing a defaults-only
+  parameter alone is allowed and means a common-mode tolerance: one deviation moves all its
+  followers together (the three upper arms cut from one batch, say), which is not the same
+  as tolerancing the followers independently;
+- **limit parameters** (``<deltatol_parameter ... role="limit"/>``: the Deltas'
+  ``motor_lower``, ``motor_upper``, ``slider_lower``, ``slider_upper``) set joint ranges,
+  not manufactured dimensions: naming one is an ``InvalidParameterError``; globs skip them.
 """
 
 from __future__ import annotations
 
+import fnmatch
+import json
 import math
-from collections.abc import Mapping
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .description import Description
-from .errors import InvalidParameterError, UnknownParameterError
+from .errors import (
+    DeltatolError,
+    InvalidParameterError,
+    ParameterConflictError,
+    ToleranceFileError,
+    UnknownParameterError,
+)
 from .units import is_number
 from .units import parse_quantity as parse_quantity  # re-exported: the one unit layer is deltatol.units
 
@@ -111,29 +152,16 @@ class ToleranceSpec:
         return len(self.tolerances)
 
     def check(self, description: Description, nominal: Mapping[str, float]) -> ToleranceSpec:
-        """Validate against a model: known parameters, bounds that are not absurd. Returns self."""
+        """Validate against a model: known parameters, no joint-range (limit) parameters, no
+        parameter together with one whose default follows it, bounds that are not absurd.
+        Returns self."""
         valid = list(description.defaults)
         for tol in self.tolerances:
             if tol.name not in valid:
                 raise UnknownParameterError(tol.name, valid, description.name)
-            kind = description.kind(tol.name)
-            biggest = max(abs(tol.lower), abs(tol.upper))
-            if kind == "length" and biggest >= ABSURD_LENGTH_FRACTION * nominal[tol.name]:
-                raise InvalidParameterError(
-                    tol.name,
-                    biggest,
-                    f"a tolerance of {biggest * 1e3:g} mm on a {nominal[tol.name] * 1e3:g} mm length is not a "
-                    f"manufacturing tolerance (limit {ABSURD_LENGTH_FRACTION:.0%} of the length); "
-                    "bare numbers are metres: write units, e.g. 0.1mm",
-                )
-            if kind == "angle" and biggest >= ABSURD_ANGLE:
-                raise InvalidParameterError(
-                    tol.name,
-                    biggest,
-                    f"an angular tolerance of {math.degrees(biggest):g} deg is not a "
-                    f"manufacturing tolerance (limit {math.degrees(ABSURD_ANGLE):.2f} deg); bare numbers are "
-                    "radians: write units, e.g. 0.01deg",
-                )
+            _refuse_limit(tol.name, description)
+            _check_size(tol, description.kind(tol.name), nominal[tol.name])
+        _check_followers(self.names, description, {})
         return self
 
     @classmethod
@@ -164,3 +192,395 @@ class ToleranceSpec:
                 raise UnknownParameterError(name, list(nominal))
             values[name] = ratio * nominal[name]
         return cls.symmetric(values)
+
+    # ----------------------------------------------------------------- user input
+    @classmethod
+    def parse(
+        cls,
+        items: Sequence[str],
+        description: Description,
+        distribution: str = "uniform",
+        sigma: str | float | None = None,
+    ) -> ToleranceSpec:
+        """Tolerances from CLI items ``PATTERN=BOUND[@DISTRIBUTION[(SIGMA)]]`` (see the module's
+        docstring): ``["upper_arm_?=30um", "lower_arm_1a=-20um:40um@truncnormal(10um)"]``.
+
+        ``distribution`` and ``sigma`` (a quantity of each parameter's dimension, or SI) apply
+        to the items that do not give their own. The result is checked against the model's
+        nominal values (``check``).
+        """
+        if isinstance(items, str):
+            items = [items]
+        _check_distribution(distribution, "distribution")
+        entries = []
+        for item in items:
+            if not isinstance(item, str):
+                raise InvalidParameterError("--tol", item, f"an item is a string {_ITEM_SYNTAX}")
+            pattern, sep, rest = item.partition("=")
+            if not sep or not pattern.strip() or not rest.strip():
+                raise InvalidParameterError("--tol", item, f"write {_ITEM_SYNTAX}")
+            bound, dist, item_sigma = _split_distribution(rest, item)
+            entries.append(
+                _Entry(
+                    label=repr(item),
+                    pattern=pattern.strip(),
+                    bound=bound,
+                    distribution=dist or distribution,
+                    sigma=item_sigma if item_sigma is not None else sigma,
+                )
+            )
+        return cls._from_entries(entries, description, None)
+
+    @classmethod
+    def from_toml(cls, path: str | Path, description: Description) -> ToleranceSpec:
+        """Tolerances from a TOML file (read with the standard library's ``tomllib``)::
+
+            [defaults]                      # optional
+            distribution = "uniform"        # uniform | normal | truncnormal
+            sigma = "10um"                  # optional: for the normal distributions
+            [tolerances]
+            "upper_arm_?" = "30um"          # the CLI's BOUND[@DISTRIBUTION[(SIGMA)]]
+            "lower_arm_1a" = { lower = "-20um", upper = "40um", distribution = "truncnormal", sigma = "10um" }
+            "platform_radius" = { bound = "-5um:5um" }
+            "base_radius_1" = 2e-5          # a bare number is SI (+-20 um)
+
+        Keys are patterns as in ``parse`` (quote them: a dotted bare key such as ``j2.x`` is a
+        nested table in TOML). Every unusable entry is a ``ToleranceFileError`` naming the file,
+        the entry and the valid choices; a parameter given by two entries, or with one whose
+        default it follows, a ``ParameterConflictError`` naming both entries.
+        """
+        file = Path(path)
+        doc = _read_toml(file)
+        for key in doc:
+            if key not in _TOP_KEYS:
+                raise ToleranceFileError(
+                    file, f"[{key}]", f"unknown table or key; valid ones are {', '.join(f'[{k}]' for k in _TOP_KEYS)}"
+                )
+        defaults = doc.get("defaults", {})
+        if not isinstance(defaults, dict):
+            raise ToleranceFileError(file, "defaults", f"must be a table, e.g. {_DEFAULTS_EXAMPLE}")
+        for key in defaults:
+            if key not in _DEFAULT_KEYS:
+                raise ToleranceFileError(
+                    file, f"[defaults] {key!r}", f"unknown key; valid keys are {', '.join(_DEFAULT_KEYS)}"
+                )
+        distribution = defaults.get("distribution", "uniform")
+        try:
+            _check_distribution(distribution, "distribution")
+            sigma = defaults.get("sigma")
+            if sigma is not None:
+                _check_value_type(sigma, "sigma")
+        except DeltatolError as exc:
+            raise ToleranceFileError(file, "[defaults]", str(exc), exc) from None
+        table = doc.get("tolerances")
+        if table is None:
+            raise ToleranceFileError(file, "", f"no [tolerances] table; write e.g.\n{_FILE_EXAMPLE}")
+        if not isinstance(table, dict) or not table:
+            raise ToleranceFileError(
+                file, "[tolerances]", f"must be a table with at least one entry, e.g.\n{_FILE_EXAMPLE}"
+            )
+        entries = []
+        for key, value in table.items():
+            label = f"[tolerances] {json.dumps(key)}"
+            try:
+                entries.append(_toml_entry(key, value, label, distribution, sigma))
+            except DeltatolError as exc:
+                raise ToleranceFileError(file, label, str(exc), exc) from None
+        return cls._from_entries(entries, description, file)
+
+    def to_toml(self) -> str:
+        """The spec as a TOML file ``from_toml`` reads back exactly: bounds and sigma as bare SI
+        numbers [m or rad], one inline table per parameter."""
+        lines = ["# deltatol tolerance specification; bounds are deviations from nominal in SI (m or rad)", ""]
+        lines += ["[tolerances]"]
+        for tol in self.tolerances:
+            fields = [
+                f"lower = {tol.lower!r}",
+                f"upper = {tol.upper!r}",
+                f"distribution = {json.dumps(tol.distribution)}",
+            ]
+            if tol.sigma is not None:
+                fields.append(f"sigma = {tol.sigma!r}")
+            lines.append(f"{json.dumps(tol.name)} = {{ {', '.join(fields)} }}")
+        return "\n".join(lines) + "\n"
+
+    @classmethod
+    def _from_entries(cls, entries: list[_Entry], description: Description, file: Path | None) -> ToleranceSpec:
+        tolerances: list[Tolerance] = []
+        sources: dict[str, str] = {}
+        where = f"{file} " if file is not None else ""
+        for entry in entries:
+            try:
+                found = entry.tolerances(description)
+            except DeltatolError as exc:
+                if file is None or isinstance(exc, ParameterConflictError):
+                    raise
+                raise ToleranceFileError(file, entry.label, str(exc), exc) from None
+            for tol in found:
+                if tol.name in sources:
+                    first = sources[tol.name]
+                    raise ParameterConflictError(
+                        [tol.name, tol.name],
+                        [f"{where}{first}", f"{where}{entry.label}"],
+                        f"parameter {tol.name!r} is matched by {where}{first} and by {entry.label}: give each "
+                        "parameter one tolerance (narrow one of the patterns)",
+                    )
+                sources[tol.name] = entry.label
+                tolerances.append(tol)
+        _check_followers([t.name for t in tolerances], description, {k: f"{where}{v}" for k, v in sources.items()})
+        return cls(tuple(tolerances))
+
+
+# ----------------------------------------------------------------------------- parsing helpers
+
+_ITEM_SYNTAX = (
+    "PATTERN=BOUND[@DISTRIBUTION[(SIGMA)]], e.g. upper_arm_?=30um, lower_arm_1a=-20um:40um, "
+    "upper_arm_1=30um@normal(10um)"
+)
+_TOP_KEYS = ("defaults", "tolerances")
+_DEFAULT_KEYS = ("distribution", "sigma")
+_ENTRY_KEYS = ("bound", "lower", "upper", "distribution", "sigma")
+_DEFAULTS_EXAMPLE = '[defaults] distribution = "uniform"'
+_FILE_EXAMPLE = (
+    '[tolerances]\n"upper_arm_?" = "30um"\n"lower_arm_1a" = { lower = "-20um", upper = "40um", '
+    'distribution = "truncnormal", sigma = "10um" }'
+)
+_DISTRIBUTION_SUFFIX = re.compile(r"^(?P<bound>[^@]*)@\s*(?P<dist>[^()\s]*)\s*(?:\((?P<sigma>[^()]*)\))?\s*$")
+
+Value = str | float
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """One CLI item or file entry before it is matched against a model."""
+
+    label: str
+    pattern: str
+    bound: tuple[Value, ...]  # (half,) symmetric or (lower, upper)
+    distribution: str
+    sigma: Value | None
+
+    def tolerances(self, description: Description) -> list[Tolerance]:
+        out = []
+        for name in _expand(self.pattern, description):
+            kind = description.kind(name)
+            if len(self.bound) == 1:
+                half = parse_quantity(self.bound[0], kind, name)
+                if not (math.isfinite(half) and half > 0):
+                    raise InvalidParameterError(
+                        name,
+                        self.bound[0],
+                        "a symmetric tolerance (+-VALUE) must be positive; write LOWER:UPPER for other bounds",
+                    )
+                lower, upper = -half, half
+            else:
+                lower, upper = (parse_quantity(v, kind, name) for v in self.bound)
+                if lower > upper:
+                    raise InvalidParameterError(
+                        name, f"{self.bound[0]}:{self.bound[1]}", "lower bound above upper bound (write LOWER:UPPER)"
+                    )
+            # a spec-wide sigma applies to the normal distributions only
+            sigma = (
+                None if self.sigma is None or self.distribution == "uniform" else parse_quantity(self.sigma, kind, name)
+            )
+            tol = Tolerance(name, lower, upper, self.distribution, sigma)
+            _check_size(tol, kind, description.defaults[name])
+            out.append(tol)
+        return out
+
+
+def _expand(pattern: str, description: Description) -> list[str]:
+    """The parameters a name or glob names (globs: geometric parameters only, declaration order)."""
+    valid = list(description.defaults)
+    if not any(c in pattern for c in "*?["):
+        if pattern not in description.defaults:
+            raise UnknownParameterError(pattern, valid, description.name)
+        _refuse_limit(pattern, description)
+        return [pattern]
+    matched = [p for p in valid if fnmatch.fnmatchcase(p, pattern)]
+    geometric = [p for p in matched if description.role(p) != "limit"]
+    if not geometric:
+        if matched:
+            raise InvalidParameterError(
+                pattern,
+                matched,
+                f"the pattern matches only joint-range parameters ({', '.join(matched)}); they set joint "
+                "limits, not manufactured dimensions, and cannot be toleranced",
+            )
+        raise UnknownParameterError(pattern, valid, description.name, pattern=True)
+    return geometric
+
+
+def _refuse_limit(name: str, description: Description) -> None:
+    if description.role(name) == "limit":
+        raise InvalidParameterError(
+            name,
+            name,
+            "a joint-range (limit) parameter sets a joint limit, not a manufactured dimension: it cannot be "
+            f"toleranced; set it with load(..., {name}=VALUE) instead. Geometric parameters: "
+            + ", ".join(k for k in description.defaults if description.role(k) != "limit"),
+        )
+
+
+def _check_size(tol: Tolerance, kind: str, nominal: float) -> None:
+    """A bound no manufacturing tolerance has (often a bare number meant in mm) is refused."""
+    biggest = max(abs(tol.lower), abs(tol.upper))
+    if kind == "length" and biggest >= ABSURD_LENGTH_FRACTION * nominal:
+        raise InvalidParameterError(
+            tol.name,
+            biggest,
+            f"a tolerance of {biggest * 1e3:g} mm on a {nominal * 1e3:g} mm length is not a "
+            f"manufacturing tolerance (limit {ABSURD_LENGTH_FRACTION:.0%} of the length); "
+            "bare numbers are metres: write units, e.g. 0.1mm",
+        )
+    if kind == "angle" and biggest >= ABSURD_ANGLE:
+        raise InvalidParameterError(
+            tol.name,
+            biggest,
+            f"an angular tolerance of {math.degrees(biggest):g} deg is not a "
+            f"manufacturing tolerance (limit {math.degrees(ABSURD_ANGLE):.2f} deg); bare numbers are "
+            "radians: write units, e.g. 0.01deg",
+        )
+
+
+def _check_followers(names: Sequence[str], description: Description, sources: Mapping[str, str]) -> None:
+    """No parameter together with one whose default follows it (directly or transitively)."""
+    chosen = set(names)
+    for name in names:
+        for leader in description.leaders(name):
+            if leader not in chosen:
+                continue
+            followers = description.followers(leader)
+            where = ""
+            if leader in sources and name in sources:
+                a, b = sources[leader], sources[name]
+                where = f" (from {a})" if a == b else f" (from {a} and {b})"
+            raise ParameterConflictError(
+                [leader, name],
+                [sources.get(leader, leader), sources.get(name, name)],
+                f"{leader!r} and {name!r} cannot both be toleranced{where}: {leader!r} only sets the default "
+                f"of {', '.join(followers)}, and {name!r} follows it"
+                + (
+                    ""
+                    if description.derived.get(name) == leader
+                    else " through " + ", ".join(description.leaders(name)[: description.leaders(name).index(leader)])
+                )
+                + f"; a deviation of {name!r} would replace that of {leader!r} on that part while the spec "
+                f"counts both (double counting). Tolerance either {leader!r} alone (one common-mode deviation "
+                f"moving all its followers together) or its followers one by one, not both. Independent parameters "
+                f"(no followers): {', '.join(_independent(description))}",
+            )
+
+
+def _independent(description: Description) -> list[str]:
+    return [k for k in description.defaults if description.role(k) != "limit" and not description.followers(k)]
+
+
+def _split_distribution(text: str, label: str) -> tuple[tuple[Value, ...], str | None, str | None]:
+    """``BOUND[@DISTRIBUTION[(SIGMA)]]`` -> ((half,) or (lower, upper), distribution or None, sigma or None)."""
+    text = text.strip()
+    dist = sigma = None
+    if "@" in text:
+        match = _DISTRIBUTION_SUFFIX.match(text)
+        if not match:
+            raise InvalidParameterError(label, text, f"write {_ITEM_SYNTAX}")
+        text, dist, sigma = match.group("bound").strip(), match.group("dist"), match.group("sigma")
+        _check_distribution(dist, label)
+        if sigma is not None:
+            sigma = sigma.strip()
+            if not sigma:
+                raise InvalidParameterError(
+                    label, "()", "write the standard deviation inside the brackets, e.g. @normal(10um)"
+                )
+            if dist == "uniform":
+                raise InvalidParameterError(
+                    label, sigma, "a uniform distribution takes no sigma (normal, truncnormal do)"
+                )
+    if not text:
+        raise InvalidParameterError(label, text, f"no bound; write {_ITEM_SYNTAX}")
+    if ":" in text:
+        low, _, high = text.partition(":")
+        return (low.strip(), high.strip()), dist, sigma
+    return (text,), dist, sigma
+
+
+def _check_distribution(value: object, label: str) -> None:
+    if not isinstance(value, str) or value not in DISTRIBUTIONS:
+        raise InvalidParameterError(label, value, f"unknown distribution; valid ones are {', '.join(DISTRIBUTIONS)}")
+
+
+def _check_value_type(value: object, label: str) -> None:
+    if isinstance(value, bool) or not (isinstance(value, str) or is_number(value)):
+        raise InvalidParameterError(
+            label, value, 'write a quantity as a string with a unit ("30um", "0.01deg") or a number in SI (m or rad)'
+        )
+
+
+def _read_toml(file: Path) -> dict[str, object]:
+    try:
+        raw = file.read_bytes()
+    except OSError as exc:
+        raise ToleranceFileError(file, "", f"cannot read the tolerance file: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = "\x00"
+    if "\x00" in text:
+        raise ToleranceFileError(
+            file, "", f"not a text file (binary or not UTF-8); a tolerance file is TOML, e.g.\n{_FILE_EXAMPLE}"
+        )
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ToleranceFileError(
+            file, "", f"not valid TOML ({exc}); a tolerance file looks like\n{_FILE_EXAMPLE}"
+        ) from None
+
+
+def _toml_entry(key: str, value: object, label: str, distribution: str, sigma: Value | None) -> _Entry:
+    if isinstance(value, str):
+        bound, dist, item_sigma = _split_distribution(value, label)
+        return _Entry(label, key, bound, dist or distribution, item_sigma if item_sigma is not None else sigma)
+    if is_number(value):
+        return _Entry(label, key, (float(value),), distribution, sigma)  # type: ignore[arg-type]
+    if not isinstance(value, dict):
+        raise InvalidParameterError(
+            key,
+            value,
+            'write a string ("30um", "-20um:40um", "30um@normal(10um)"), a number in SI, or a table '
+            '{ lower = "-20um", upper = "40um", distribution = "truncnormal", sigma = "10um" }',
+        )
+    for field_name in value:
+        if field_name not in _ENTRY_KEYS:
+            hint = ' (a dotted bare key is a nested table in TOML: quote parameter names, "j2.x")'
+            raise InvalidParameterError(
+                key,
+                field_name,
+                f"unknown key {field_name!r}; valid keys are {', '.join(_ENTRY_KEYS)}"
+                + (hint if isinstance(value[field_name], (str, dict)) else ""),
+            )
+    for field_name in ("bound", "lower", "upper", "sigma"):
+        if field_name in value:
+            _check_value_type(value[field_name], f"{key}: {field_name}")
+    dist = value.get("distribution", distribution)
+    _check_distribution(dist, f"{key}: distribution")
+    if "sigma" in value and dist == "uniform":
+        raise InvalidParameterError(
+            key, value["sigma"], "a uniform distribution takes no sigma (normal, truncnormal do)"
+        )
+    item_sigma = value.get("sigma", sigma)
+    if "bound" in value:
+        if "lower" in value or "upper" in value:
+            raise InvalidParameterError(key, value, "give either bound or lower and upper, not both")
+        raw = value["bound"]
+        if isinstance(raw, str):
+            if "@" in raw:
+                raise InvalidParameterError(key, raw, "in a table, give the distribution as its own key")
+            bound, _, _ = _split_distribution(raw, label)
+        else:
+            bound = (float(raw),)
+        return _Entry(label, key, bound, dist, item_sigma)
+    if "lower" not in value or "upper" not in value:
+        missing = "upper" if "lower" in value else "lower"
+        raise InvalidParameterError(key, value, f"no {missing!r}: give lower and upper, or bound")
+    return _Entry(label, key, (value["lower"], value["upper"]), dist, item_sigma)

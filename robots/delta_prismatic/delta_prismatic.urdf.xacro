@@ -5,7 +5,9 @@
   dimensions; the defaults are the Kossel Mini delta printer's, as in Marlin's example
   configuration: diagonal rod 215 mm, smooth-rod offset 145 mm minus carriage offset
   19.5 mm = rail radius 125.5 mm, effector offset (platform radius) 19.9 mm.
-  Slider travel 0 to 0.4 m along z. Every argument is a length in metres.
+  Slider travel 0 to 0.4 m along z. Every argument is a length in metres; the slider travel
+  `slider_lower`, `slider_upper` (signed positions along the rails, kind "offset") sets the
+  limits of all three sliders and is not geometry (deltatol refuses to tolerance it).
 -->
 <robot name="delta_prismatic" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:include filename="../common/delta_legs.xacro"/>
@@ -29,6 +31,11 @@
   <xacro:arg name="lower_arm_2b" default="$(arg lower_arm_2)"/>
   <xacro:arg name="lower_arm_3a" default="$(arg lower_arm_3)"/>
   <xacro:arg name="lower_arm_3b" default="$(arg lower_arm_3)"/>
+  <!-- slider travel along the rails [m] -->
+  <xacro:arg name="slider_lower" default="0.0"/>
+  <xacro:arg name="slider_upper" default="0.4"/>
+  <deltatol_parameter name="slider_lower" kind="offset" role="limit"/>
+  <deltatol_parameter name="slider_upper" kind="offset" role="limit"/>
 
   <xacro:property name="spacing" value="$(arg rod_spacing)"/>
 
@@ -58,7 +65,7 @@
       <child link="carriage_${i}"/>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <axis xyz="0 0 1"/>
-      <limit lower="0.0" upper="0.4" effort="100" velocity="1"/>
+      <limit lower="$(arg slider_lower)" upper="$(arg slider_upper)" effort="100" velocity="1"/>
     </joint>
     <link name="carriage_${i}">
       <visual>

@@ -4,8 +4,11 @@
   Nominal geometry: base radius 205 mm, platform radius 50 mm, upper arm 400 mm,
   lower arm (parallelogram rods) 1000 mm; legs at 0, 120, 240 degrees about z;
   motor angle measured downward from the base plane, range -40 to 80 degrees.
-  Every argument is a length in metres. Per-leg and per-rod arguments default to the
-  shared ones, so `lower_arm_2` sets both rods of leg 2 and `lower_arm_2a` one rod.
+  Every argument is a length in metres, except the motor range `motor_lower`,
+  `motor_upper` (angles in radians: -40 and 80 degrees), which sets the limits of all three
+  motors and is not geometry (deltatol refuses to tolerance it). Per-leg and per-rod
+  arguments default to the shared ones, so `lower_arm_2` sets both rods of leg 2 and
+  `lower_arm_2a` one rod.
 -->
 <robot name="delta_revolute" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:include filename="../common/delta_legs.xacro"/>
@@ -33,10 +36,15 @@
   <xacro:arg name="lower_arm_2b" default="$(arg lower_arm_2)"/>
   <xacro:arg name="lower_arm_3a" default="$(arg lower_arm_3)"/>
   <xacro:arg name="lower_arm_3b" default="$(arg lower_arm_3)"/>
+  <!-- motor range [rad]: -40 and 80 degrees -->
+  <xacro:arg name="motor_lower" default="-0.6981317007977318"/>
+  <xacro:arg name="motor_upper" default="1.3962634015954636"/>
+  <deltatol_parameter name="motor_lower" kind="angle" role="limit"/>
+  <deltatol_parameter name="motor_upper" kind="angle" role="limit"/>
 
   <xacro:property name="spacing" value="$(arg rod_spacing)"/>
-  <xacro:property name="motor_lower" value="${radians(-40)}"/>
-  <xacro:property name="motor_upper" value="${radians(80)}"/>
+  <xacro:property name="motor_lower" value="$(arg motor_lower)"/>
+  <xacro:property name="motor_upper" value="$(arg motor_upper)"/>
 
   <link name="base_link">
     <visual>
