@@ -33,52 +33,111 @@ def read_measurements(path: str | Path, joints: Sequence[str], kinds: Sequence[s
     """
     if len(kinds) != len(joints):
         raise InvalidParameterError("kinds", list(kinds), f"give one kind per joint ({len(joints)})")
-    file = Path(path)
-    try:
-        handle = open(file, newline="")  # noqa: SIM115
-    except OSError as exc:
-        raise MeasurementError(f"cannot read {file}: {exc.strerror or exc}") from None
-    with handle:
-        reader = csv.DictReader(handle)
-        header = reader.fieldnames or []
-        wanted = [
-            *(
-                (name, dimension(kind), JOINT_UNITS[dimension(kind)], _joint_label(kind))
-                for name, kind in zip(joints, kinds, strict=True)
-            ),
-            *((axis, "length", POINT_UNITS, "tool point coordinate") for axis in "xyz"),
-        ]
-        columns: dict[str, tuple[str, float]] = {}
-        for name, dim, accepted, label in wanted:
-            found = _columns(file, header, name, dim, accepted, label)
-            if not found:
-                raise MeasurementError(
-                    f"{file}: no column for {name!r}; expected one of "
-                    f"{', '.join(f'{name}_{u}' for u in accepted)} (columns found: {', '.join(header) or 'none'})"
-                )
-            if len(found) > 1:
-                raise MeasurementError(
-                    f"{file}: columns {' and '.join(repr(c) for c in found)} both give {name!r}; keep one of them"
-                )
-            columns[name] = (found[0], unit_factor(found[0].rpartition("_")[2], dim, name))
-        rows = []
-        for number, row in enumerate(reader, start=2):
-            values = []
-            for name, *_ in wanted:
-                col, scale = columns[name]
-                text = (row.get(col) or "").strip()
-                try:
-                    value = float(text)
-                except ValueError:
-                    raise MeasurementError(f"{file}: row {number}, column {col!r}: {text!r} is not a number") from None
-                if not math.isfinite(value):
-                    raise MeasurementError(f"{file}: row {number}, column {col!r} is {text!r}")
-                values.append(value * scale)
-            rows.append(values)
+    file, header, rows = read_table(path)
+    columns = []
+    for name, dim, accepted, label in [*joint_columns(joints, kinds), *point_columns()]:
+        found = find_column(file, header, name, dim, accepted, label)
+        if found is None:
+            raise missing_column(file, header, name, accepted)
+        columns.append(found)
     if not rows:
         raise MeasurementError(f"{file}: no measurement rows")
-    data = np.array(rows)
+    data = column_values(file, rows, columns)
     return data[:, : len(joints)], data[:, len(joints) :]
+
+
+# ----------------------------------------------------------------------------- shared column rules
+# (measurement files here, workspace pose files in deltatol.workspace)
+
+#: a wanted column: (value name, dimension, accepted units, label for messages)
+Wanted = tuple[str, str, Sequence[str], str]
+
+
+def joint_columns(joints: Sequence[str], kinds: Sequence[str]) -> list[Wanted]:
+    """The columns of the actuated joints: ``<joint>_rad|_deg`` (revolute) or ``<joint>_m|_mm`` (prismatic)."""
+    return [
+        (name, dimension(kind), JOINT_UNITS[dimension(kind)], _joint_label(kind))
+        for name, kind in zip(joints, kinds, strict=True)
+    ]
+
+
+def point_columns() -> list[Wanted]:
+    """The tool point's columns ``x_<unit>``, ``y_<unit>``, ``z_<unit>`` (``m``, ``mm``, ``um``)."""
+    return [(axis, "length", POINT_UNITS, "tool point coordinate") for axis in "xyz"]
+
+
+def read_table(
+    path: str | Path, error: type[DeltatolError] = MeasurementError
+) -> tuple[Path, list[str], list[tuple[int, dict[str, str]]]]:
+    """A CSV file's header and its rows, each with its row number as a spreadsheet shows it (the
+    header is row 1; blank lines count). A UTF-8 byte-order mark (Excel) is dropped."""
+    file = Path(path)
+    try:
+        handle = open(file, newline="", encoding="utf-8-sig")  # noqa: SIM115
+    except OSError as exc:
+        raise error(f"cannot read {file}: {exc.strerror or exc}") from None
+    try:
+        with handle:
+            reader = csv.DictReader(handle)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            reader.fieldnames = header
+            rows = [(reader.line_num, row) for row in reader]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise error(f"{file}: not a CSV text file ({exc})") from None
+    if any("\x00" in h for h in header):
+        raise error(f"{file}: not a CSV text file (binary data)")
+    return file, header, rows
+
+
+def find_column(
+    file: Path,
+    header: Sequence[str],
+    name: str,
+    dim: str,
+    accepted: Sequence[str],
+    label: str,
+    error: type[DeltatolError] = MeasurementError,
+) -> tuple[str, float] | None:
+    """The column ``<name>_<unit>`` and its unit's SI factor, or None if there is none.
+    ``UnitError`` for a unit of the wrong dimension; two columns for one value are an ``error``."""
+    found = _columns(file, header, name, dim, accepted, label)
+    if len(found) > 1:
+        raise error(f"{file}: columns {' and '.join(repr(c) for c in found)} both give {name!r}; keep one of them")
+    if not found:
+        return None
+    return found[0], unit_factor(found[0].rpartition("_")[2], dim, name)
+
+
+def missing_column(
+    file: Path, header: Sequence[str], name: str, accepted: Sequence[str], error: type[DeltatolError] = MeasurementError
+) -> DeltatolError:
+    """The error for a value without a column: lists the accepted columns and those found."""
+    return error(
+        f"{file}: no column for {name!r}; expected one of "
+        f"{', '.join(f'{name}_{u}' for u in accepted)} (columns found: {', '.join(header) or 'none'})"
+    )
+
+
+def column_values(
+    file: Path,
+    rows: Sequence[tuple[int, dict[str, str]]],
+    columns: Sequence[tuple[str, float]],
+    error: type[DeltatolError] = MeasurementError,
+) -> np.ndarray:
+    """(M, k) values [SI] of ``columns`` (name, SI factor); an empty cell, a non-number, NaN or
+    infinity is an ``error`` naming its row (header = row 1) and column."""
+    data = np.empty((len(rows), len(columns)))
+    for i, (number, row) in enumerate(rows):
+        for j, (col, scale) in enumerate(columns):
+            text = (row.get(col) or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise error(f"{file}: row {number}, column {col!r}: {text!r} is not a number") from None
+            if not math.isfinite(value):
+                raise error(f"{file}: row {number}, column {col!r} is {text!r}")
+            data[i, j] = value * scale
+    return data
 
 
 def _joint_label(kind: str) -> str:
