@@ -641,10 +641,13 @@ def calibration_study(
 
 def default_calibration_parameters(robot: Robot) -> list[str]:
     """What ``calibrate`` identifies unless told: a Delta's per-leg lengths, else every length and
-    offset parameter that does not just follow another (angles are left out)."""
+    offset parameter that does not just follow another (angles and joint-range limits are left out)."""
     if robot.name in DELTA_KINDS:
         return [n for n in robot.parameters if n[-2:] in ("_1", "_2", "_3")]
-    return [n for n in robot.parameters if n not in robot.description.derived and robot.description.kind(n) != "angle"]
+    desc = robot.description
+    return [
+        n for n in robot.parameters if n not in desc.derived and desc.kind(n) != "angle" and desc.role(n) != "limit"
+    ]
 
 
 def calibrate(

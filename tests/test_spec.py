@@ -290,3 +290,15 @@ def test_user_xacro_includes_the_installed_leg_macros(tmp_path: Path) -> None:
     assert np.array_equal(mine.lower, bundled.lower) and np.array_equal(mine.upper, bundled.upper)
     q = np.radians([[0.0, 0.0, 0.0], [80.0, 80.0, 80.0], [-20.0, 35.0, 60.0]])
     assert np.abs(mine.fk(q) - bundled.fk(q)).max() < 1e-12
+
+
+def test_roles_are_read_from_the_xacro(tmp_path: Path) -> None:
+    text = (DATA / "my_delta.urdf.xacro").read_text()
+    assert deltatol.describe(DATA / "my_delta.urdf.xacro").limits == [
+        "motor_lower",
+        "motor_upper",
+    ]
+    bad = tmp_path / "bad_role.urdf.xacro"
+    bad.write_text(text.replace('kind="angle" role="limit"', 'kind="angle" role="setting"', 1))
+    with pytest.raises(deltatol.ModelError, match="role 'setting'; valid roles: geometry, limit"):
+        deltatol.describe(bad)
