@@ -75,9 +75,15 @@ class Workspace:
     joints: tuple[str, ...] = field(default=())
 
     def __post_init__(self) -> None:
-        n = self.q.shape[0]
+        # own read-only copies: a workspace is a value
+        object.__setattr__(self, "q", np.array(self.q, dtype=float))
+        object.__setattr__(self, "ok", np.array(self.ok, dtype=bool))
+        object.__setattr__(self, "reasons", list(self.reasons))
+        if self.points is not None:
+            object.__setattr__(self, "points", np.array(self.points, dtype=float))
         if self.q.ndim != 2:
             raise ShapeError("q (workspace joints)", self.q.shape, "(N, n)")
+        n = self.q.shape[0]
         if self.points is not None and self.points.shape != (n, 3):
             raise ShapeError("points (workspace tool points)", self.points.shape, f"({n}, 3)")
         if self.ok.shape != (n,) or len(self.reasons) != n:
@@ -344,7 +350,8 @@ def from_csv(path: str | Path, robot: Robot) -> Workspace:
     The column rules are those of measurement files (``deltatol.measurements``): a unit of the
     wrong dimension is a ``UnitError``; a missing column, two columns for one value, an empty
     cell or a non-number a ``WorkspaceError`` naming its row (the header is row 1) and column.
-    Rows outside the joint limits (or points the IK cannot reach) are kept with ``ok=False``.
+    Rows outside the joint limits (or points the IK cannot reach) are kept with ``ok=False`` and a
+    reason that starts with the row's number (``row 4: joint limit: ...``).
     """
     file, header, rows = read_table(path, WorkspaceError)
     joints = joint_columns(robot.actuated, joint_kinds(robot.solver.prismatic))
@@ -380,7 +387,10 @@ def from_csv(path: str | Path, robot: Robot) -> Workspace:
     used = ", ".join(c for c, _ in columns)
     if have_points:
         ws = _solved(robot, values, np.arange(len(rows)), f"{len(rows):,} tool points from {file} ({used})", None)
-        return ws
+        reasons = [
+            f"row {number}: {reason}" if reason else "" for number, reason in zip(numbers, ws.reasons, strict=True)
+        ]
+        return Workspace(ws.q, ws.points, ws.ok, reasons, ws.description, None, ws.joints)
     lo, hi = _limits(robot)
     slack = 1e-9
     ok = np.ones(len(rows), dtype=bool)

@@ -125,7 +125,7 @@ def test_from_csv_tool_points_solved_by_ik(delta_prismatic: deltatol.Robot, tmp_
         "x_mm,y_mm,z_m\n" + "".join(f"{a * 1e3!r},{b * 1e3!r},{c!r}\n" for a, b, c in p.tolist()) + "500,0,0\n"
     )
     ws = from_csv(file, delta_prismatic)
-    assert ws.ok.tolist() == [True, True, False] and ws.reasons[2].startswith("unreachable")
+    assert ws.ok.tolist() == [True, True, False] and ws.reasons[2].startswith("row 4: unreachable: ")
     assert np.abs(ws.q[:2] - q).max() < 1e-9
     assert np.abs(delta_prismatic.fk(ws.q[:2]) - ws.points[:2]).max() < 1e-9
     joints = tmp_path / "joints.csv"
