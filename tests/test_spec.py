@@ -36,8 +36,12 @@ def test_globs_expand_to_the_right_names(revolute: deltatol.description.Descript
         "lower_arm_2b",
         "platform_radius_3",
     ]
-    # a defaults-only parameter alone is a common-mode tolerance
+    # a defaults-only parameter alone is a common-mode tolerance: its deviation moves all its followers
     assert ToleranceSpec.parse(["upper_arm=30um"], revolute).names == ["upper_arm"]
+    moved = revolute.values({"upper_arm": 0.40003})
+    assert [moved[f"upper_arm_{i}"] for i in (1, 2, 3)] == [0.40003] * 3
+    assert revolute.followers("lower_arm_1") == ["lower_arm_1a", "lower_arm_1b"]
+    assert revolute.leaders("lower_arm_1a") == ["lower_arm_1", "lower_arm"]
     # a glob never expands over the joint-range parameters
     assert ToleranceSpec.parse(["*_[0-9]?=10um"], revolute).names == [
         "lower_arm_1a",
