@@ -206,8 +206,8 @@ class ToleranceSpec:
         docstring): ``["upper_arm_?=30um", "lower_arm_1a=-20um:40um@truncnormal(10um)"]``.
 
         ``distribution`` and ``sigma`` (a quantity of each parameter's dimension, or SI) apply
-        to the items that do not give their own. The result is checked against the model's
-        nominal values (``check``).
+        to the items that do not give their own. The result is validated as ``check`` does
+        (against the model's nominal values), each error naming its item.
         """
         if isinstance(items, str):
             items = [items]
