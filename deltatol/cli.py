@@ -10,17 +10,24 @@ import numpy as np
 from tqdm import tqdm
 
 from . import variants
-from .description import Description, bundled_robots
-from .errors import DeltatolError, InvalidParameterError, UnknownParameterError
+from .description import bundled_robots
+from .errors import DeltatolError, InvalidParameterError
 from .output import prepare_dir, write_csv, write_text
 from .robot import Robot, load
-from .tolerance import DISTRIBUTIONS, Tolerance, ToleranceSpec
+from .tolerance import DISTRIBUTIONS, ToleranceSpec
 from .units import joint_kinds, parse_quantity
 
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     """ROBOT and the options every command that reads a description takes."""
     parser.add_argument("robot", help=f"bundled name ({', '.join(bundled_robots())}) or a URDF/xacro path")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="change a nominal parameter, with a unit (upper_arm=0.35m, motor_upper=75deg); repeatable",
+    )
     parser.add_argument("--tool", metavar="FRAME", help="tool frame (default: tool0, else the one end link)")
     parser.add_argument(
         "--lock",
@@ -40,14 +47,22 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_robot(args: argparse.Namespace) -> Robot:
-    """The robot named by ROBOT, --tool, --lock and --package-path."""
+    """The robot named by ROBOT, --set, --tool, --lock and --package-path."""
     lock: dict[str, float | str] = {}
     for item in args.lock:
         name, sep, value = item.partition("=")
         if not sep or not name.strip():
             raise InvalidParameterError("--lock", item, "write JOINT=VALUE, e.g. panda_finger_joint1=0mm")
         lock[name.strip()] = value.strip()  # parsed against the joint's kind when the model is read
-    return load(args.robot, tool_frame=args.tool, lock=lock, package_paths=args.package_path)
+    settings: dict[str, str] = {}
+    for item in getattr(args, "set", []):
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InvalidParameterError("--set", item, "write NAME=VALUE with a unit, e.g. upper_arm=0.35m")
+        if name.strip() in settings:
+            raise InvalidParameterError("--set", item, f"{name.strip()!r} is set twice")
+        settings[name.strip()] = value.strip()  # parsed against the parameter's kind by load()
+    return load(args.robot, tool_frame=args.tool, lock=lock, package_paths=args.package_path, **settings)
 
 
 def _info(args: argparse.Namespace) -> None:
@@ -100,41 +115,42 @@ def _check(args: argparse.Namespace) -> None:
         print(f"  note: {exc}")
 
 
-def parse_tolerances(
-    items: Sequence[str], distribution: str, sigma: str | None, description: Description
-) -> ToleranceSpec:
-    """``NAME=VALUE`` (symmetric +-VALUE) or ``NAME=LOW:HIGH`` items of ``description``'s parameters.
+def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
+    """The tolerance spec of --tol items or a --tol-file, checked against the robot."""
+    if getattr(args, "tol_file", None):
+        if args.tol:
+            raise InvalidParameterError("--tol", args.tol, "give --tol items or a --tol-file, not both")
+        spec = ToleranceSpec.from_toml(args.tol_file, robot.description)
+    elif args.tol:
+        spec = ToleranceSpec.parse(args.tol, robot.description, args.distribution, args.sigma)
+    else:
+        raise InvalidParameterError(
+            "--tol", None, "name the tolerances: --tol PATTERN=BOUND ... or --tol-file FILE.toml"
+        )
+    return spec.check(robot.description, robot.parameters)
 
-    Values and ``sigma`` take units of the parameter's dimension (``0.1mm`` on a length,
-    ``0.01deg`` on an angle; a bare number is SI): a unit of the wrong dimension is a ``UnitError``.
-    """
-    valid = list(description.defaults)
-    tols = []
-    for item in items:
-        name, sep, value = item.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise InvalidParameterError("--tol", item, "write NAME=VALUE or NAME=LOW:HIGH, e.g. upper_arm_1=50um")
-        if name not in valid:
-            raise UnknownParameterError(name, valid, description.name)
-        kind = description.kind(name)
-        if ":" in value:
-            low, high = (parse_quantity(v, kind, name) for v in value.split(":", 1))
-        else:
-            half = parse_quantity(value, kind, name)
-            if half <= 0:
-                raise InvalidParameterError(name, value, "a symmetric tolerance must be positive")
-            low, high = -half, half
-        spread = parse_quantity(sigma, kind, name) if sigma else None
-        tols.append(Tolerance(name, low, high, distribution, spread))
-    return ToleranceSpec(tuple(tols))
+
+def _add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True) -> None:
+    parser.add_argument(
+        "--tol",
+        action="append",
+        default=[],
+        metavar="PATTERN=BOUND",
+        help="tolerance: PATTERN=30um (+-30 um) or PATTERN=-20um:40um, optionally @normal or "
+        "@truncnormal(10um); PATTERN is a parameter or a glob (upper_arm_?); lengths take length "
+        "units, angles angle units (0.01deg); a bare number is SI; repeatable",
+    )
+    if file:
+        parser.add_argument("--tol-file", metavar="FILE.toml", help="tolerances from a TOML file (see the README)")
+    parser.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform", help="default distribution")
+    parser.add_argument(
+        "--sigma", default=None, help="standard deviation of normal distributions, in the parameter's unit"
+    )
 
 
 def _variants(args: argparse.Namespace) -> None:
     robot = _load_robot(args)
-    spec = parse_tolerances(args.tol, args.distribution, args.sigma, robot.description).check(
-        robot.description, robot.parameters
-    )
+    spec = _spec(args, robot)
     deviations = variants.generate(spec, args.mode, args.n, args.seed)
     out = prepare_dir(args.out)
     nominal = robot.parameters
@@ -153,6 +169,60 @@ def _variants(args: argparse.Namespace) -> None:
     ]
     write_csv(out / "index.csv", header, rows)
     print(f"wrote {len(rows)} URDF variants of {robot.name} and index.csv to {out}")
+
+
+def _analyze(args: argparse.Namespace) -> None:
+    from . import analysis_files, workspace
+    from .analysis.engine import analyze
+
+    if args.seed < 0:
+        raise InvalidParameterError("--seed", args.seed, "a seed is a whole number >= 0")
+    if args.samples < 0:
+        raise InvalidParameterError("--samples", args.samples, "a number of samples >= 0")
+    robot = _load_robot(args)
+    spec = _spec(args, robot)
+    space = workspace.parse_workspace(
+        robot,
+        grid=args.grid,
+        joint_range=args.joint_range,
+        box=args.box,
+        plane=args.plane,
+        xy=args.xy,
+        counts=args.counts,
+        poses=args.poses,
+        samples=args.workspace_samples,
+        seed=args.seed,
+    )
+    usable = np.asarray(space.ok, dtype=bool)
+    if not usable.any():
+        raise InvalidParameterError("workspace", len(space), "no pose of the workspace could be solved")
+    if not usable.all():
+        first = space.reasons[int(np.flatnonzero(~usable)[0])]
+        print(f"{int((~usable).sum())} of {len(space)} workspace poses are left out (not solved); first: {first}")
+    requirement = parse_quantity(args.require, "length", "--require") if args.require else None
+    bar = tqdm(total=int(usable.sum()), desc="monte carlo", unit="pose", disable=args.quiet or not args.samples)
+    result = analyze(robot, spec, space.q[usable], requirement, args.samples, args.seed, progress=bar.update)
+    bar.close()
+    out = analysis_files.write(result, args.out)
+    pose = result.worst_pose
+    w = result.worst
+    state = "proven" if w.proven.all() else f"{int(w.proven.sum())} of {len(w.proven)} poses proven"
+    print(
+        f"{robot.name}: {len(spec)} toleranced parameters over {len(result.q)} poses; worst case "
+        f"{w.error[pose] * 1e6:.2f} um at pose {pose} ({state}); largest RSS {result.moments.rss.max() * 1e6:.2f} um"
+    )
+    meets = result.meets_requirement
+    if requirement is not None and meets is not None:
+        print(
+            f"requirement {requirement * 1e3:g} mm: the worst case meets it at {int(meets.sum())} of {len(meets)} poses"
+        )
+    if result.probability is not None:
+        low = int(np.argmin(result.probability.p_within))
+        p = result.probability
+        print(
+            f"lowest P(|error| <= requirement): {p.p_within[low]:.4f} (95 % CI {p.p_low[low]:.4f}-{p.p_high[low]:.4f})"
+        )
+    print(f"files in {out}")
 
 
 def _study(args: argparse.Namespace) -> None:
@@ -262,26 +332,35 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=_check)
     var = sub.add_parser("variants", help="write perturbed-link URDF variants and an index CSV")
     _add_robot_arguments(var)
-    var.add_argument(
-        "--tol",
-        action="append",
-        required=True,
-        metavar="NAME=VALUE",
-        help="tolerance: NAME=VALUE (+-VALUE) or NAME=LOW:HIGH; units of the parameter's dimension: "
-        "0.25mm, 100um, 1in on a length, 0.01deg, 50urad on an angle; a bare number is SI (m or rad); "
-        "repeat for several parameters",
-    )
+    _add_tolerance_arguments(var)
     var.add_argument("--mode", choices=variants.MODES, default="corners")
     var.add_argument("--n", type=int, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
     var.add_argument("--seed", type=int, default=0)
-    var.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform")
-    var.add_argument(
-        "--sigma",
-        default=None,
-        help="standard deviation for normal distributions, with a unit of each parameter's dimension",
-    )
     var.add_argument("--out", required=True, help="output folder")
     var.set_defaults(func=_variants)
+    ana = sub.add_parser(
+        "analyze",
+        help="worst cases, probabilities and contributions of your tolerances over your workspace",
+        description="Exact worst case (proven per pose, or an estimate with its bound), first-order RSS, "
+        "Monte Carlo probability of meeting --require on the exact model, and each parameter's contribution.",
+    )
+    _add_robot_arguments(ana)
+    _add_tolerance_arguments(ana)
+    ws = ana.add_argument_group("workspace (default: a joint grid over the limits, 31 values per joint)")
+    ws.add_argument("--grid", type=int, help="values per actuated joint of the joint grid")
+    ws.add_argument("--joint-range", action="append", default=[], metavar="JOINT=LO:HI[:COUNT]", help="with units")
+    ws.add_argument("--box", metavar="X0:X1,Y0:Y1,Z0:Z1", help="a Cartesian box of tool points (with units), by IK")
+    ws.add_argument("--plane", metavar="Z", help="a horizontal plane of tool points at height Z (with --xy), by IK")
+    ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle")
+    ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
+    ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
+    ws.add_argument("--workspace-samples", type=int, default=10_000, help="seeded poses for more than 3 joints")
+    ana.add_argument("--require", help="accuracy target with a unit (0.1mm): probabilities and the pass map")
+    ana.add_argument("--samples", type=int, default=0, help="Monte Carlo samples per pose on the exact model")
+    ana.add_argument("--seed", type=int, default=0, help="Monte Carlo and workspace-sampling seed")
+    ana.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
+    ana.add_argument("--quiet", action="store_true", help="no progress bars")
+    ana.set_defaults(func=_analyze)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
     study.add_argument("name", choices=["delta-tolerance", "serial-links", "calibration", "sensitivity"])
     study.add_argument("--out", required=True, help="output folder")

@@ -6,7 +6,7 @@ import functools
 import math
 import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -124,7 +124,7 @@ class Description:
     def name(self) -> str:
         return self.path.name.split(".")[0]
 
-    def check_overrides(self, overrides: dict[str, float]) -> dict[str, float]:
+    def check_overrides(self, overrides: Mapping[str, float | str]) -> dict[str, float]:
         """Validate parameter overrides (numbers [m or rad], or strings with a unit of the
         parameter's dimension, ``"400mm"``, ``"0.01deg"``; not bools); return them as floats [SI]."""
         from .units import parse_quantity

@@ -68,16 +68,16 @@ class Robot:
     def __init__(
         self,
         description: Description,
-        overrides: dict[str, float] | None = None,
+        overrides: Mapping[str, float | str] | None = None,
         tool_frame: str | None = None,
         lock: Mapping[str, float | str] | None = None,
     ) -> None:
-        overrides = description.check_overrides(dict(overrides or {}))
         self.description = description
-        self.overrides = overrides
+        #: parameter name -> value [m or rad] of this variant (checked, units applied)
+        self.overrides: dict[str, float] = description.check_overrides(dict(overrides or {}))
         #: joints held at fixed values [rad or m] (removed from the Pinocchio model)
         self.lock: dict[str, float | str] = dict(lock or {})
-        self.urdf = description.urdf(overrides)
+        self.urdf = description.urdf(self.overrides)
         built = build_model(self.urdf, self.lock)
         self.model = built.model
         #: continuous joints (unbounded revolute)
@@ -375,7 +375,7 @@ def load(
     tool_frame: str | None = None,
     lock: Mapping[str, float | str] | None = None,
     package_paths: Sequence[str | Path] = (),
-    **overrides: float,
+    **overrides: float | str,
 ) -> Robot:
     """Load a bundled robot by name, or a ``.urdf`` / ``.xacro`` file, with overrides [m or rad].
 

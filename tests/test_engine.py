@@ -58,3 +58,33 @@ def test_analysis_files(abb_analysis: object, tmp_path: Path) -> None:
     stats = list(csv.DictReader((out / "statistics.csv").open()))
     assert all(0.0 <= float(r["p_low"]) <= float(r["p_within"]) <= float(r["p_high"]) <= 1.0 for r in stats)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no partial folders left
+
+
+def test_cli_analyze_with_a_tolerance_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from deltatol.cli import main
+
+    tol = tmp_path / "tol.toml"
+    tol.write_text('[tolerances]\n"a?" = "40um"\n"d4" = { lower = "-20um", upper = "60um" }\n')
+    out = tmp_path / "run"
+    args = ["analyze", "abb_irb2600", "--set", "d1=444.75mm", "--tol-file", str(tol), "--grid", "3"]
+    assert main([*args, "--require", "0.1mm", "--samples", "50", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["d1"] == pytest.approx(0.44475)
+    assert [t["parameter"] for t in summary["tolerances"]] == ["a1", "a2", "a3", "d4"]
+    assert summary["poses"] == 3**6 and summary["proven_poses"] == 3**6
+    # lengths only: the error is affine in them, so the worst case is the first-order one exactly
+    rows = list(csv.DictReader((out / "worst_case.csv").open()))
+    assert all(r["proven"] == "True" for r in rows)
+    capsys.readouterr()
+    # bad invocations are refused with the value named
+    assert main(["analyze", "abb_irb2600", "--out", str(tmp_path / "x")]) == 2
+    assert "--tol" in capsys.readouterr().err
+    assert (
+        main(["analyze", "abb_irb2600", "--tol", "a1=1um", "--tol-file", str(tol), "--out", str(tmp_path / "x")]) == 2
+    )
+    assert "not both" in capsys.readouterr().err
+    assert main(["analyze", "abb_irb2600", "--tol", "a1=1um", "--samples", "10", "--out", str(tmp_path / "x")]) == 2
+    assert "requirement" in capsys.readouterr().err
+    assert main(["analyze", "abb_irb2600", "--tol", "a1=1um", "--seed", "-1", "--out", str(tmp_path / "x")]) == 2
+    assert "'--seed'" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
