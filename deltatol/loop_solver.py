@@ -35,6 +35,9 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+solve_linear = _solve
+
+
 @dataclass(frozen=True)
 class SolveReport:
     """Outcome of one solve: ``ok`` and, when not, the reason."""
@@ -134,6 +137,11 @@ class LoopSolver:
         placement = pin.updateFramePlacement(self.model, self.data, self.tool_frame)
         jac = pin.getFrameJacobian(self.model, self.data, self.tool_frame, pin.LOCAL_WORLD_ALIGNED)
         return placement.translation.copy(), jac
+
+    def tool_placement(self, q: np.ndarray) -> pin.SE3:
+        """Tool frame placement at ``q`` (a view into ``data``, valid until the next evaluation)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.tool_frame)
 
     def tool_pose(self, q: np.ndarray) -> pin.SE3:
         """Tool frame placement in the world at configuration ``q``."""

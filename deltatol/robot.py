@@ -15,12 +15,20 @@ import pinocchio as pin
 
 from . import closed_form
 from .arrays import as_rows
+from .assembly import GeometryPath, continue_geometry, rotation_angle, same_structure
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
 from .loop_solver import LoopSolver, SolveReport
 from .structure import LoopClosure, constraint_models, parse_actuated, parse_closures
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
+#: [rad] largest turn of a translational mechanism's tool frame from the nominal model's
+#: orientation; more means another assembly branch. A Delta's other assemblies at home turn
+#: the platform 117-180 deg (found by Levenberg-Marquardt from 600 random starts), while
+#: unequal rods tilt it legitimately: 0.6 deg at home per mm of difference on the revolute
+#: Delta, up to 16 deg over its workspace with 10 mm.
+MAX_TILT = np.radians(30.0)
+_TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
 
 #: bundled Delta models and the kind of their closed form
 DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
@@ -75,6 +83,9 @@ class Robot:
         self.actuated: list[str] = parse_actuated(self.urdf) or names
         self.constraints = constraint_models(self.model, self.closures)
         self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool_frame)
+        #: tool-frame rotation every assembly must keep within MAX_TILT (translational
+        #: closed-loop mechanisms: the nominal model's at home), else None
+        self.reference_rotation: np.ndarray | None = None
         self.home = self._assemble_home()
         self._home_mode = self._working_mode(self.home)
         self._warm = self.home.copy()
@@ -164,9 +175,9 @@ class Robot:
         ok = np.zeros(n, dtype=bool)
         reasons = [""] * n
         for i, qa in enumerate(arr):
-            full, report = self._assemble_at(qa)
+            full, report, tool = self._assemble_at(qa)
             if report.ok:
-                points[i] = self.solver.tool(full)
+                points[i] = tool
                 configs[i] = full
                 ok[i] = True
             else:
@@ -201,19 +212,85 @@ class Robot:
         jac = np.stack([self.solver.loop_jacobian(c)[:3] for c in full])
         return jac[0] if single else jac
 
-    def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+    def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """Assembled configuration at actuated joints ``qa``, its report and the tool point [m].
+
+        Followed from the last solved pose, then from home; an assembly whose tool frame turned
+        on another branch (see :meth:`branch_error`) is not accepted.
+        """
         full, report = self.solver.move_actuators(self._warm, qa)
+        tool = np.full(3, np.nan)
+        if report.ok:
+            report, tool = self._checked(full)
         if not report.ok:  # retry from home before giving up
             full, report = self.solver.move_actuators(self.home, qa)
+            if report.ok:
+                report, tool = self._checked(full)
         if report.ok:
             self._warm = full
-        return full, report
+        return full, report, tool
+
+    def _checked(self, full: np.ndarray) -> tuple[SolveReport, np.ndarray]:
+        """Report and tool point of an assembled ``full``, failed when the tool frame is on another branch."""
+        placement = self.solver.tool_placement(full)
+        reason = self.branch_error(placement.rotation)
+        report = SolveReport(False, reason) if reason else SolveReport(True)
+        return report, placement.translation.copy()
+
+    def branch_error(self, rotation: np.ndarray) -> str:
+        """Why a tool-frame ``rotation`` is on another assembly branch ("" when it is not).
+
+        Only for translational closed-loop mechanisms (the nominal model's tool frame keeps its
+        orientation, a Delta's platform stays parallel to the base): an assembly turned more than
+        :data:`MAX_TILT` from the nominal orientation is another branch (platform folded over).
+        """
+        ref = self.reference_rotation
+        if ref is None:
+            return ""
+        # cos of the angle between the rotations from the trace of ref^T R
+        cos_angle = 0.5 * (float(np.sum(ref * rotation)) - 1.0)
+        if cos_angle >= np.cos(MAX_TILT):
+            return ""
+        angle = np.degrees(rotation_angle(ref, rotation))
+        return (
+            f"the tool frame is turned {angle:.3g} deg from the nominal model's orientation "
+            f"(more than {np.degrees(MAX_TILT):.3g} deg): another assembly branch, not this robot's"
+        )
 
     def _assemble_home(self) -> np.ndarray:
+        """Assembly at home (actuated joints at 0, clipped to the limits) on the nominal model's branch.
+
+        A closed-loop variant is reached from the nominal model's home assembly by continuation
+        in geometry (:mod:`deltatol.assembly`); the nominal model (cached per description) is
+        assembled from the neutral configuration.
+        """
         q = pin.neutral(self.model)
         qa = np.clip(0.0, self.solver.lower, self.solver.upper)
         q[self.solver.actuated_idx] = qa
-        full, report = self.solver.assemble_from_scratch(q)
+        if not self.is_closed_loop:
+            return q
+        nominal = _nominal_assembly(self.description, self._tool_name)
+        if nominal is not None and nominal.urdf == self.urdf:
+            full, report = self.solver.assemble(nominal.home)
+        elif nominal is not None and nominal.matches(self):
+            path = GeometryPath(nominal.model, self.model)
+            closures = self.closures
+            full, report = continue_geometry(
+                path,
+                nominal.home,
+                lambda m: constraint_models(m, closures),
+                self.actuated,
+                self._tool_name,
+            )
+            if report.ok:  # the end of the path is this model, up to the interpolation's rounding
+                full, report = self.solver.assemble(full)
+        else:  # no nominal model of the same structure: assemble from scratch
+            full, report = self.solver.assemble_from_scratch(q)
+        if report.ok and nominal is not None and nominal.translational:
+            self.reference_rotation = nominal.rotation
+            reason = self.branch_error(self.solver.tool_pose(full).rotation)
+            if reason:
+                report = SolveReport(False, reason)
         if not report.ok:
             raise AssemblyError(
                 [0],
@@ -248,7 +325,7 @@ class Robot:
             if np.linalg.norm(target - home_point) < np.linalg.norm(target - self.solver.tool(start)):
                 start = self.home
             if starts is not None:
-                assembled, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
+                assembled, report, _ = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
                 if not report.ok:
                     reasons[i] = f"q0 does not assemble: {report.reason}"
                     continue
@@ -279,6 +356,9 @@ class Robot:
         full, report = self.solver.reach(start, target)
         if not report.ok:
             return None, report.reason
+        branch = self.branch_error(self.solver.tool_pose(full).rotation)
+        if branch:
+            return None, branch
         if self._working_mode(full) != self._home_mode:
             return None, "the only solution found is in another working mode (IK branch) than home's"
         if not check_limits:
@@ -350,6 +430,70 @@ class Robot:
     def __repr__(self) -> str:
         changed = ", ".join(f"{k}={v:g}" for k, v in self.overrides.items())
         return f"Robot({self.name!r}{', ' + changed if changed else ''})"
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    """A description's nominal (default-parameter) model assembled at home: the branch variants follow."""
+
+    urdf: str
+    model: pin.Model
+    closures: list[LoopClosure]
+    actuated: list[str]
+    home: np.ndarray
+    rotation: np.ndarray  # tool frame at home
+    translational: bool  # the tool frame keeps its orientation (closed-loop Jacobian has no angular part)
+
+    def matches(self, robot: Robot) -> bool:
+        """True when ``robot``'s model differs from this one in placements only."""
+        return (
+            self.closures == robot.closures
+            and self.actuated == robot.actuated
+            and same_structure(self.model, robot.model)
+        )
+
+
+_NOMINALS: dict[tuple[str, str], _Nominal | None] = {}
+
+
+def _nominal_assembly(description: Description, tool_frame: str) -> _Nominal | None:
+    """The nominal model of ``description`` assembled at home (cached); None if it has no closures or fails."""
+    urdf = description.urdf({})
+    key = (urdf, tool_frame)
+    if key not in _NOMINALS:
+        _NOMINALS[key] = _build_nominal(urdf, tool_frame)
+    return _NOMINALS[key]
+
+
+def _build_nominal(urdf: str, tool_frame: str) -> _Nominal | None:
+    try:
+        model = pin.buildModelFromXML(urdf)
+        closures = parse_closures(urdf)
+        actuated = parse_actuated(urdf) or list(model.names)[1:]
+        solver = LoopSolver(model, constraint_models(model, closures), actuated, tool_frame)
+    except (RuntimeError, ValueError, ModelError):
+        return None
+    if not closures:
+        return None
+    q = pin.neutral(model)
+    q[solver.actuated_idx] = np.clip(0.0, solver.lower, solver.upper)
+    home, report = solver.assemble_from_scratch(q)
+    if not report.ok:
+        return None
+    rotation = solver.tool_pose(home).rotation.copy()
+    # translational when the tool frame does not turn at home nor at a few poses around it
+    translational = bool(np.abs(solver.loop_jacobian(home)[3:]).max() < _TRANSLATIONAL_TOL)
+    span = solver.upper - solver.lower
+    for k in range(len(actuated)):
+        if not translational:
+            break
+        qa = home[solver.actuated_idx].copy()
+        qa[k] = np.clip(qa[k] + 0.25 * span[k], solver.lower[k], solver.upper[k])
+        probe, probe_report = solver.move_actuators(home, qa)
+        if probe_report.ok:
+            turned = rotation_angle(rotation, solver.tool_pose(probe).rotation)
+            translational = turned < 1e-9 and np.abs(solver.loop_jacobian(probe)[3:]).max() < _TRANSLATIONAL_TOL
+    return _Nominal(urdf, model, closures, actuated, home, rotation, translational)
 
 
 def load(name_or_path: str | Path, tool_frame: str = "tool0", **overrides: float) -> Robot:
