@@ -24,7 +24,7 @@ from .loop_solver import LoopSolver, SolveReport, solve_linear
 
 _FIRST_STEP = 0.125  # fraction of the nominal-to-variant path tried first
 _MIN_STEP = 1.0 / 4096  # smallest fraction tried before giving up
-_MAX_PREDICTED = 0.1  # [rad or m] largest passive-joint change of one geometry step
+_MAX_PREDICTED = 0.05  # [rad or m] largest passive-joint change of one geometry step
 _CORRECTION_RATIO = 0.25  # Newton's correction allowed beyond the first-order step, relative
 _CORRECTION_FLOOR = 1e-6  # [rad or m] correction always allowed (quadratic term of tiny steps)
 

@@ -28,7 +28,10 @@ _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
 #: unequal rods tilt it legitimately: 0.6 deg at home per mm of difference on the revolute
 #: Delta, up to 16 deg over its workspace with 10 mm.
 MAX_TILT = np.radians(30.0)
-_TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
+_WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one starts there
+_TRANSLATIONAL_TOL = 1e-9
+_NOMINAL_TILT_TOL = 1e-7  # [rad] turn of an exactly translational model's tool frame taken as rounding
+_SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified  # [rad per joint unit] angular closed-loop Jacobian taken as zero
 
 #: bundled Delta models and the kind of their closed form
 DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
@@ -86,6 +89,9 @@ class Robot:
         #: tool-frame rotation every assembly must keep within MAX_TILT (translational
         #: closed-loop mechanisms: the nominal model's at home), else None
         self.reference_rotation: np.ndarray | None = None
+        self._nominal: _Nominal | None = None
+        self._path: GeometryPath | None = None
+        self._suspect_tilt = np.inf  # [rad] a turn above this is re-solved through the nominal model
         self.home = self._assemble_home()
         self._home_mode = self._working_mode(self.home)
         self._warm = self.home.copy()
@@ -215,27 +221,68 @@ class Robot:
     def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
         """Assembled configuration at actuated joints ``qa``, its report and the tool point [m].
 
-        Followed from the last solved pose, then from home; an assembly whose tool frame turned
-        on another branch (see :meth:`branch_error`) is not accepted.
+        Followed from the last solved pose when it is near, else from home. The tool frame of
+        a translational mechanism is checked: turned past :data:`MAX_TILT` is another branch;
+        turned more than the home assembly is (a variant's tilt grows with the pose, a jump to
+        another branch turns it too) and the pose is re-solved on the way that defines the branch:
+        the nominal model at ``qa`` (exactly translational, so any turn is a wrong branch), then
+        continuation in geometry from it to this model.
         """
-        full, report = self.solver.move_actuators(self._warm, qa)
+        solver = self.solver
+        steps_from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
+        # a pose near the last one (grids, paths) follows it; any other starts from home: a long
+        # way from a random earlier pose can pass near singular poses and switch branches
+        starts = [self._warm, self.home] if steps_from_warm <= _WARM_STEPS else [self.home]
         tool = np.full(3, np.nan)
-        if report.ok:
-            report, tool = self._checked(full)
-        if not report.ok:  # retry from home before giving up
-            full, report = self.solver.move_actuators(self.home, qa)
+        for start in starts:
+            full, report = solver.move_actuators(start, qa)
             if report.ok:
-                report, tool = self._checked(full)
+                report, tool, tilt = self._checked(full)
+                if report.ok and tilt > self._suspect_tilt:
+                    full, report = self._via_nominal(qa)
+                    if report.ok:
+                        report, tool, _ = self._checked(full)
+            if report.ok:
+                break
         if report.ok:
             self._warm = full
         return full, report, tool
 
-    def _checked(self, full: np.ndarray) -> tuple[SolveReport, np.ndarray]:
-        """Report and tool point of an assembled ``full``, failed when the tool frame is on another branch."""
+    def _checked(self, full: np.ndarray) -> tuple[SolveReport, np.ndarray, float]:
+        """Report, tool point and tool-frame turn [rad] of an assembled ``full`` (failed on another branch)."""
         placement = self.solver.tool_placement(full)
-        reason = self.branch_error(placement.rotation)
+        ref = self.reference_rotation
+        if ref is None:
+            return SolveReport(True), placement.translation.copy(), 0.0
+        # angle between the rotations from the trace of ref^T R (no log3 on the fast path)
+        cos_angle = min(1.0, 0.5 * (float(np.sum(ref * placement.rotation)) - 1.0))
+        tilt = float(np.arccos(max(-1.0, cos_angle)))
+        reason = self.branch_error(placement.rotation) if tilt > MAX_TILT else ""
         report = SolveReport(False, reason) if reason else SolveReport(True)
-        return report, placement.translation.copy()
+        return report, placement.translation.copy(), tilt
+
+    def _via_nominal(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        """Assembly at ``qa`` on the branch of the nominal model: nominal at ``qa``, then geometry continuation."""
+        nominal = self._nominal
+        assert nominal is not None and nominal.solver is not None
+        q_nominal, report = nominal.solver.move_actuators(nominal.home, qa)
+        if not report.ok:
+            return q_nominal, SolveReport(False, f"the nominal model does not assemble here: {report.reason}")
+        turned = rotation_angle(nominal.rotation, nominal.solver.tool_pose(q_nominal).rotation)
+        if turned > _NOMINAL_TILT_TOL:
+            return q_nominal, SolveReport(
+                False,
+                f"the nominal model left its assembly branch on the way here (turned {np.degrees(turned):.3g} deg)",
+            )
+        if self._path is None:  # this is the nominal model
+            return q_nominal, report
+        closures = self.closures
+        full, report = continue_geometry(
+            self._path, q_nominal, lambda m: constraint_models(m, closures), self.actuated, self._tool_name
+        )
+        if not report.ok:
+            return full, report
+        return self.solver.assemble(full)
 
     def branch_error(self, rotation: np.ndarray) -> str:
         """Why a tool-frame ``rotation`` is on another assembly branch ("" when it is not).
@@ -288,6 +335,10 @@ class Robot:
             full, report = self.solver.assemble_from_scratch(q)
         if report.ok and nominal is not None and nominal.translational:
             self.reference_rotation = nominal.rotation
+            self._nominal = nominal
+            self._path = None if nominal.urdf == self.urdf else GeometryPath(nominal.model, self.model)
+            home_tilt = rotation_angle(nominal.rotation, self.solver.tool_pose(full).rotation)
+            self._suspect_tilt = _SUSPECT_FACTOR * home_tilt + _NOMINAL_TILT_TOL
             reason = self.branch_error(self.solver.tool_pose(full).rotation)
             if reason:
                 report = SolveReport(False, reason)
@@ -443,6 +494,7 @@ class _Nominal:
     home: np.ndarray
     rotation: np.ndarray  # tool frame at home
     translational: bool  # the tool frame keeps its orientation (closed-loop Jacobian has no angular part)
+    solver: LoopSolver | None = None  # on ``model``
 
     def matches(self, robot: Robot) -> bool:
         """True when ``robot``'s model differs from this one in placements only."""
@@ -493,7 +545,7 @@ def _build_nominal(urdf: str, tool_frame: str) -> _Nominal | None:
         if probe_report.ok:
             turned = rotation_angle(rotation, solver.tool_pose(probe).rotation)
             translational = turned < 1e-9 and np.abs(solver.loop_jacobian(probe)[3:]).max() < _TRANSLATIONAL_TOL
-    return _Nominal(urdf, model, closures, actuated, home, rotation, translational)
+    return _Nominal(urdf, model, closures, actuated, home, rotation, translational, solver)
 
 
 def load(name_or_path: str | Path, tool_frame: str = "tool0", **overrides: float) -> Robot:
