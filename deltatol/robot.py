@@ -29,9 +29,10 @@ _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
 #: Delta, up to 16 deg over its workspace with 10 mm.
 MAX_TILT = np.radians(30.0)
 _WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one starts there
-_TRANSLATIONAL_TOL = 1e-9
+_TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
 _NOMINAL_TILT_TOL = 1e-7  # [rad] turn of an exactly translational model's tool frame taken as rounding
-_SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified  # [rad per joint unit] angular closed-loop Jacobian taken as zero
+_SAME_ASSEMBLY_TOL = 1e-6  # [rad or m] two assemblies this close in the passive joints are one
+_SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified
 
 #: bundled Delta models and the kind of their closed form
 DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
@@ -91,6 +92,7 @@ class Robot:
         self.reference_rotation: np.ndarray | None = None
         self._nominal: _Nominal | None = None
         self._path: GeometryPath | None = None
+        self._translational_variant = False  # the tool frame of this very model keeps its orientation
         self._suspect_tilt = np.inf  # [rad] a turn above this is re-solved through the nominal model
         self.home = self._assemble_home()
         self._home_mode = self._working_mode(self.home)
@@ -239,9 +241,7 @@ class Robot:
             if report.ok:
                 report, tool, tilt = self._checked(full)
                 if report.ok and tilt > self._suspect_tilt:
-                    full, report = self._via_nominal(qa)
-                    if report.ok:
-                        report, tool, _ = self._checked(full)
+                    full, report, tool = self._verified(full, qa)
             if report.ok:
                 break
         if report.ok:
@@ -260,6 +260,30 @@ class Robot:
         reason = self.branch_error(placement.rotation) if tilt > MAX_TILT else ""
         report = SolveReport(False, reason) if reason else SolveReport(True)
         return report, placement.translation.copy(), tilt
+
+    def _verified(self, full: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """A suspiciously turned assembly ``full`` at ``qa`` against the one on the nominal model's branch.
+
+        A variant that is itself translational (it does not turn at home) takes the nominal
+        branch's assembly. Otherwise both must agree: they differ near a singular pose, where
+        several assemblies lie close together and which one the robot is in depends on its path.
+        """
+        tool = np.full(3, np.nan)
+        alt, report = self._via_nominal(qa)
+        if not report.ok:
+            return alt, report, tool
+        if self._translational_variant:
+            report, tool, _ = self._checked(alt)
+            return alt, report, tool
+        gap = float(np.max(np.abs(alt - full)))
+        if gap > _SAME_ASSEMBLY_TOL:
+            reason = (
+                f"two assemblies {gap:.3g} apart in the passive joints (near a singular pose): the one "
+                "followed here and the one followed from the nominal model in geometry"
+            )
+            return full, SolveReport(False, reason), tool
+        report, tool, _ = self._checked(full)
+        return full, report, tool
 
     def _via_nominal(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
         """Assembly at ``qa`` on the branch of the nominal model: nominal at ``qa``, then geometry continuation."""
@@ -338,6 +362,9 @@ class Robot:
             self._nominal = nominal
             self._path = None if nominal.urdf == self.urdf else GeometryPath(nominal.model, self.model)
             home_tilt = rotation_angle(nominal.rotation, self.solver.tool_pose(full).rotation)
+            self._translational_variant = bool(
+                home_tilt < _NOMINAL_TILT_TOL and np.abs(self.solver.loop_jacobian(full)[3:]).max() < _TRANSLATIONAL_TOL
+            )
             self._suspect_tilt = _SUSPECT_FACTOR * home_tilt + _NOMINAL_TILT_TOL
             reason = self.branch_error(self.solver.tool_pose(full).rotation)
             if reason:
