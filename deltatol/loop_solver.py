@@ -22,6 +22,7 @@ _MAX_NEWTON = 30
 _MAX_PASSIVE_STEP = 0.3  # [rad] largest predicted passive-joint change of one continuation step
 _CORRECTION_FLOOR = 1e-4  # [rad] Newton correction always allowed in one continuation step
 _MAX_JOINT_STEP = 0.05  # [rad or m] largest joint change of one stacked IK Newton step
+_MAX_HALVINGS = 10  # a continuation step is halved at most this often (1/1024 of it, near singular poses)
 
 
 def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -228,20 +229,21 @@ class LoopSolver:
 
         Continuation: the move is cut into steps of at most ``max_step``; each step takes a
         first-order predictor ``dq_p = -Jc_p^-1 Jc_a dq_a`` and Newton corrections. A step
-        whose Newton fails is halved (up to six times).
+        whose Newton fails is halved (up to ``_MAX_HALVINGS`` times).
         """
         if not self.constraints:
             out = q.copy()
             out[self.actuated_idx] = qa
             return out, SolveReport(True)
         delta = qa - q[self.actuated_idx]
-        n_steps = max(1, int(np.ceil(np.max(np.abs(delta) / self.max_step))))
+        # a retry (depth > 0) is of one failed step: cut it in two at least
+        n_steps = max(1 if depth == 0 else 2, int(np.ceil(np.max(np.abs(delta) / self.max_step))))
         current = q.copy()
         for k in range(1, n_steps + 1):
             target = q[self.actuated_idx] + delta * (k / n_steps)
             trial, report = self._predict_correct(current, target)
             if not report.ok:
-                if depth >= 6:
+                if depth >= _MAX_HALVINGS:
                     return current, report
                 trial, report = self.move_actuators(current, target, depth + 1)
                 if not report.ok:
