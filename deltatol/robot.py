@@ -244,8 +244,32 @@ class Robot:
                     full, report, tool = self._verified(full, qa)
             if report.ok:
                 break
+        if not report.ok and self._nominal is not None:
+            # the straight way from home can turn back at a fold near a singular pose (unequal
+            # rods): the nominal model (translational, its branch passes) at qa, then geometry
+            full, report, tool = self._from_nominal(qa, report)
         if report.ok:
             self._warm = full
+        return full, report, tool
+
+    def _from_nominal(self, qa: np.ndarray, failed: SolveReport) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """The assembly at ``qa`` followed from the nominal model's, when the direct way ``failed``.
+
+        Accepted when its tool frame turns no more than a direct answer may without a
+        cross-check (else two nearby assemblies cannot be told apart: reported failed).
+        """
+        full, report = self._via_nominal(qa)
+        tool = np.full(3, np.nan)
+        if not report.ok:
+            return full, SolveReport(False, f"{failed.reason}; from the nominal model: {report.reason}"), tool
+        report, tool, tilt = self._checked(full)
+        if report.ok and tilt > self._suspect_tilt and not self._translational_variant:
+            reason = (
+                f"{failed.reason}; the assembly followed from the nominal model is turned "
+                f"{np.degrees(tilt):.3g} deg, more than {_SUSPECT_FACTOR:g} times the home turn, with no "
+                "second way to confirm it (near a singular pose)"
+            )
+            return full, SolveReport(False, reason), tool
         return full, report, tool
 
     def _checked(self, full: np.ndarray) -> tuple[SolveReport, np.ndarray, float]:
