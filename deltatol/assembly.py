@@ -50,8 +50,10 @@ def same_structure(a: pin.Model, b: pin.Model) -> bool:
 
 def interpolate_se3(a: pin.SE3, b: pin.SE3, t: float) -> pin.SE3:
     """Placement a fraction ``t`` of the way from ``a`` to ``b``: translation linear, rotation geodesic."""
-    rotation = a.rotation @ pin.exp3(t * pin.log3(a.rotation.T @ b.rotation))
-    return pin.SE3(rotation, (1.0 - t) * a.translation + t * b.translation)
+    translation = (1.0 - t) * a.translation + t * b.translation
+    if np.array_equal(a.rotation, b.rotation):  # length parameters move origins only
+        return pin.SE3(a.rotation, translation)
+    return pin.SE3(a.rotation @ pin.exp3(t * pin.log3(a.rotation.T @ b.rotation)), translation)
 
 
 class GeometryPath:

@@ -31,6 +31,11 @@ MAX_TILT = np.radians(30.0)
 _WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one starts there
 _TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
 _NOMINAL_TILT_TOL = 1e-7  # [rad] turn of an exactly translational model's tool frame taken as rounding
+#: directions of the waypoints tried when the straight way fails (times _DETOUR_SIZE of the range)
+_DETOURS = np.array(
+    [[1.0, -1.0, 0.0, 1.0, -1.0, 0.0], [-1.0, 0.0, 1.0, -1.0, 0.0, 1.0], [0.0, 1.0, -1.0, 0.0, 1.0, -1.0]]
+)
+_DETOUR_SIZE = 0.15
 _SAME_ASSEMBLY_TOL = 1e-6  # [rad or m] two assemblies this close in the passive joints are one
 _SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified
 
@@ -313,15 +318,33 @@ class Robot:
         """Assembly at ``qa`` on the branch of the nominal model: nominal at ``qa``, then geometry continuation."""
         nominal = self._nominal
         assert nominal is not None and nominal.solver is not None
-        q_nominal, report = nominal.solver.move_actuators(nominal.home, qa)
-        if not report.ok:
-            return q_nominal, SolveReport(False, f"the nominal model does not assemble here: {report.reason}")
-        turned = rotation_angle(nominal.rotation, nominal.solver.tool_pose(q_nominal).rotation)
-        if turned > _NOMINAL_TILT_TOL:
-            return q_nominal, SolveReport(
+        solver = nominal.solver
+        q_home = nominal.home[solver.actuated_idx]
+        span = solver.upper - solver.lower
+        for waypoint in [None, *_DETOURS[: len(qa)]]:
+            # the straight way from home, then ways through a waypoint beside it: the nominal
+            # model keeps its orientation exactly, so a turned assembly is a wrong branch for sure
+            q_nominal = nominal.home
+            report = SolveReport(True)
+            if waypoint is not None:
+                middle = np.clip(
+                    0.5 * (q_home + qa) + _DETOUR_SIZE * span * waypoint[: len(qa)], solver.lower, solver.upper
+                )
+                q_nominal, report = solver.move_actuators(q_nominal, middle)
+            if report.ok:
+                q_nominal, report = solver.move_actuators(q_nominal, qa)
+            if not report.ok:
+                report = SolveReport(False, f"the nominal model does not assemble here: {report.reason}")
+                continue
+            turned = rotation_angle(nominal.rotation, solver.tool_pose(q_nominal).rotation)
+            if turned <= _NOMINAL_TILT_TOL:
+                break
+            report = SolveReport(
                 False,
                 f"the nominal model left its assembly branch on the way here (turned {np.degrees(turned):.3g} deg)",
             )
+        if not report.ok:
+            return q_nominal, report
         if self._path is None:  # this is the nominal model
             return q_nominal, report
         closures = self.closures
