@@ -28,7 +28,7 @@ _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
 #: unequal rods tilt it legitimately: 0.6 deg at home per mm of difference on the revolute
 #: Delta, up to 16 deg over its workspace with 10 mm.
 MAX_TILT = np.radians(30.0)
-_WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one starts there
+_WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one may start there
 _TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
 _NOMINAL_TILT_TOL = 1e-7  # [rad] turn of an exactly translational model's tool frame taken as rounding
 #: directions of the waypoints tried when the straight way fails (times _DETOUR_SIZE of the range)
@@ -228,7 +228,7 @@ class Robot:
     def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
         """Assembled configuration at actuated joints ``qa``, its report and the tool point [m].
 
-        Followed from the last solved pose when it is near, else from home. The tool frame of
+        Followed from the nearer of the last solved pose and home, then the other. The tool frame of
         a translational mechanism is checked: turned past :data:`MAX_TILT` is another branch;
         turned more than the home assembly is (a variant's tilt grows with the pose, a jump to
         another branch turns it too) and the pose is re-solved on the way that defines the branch:
@@ -236,10 +236,12 @@ class Robot:
         continuation in geometry from it to this model.
         """
         solver = self.solver
-        steps_from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
-        # a pose near the last one (grids, paths) follows it; any other starts from home: a long
-        # way from a random earlier pose can pass near singular poses and switch branches
-        starts = [self._warm, self.home] if steps_from_warm <= _WARM_STEPS else [self.home]
+        home_qa = self.home[solver.actuated_idx]
+        from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
+        from_home = float(np.max(np.abs(qa - home_qa) / solver.max_step))
+        # the nearer of the last solved pose (grids, paths) and home: a long way from a random
+        # earlier pose passes near more singular poses, where branches meet
+        starts = [self._warm, self.home] if from_warm <= max(from_home, _WARM_STEPS) else [self.home, self._warm]
         tool = np.full(3, np.nan)
         for start in starts:
             full, report = solver.move_actuators(start, qa)
