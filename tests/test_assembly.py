@@ -25,7 +25,7 @@ from deltatol import closed_form
 from deltatol.assembly import GeometryPath, interpolate_se3, same_structure
 
 TOL = 1e-9  # [m] agreement required at every solved pose
-N_GEOMETRIES = 50  # per kind
+N_GEOMETRIES = 60  # per kind (about 30 s of CPU for the file; 100 per kind took 53 s)
 N_POSES = 24  # per geometry
 UNEQUAL_EVERY = 3  # every third geometry has unequal rods (up to 1 mm per parallelogram)
 MAX_ROD_DIFFERENCE = 1e-3  # [m]
