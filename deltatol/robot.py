@@ -236,6 +236,10 @@ class Robot:
         continuation in geometry from it to this model.
         """
         solver = self.solver
+        if not solver.constraints:  # a serial arm: nothing to assemble
+            full = self.home.copy()
+            full[solver.actuated_idx] = qa
+            return full, SolveReport(True), solver.tool_placement(full).translation.copy()
         home_qa = self.home[solver.actuated_idx]
         from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
         from_home = float(np.max(np.abs(qa - home_qa) / solver.max_step))
