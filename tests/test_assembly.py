@@ -10,6 +10,7 @@ closed form says is reachable, away from singular poses, must be solved.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections import Counter
 from dataclasses import dataclass, field
@@ -76,21 +77,21 @@ def _rod_residual(kind: str, v: dict[str, float], q: np.ndarray):  # type: ignor
     return residual
 
 
-class NoAssembly(Exception):
+class NoAssemblyError(Exception):
     """The six rod equations have no solution near the start: the geometry does not assemble there."""
 
 
 def _fit(kind: str, v: dict[str, float], q: np.ndarray, x0: np.ndarray) -> np.ndarray:
     fit = least_squares(_rod_residual(kind, v, q), x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     if np.abs(fit.fun).max() > 1e-12:
-        raise NoAssembly(f"rod equations left at {np.abs(fit.fun).max():.3g} m")
+        raise NoAssemblyError(f"rod equations left at {np.abs(fit.fun).max():.3g} m")
     return np.asarray(fit.x)
 
 
 def independent_pose(kind: str, v: dict[str, float], q: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Platform centre (3,) [m] and rotation (3, 3) from the six rod lengths, by least squares from ``p0``.
 
-    Raises NoAssembly when the equations have no solution (unequal rods may not assemble
+    Raises NoAssemblyError when the equations have no solution (unequal rods may not assemble
     where their equal-rod mean does).
     """
     x = _fit(kind, v, q, np.concatenate([p0, np.zeros(3)]))
@@ -203,7 +204,8 @@ class Tally:
         return (
             f"\n{kind} Delta: {self.geometries} geometries ({self.unequal_geometries} with unequal rods), "
             f"{self.poses} poses, {self.solved} solved, {sum(self.failed.values())} failed "
-            f"({self.failed_unreachable} unreachable (closed form, or rod equations for unequal rods), {self.failed_near_singular} near a "
+            f"({self.failed_unreachable} unreachable (closed form, or rod equations for unequal rods), "
+            f"{self.failed_near_singular} near a "
             f"singular pose, {len(self.false_failures)} reachable and regular with equal rods, "
             f"{len(self.false_failures_unequal)} with unequal rods), {len(self.wrong)} wrong; "
             f"max error vs closed form {self.max_error_closed_form:.2e} m, vs independent solve "
@@ -236,7 +238,7 @@ def run_random_geometries(kind: str, seed: int) -> Tally:
             if unequal:
                 try:
                     refs[i] = independent_pose(kind, values, q[i], p_cf[i])
-                except NoAssembly:
+                except NoAssemblyError:
                     reachable[i] = regular[i] = False
                     continue
             if regular[i]:
@@ -272,10 +274,8 @@ def run_random_geometries(kind: str, seed: int) -> Tally:
                 if error > TOL or rot_error > TOL:  # another nearby assembly: the one reached from home?
                     q_home = robot.home[robot.solver.actuated_idx]
                     p_home = closed_form.forward(geom, q_home[None])[0][0]
-                    try:
+                    with contextlib.suppress(NoAssemblyError):
                         p_ref, rot_ref = independent_pose_from_home(kind, values, q_home, q[i], p_home)
-                    except NoAssembly:
-                        pass
                     error = float(np.abs(sol.value[i] - p_ref).max())
                     rot_error = float(np.abs(rot - rot_ref).max())
                     tally.two_assemblies += error <= TOL and rot_error <= TOL
