@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from . import closed_form
 from .arrays import as_rows
+from .assembly import GeometryPath, continue_geometry, rotation_angle, same_structure
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
 from .loop_solver import LoopSolver, SolveReport
@@ -30,6 +31,22 @@ from .structure import (
 )
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
+#: [rad] largest turn of a translational mechanism's tool frame from the nominal model's
+#: orientation; more means another assembly branch. A Delta's other assemblies at home turn
+#: the platform 117-180 deg (found by Levenberg-Marquardt from 600 random starts), while
+#: unequal rods tilt it legitimately: 0.6 deg at home per mm of difference on the revolute
+#: Delta, up to 16 deg over its workspace with 10 mm.
+MAX_TILT = np.radians(30.0)
+_WARM_STEPS = 2.0  # a pose within this many continuation steps of the last solved one may start there
+_TRANSLATIONAL_TOL = 1e-9  # [rad per joint unit] angular closed-loop Jacobian taken as zero
+_NOMINAL_TILT_TOL = 1e-7  # [rad] turn of an exactly translational model's tool frame taken as rounding
+#: directions of the waypoints tried when the straight way fails (times _DETOUR_SIZE of the range)
+_DETOURS = np.array(
+    [[1.0, -1.0, 0.0, 1.0, -1.0, 0.0], [-1.0, 0.0, 1.0, -1.0, 0.0, 1.0], [0.0, 1.0, -1.0, 0.0, 1.0, -1.0]]
+)
+_DETOUR_SIZE = 0.15
+_SAME_ASSEMBLY_TOL = 1e-6  # [rad or m] two assemblies this close in the passive joints are one
+_SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified
 
 #: bundled Delta models and the kind of their closed form
 DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
@@ -92,6 +109,13 @@ class Robot:
         self.actuated: list[str] = actuated_joints(built, self.urdf, tool, bool(self.closures))
         self.constraints = constraint_models(self.model, self.closures)
         self.solver = LoopSolver(self.model, self.constraints, self.actuated, tool)
+        #: tool-frame rotation every assembly must keep within MAX_TILT (translational
+        #: closed-loop mechanisms: the nominal model's at home), else None
+        self.reference_rotation: np.ndarray | None = None
+        self._nominal: _Nominal | None = None
+        self._path: GeometryPath | None = None
+        self._translational_variant = False  # the tool frame of this very model keeps its orientation
+        self._suspect_tilt = np.inf  # [rad] a turn above this is re-solved through the nominal model
         self.home = self._assemble_home()
         self._home_mode = self._working_mode(self.home)
         self._warm = self.home.copy()
@@ -182,9 +206,9 @@ class Robot:
         ok = np.zeros(n, dtype=bool)
         reasons = [""] * n
         for i, qa in enumerate(arr):
-            full, report = self._assemble_at(qa)
+            full, report, tool = self._assemble_at(qa)
             if report.ok:
-                points[i] = self.solver.tool(full)
+                points[i] = tool
                 configs[i] = full
                 ok[i] = True
             else:
@@ -219,19 +243,203 @@ class Robot:
         jac = np.stack([self.solver.loop_jacobian(c)[:3] for c in full])
         return jac[0] if single else jac
 
-    def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
-        full, report = self.solver.move_actuators(self._warm, qa)
-        if not report.ok:  # retry from home before giving up
-            full, report = self.solver.move_actuators(self.home, qa)
+    def _assemble_at(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """Assembled configuration at actuated joints ``qa``, its report and the tool point [m].
+
+        Followed from the nearer of the last solved pose and home, then the other. The tool frame of
+        a translational mechanism is checked: turned past :data:`MAX_TILT` is another branch;
+        turned more than the home assembly is (a variant's tilt grows with the pose, a jump to
+        another branch turns it too) and the pose is re-solved on the way that defines the branch:
+        the nominal model at ``qa`` (exactly translational, so any turn is a wrong branch), then
+        continuation in geometry from it to this model.
+        """
+        solver = self.solver
+        if not solver.constraints:  # a serial arm: nothing to assemble
+            full = self.home.copy()
+            full[solver.actuated_idx] = qa
+            return full, SolveReport(True), solver.tool_placement(full).translation.copy()
+        home_qa = self.home[solver.actuated_idx]
+        from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
+        from_home = float(np.max(np.abs(qa - home_qa) / solver.max_step))
+        # the nearer of the last solved pose (grids, paths) and home: a long way from a random
+        # earlier pose passes near more singular poses, where branches meet
+        starts = [self._warm, self.home] if from_warm <= max(from_home, _WARM_STEPS) else [self.home, self._warm]
+        tool = np.full(3, np.nan)
+        for start in starts:
+            full, report = solver.move_actuators(start, qa)
+            if report.ok:
+                report, tool, tilt = self._checked(full)
+                if report.ok and tilt > self._suspect_tilt:
+                    full, report, tool = self._verified(full, qa)
+            if report.ok:
+                break
+        if not report.ok and self._nominal is not None:
+            # the straight way from home can turn back at a fold near a singular pose (unequal
+            # rods): the nominal model (translational, its branch passes) at qa, then geometry
+            full, report, tool = self._from_nominal(qa, report)
         if report.ok:
             self._warm = full
-        return full, report
+        return full, report, tool
+
+    def _from_nominal(self, qa: np.ndarray, failed: SolveReport) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """The assembly at ``qa`` followed from the nominal model's, when the direct way ``failed``.
+
+        Accepted when its tool frame turns no more than a direct answer may without a
+        cross-check (else two nearby assemblies cannot be told apart: reported failed).
+        """
+        full, report = self._via_nominal(qa)
+        tool = np.full(3, np.nan)
+        if not report.ok:
+            return full, SolveReport(False, f"{failed.reason}; from the nominal model: {report.reason}"), tool
+        report, tool, tilt = self._checked(full)
+        if report.ok and tilt > self._suspect_tilt and not self._translational_variant:
+            reason = (
+                f"{failed.reason}; the assembly followed from the nominal model is turned "
+                f"{np.degrees(tilt):.3g} deg, more than {_SUSPECT_FACTOR:g} times the home turn, with no "
+                "second way to confirm it (near a singular pose)"
+            )
+            return full, SolveReport(False, reason), tool
+        return full, report, tool
+
+    def _checked(self, full: np.ndarray) -> tuple[SolveReport, np.ndarray, float]:
+        """Report, tool point and tool-frame turn [rad] of an assembled ``full`` (failed on another branch)."""
+        placement = self.solver.tool_placement(full)
+        ref = self.reference_rotation
+        if ref is None:
+            return SolveReport(True), placement.translation.copy(), 0.0
+        # angle between the rotations from the trace of ref^T R (no log3 on the fast path)
+        cos_angle = min(1.0, 0.5 * (float(np.sum(ref * placement.rotation)) - 1.0))
+        tilt = float(np.arccos(max(-1.0, cos_angle)))
+        reason = self.branch_error(placement.rotation) if tilt > MAX_TILT else ""
+        report = SolveReport(False, reason) if reason else SolveReport(True)
+        return report, placement.translation.copy(), tilt
+
+    def _verified(self, full: np.ndarray, qa: np.ndarray) -> tuple[np.ndarray, SolveReport, np.ndarray]:
+        """A suspiciously turned assembly ``full`` at ``qa`` against the one on the nominal model's branch.
+
+        A variant that is itself translational (it does not turn at home) takes the nominal
+        branch's assembly. Otherwise both must agree: they differ near a singular pose, where
+        several assemblies lie close together and which one the robot is in depends on its path.
+        """
+        tool = np.full(3, np.nan)
+        alt, report = self._via_nominal(qa)
+        if not report.ok:
+            return alt, report, tool
+        if self._translational_variant:
+            report, tool, _ = self._checked(alt)
+            return alt, report, tool
+        gap = float(np.max(np.abs(alt - full)))
+        if gap > _SAME_ASSEMBLY_TOL:
+            reason = (
+                f"two assemblies {gap:.3g} apart in the passive joints (near a singular pose): the one "
+                "followed here and the one followed from the nominal model in geometry"
+            )
+            return full, SolveReport(False, reason), tool
+        report, tool, _ = self._checked(full)
+        return full, report, tool
+
+    def _via_nominal(self, qa: np.ndarray) -> tuple[np.ndarray, SolveReport]:
+        """Assembly at ``qa`` on the branch of the nominal model: nominal at ``qa``, then geometry continuation."""
+        nominal = self._nominal
+        assert nominal is not None and nominal.solver is not None
+        solver = nominal.solver
+        q_home = nominal.home[solver.actuated_idx]
+        span = solver.upper - solver.lower
+        for waypoint in [None, *_DETOURS[: len(qa)]]:
+            # the straight way from home, then ways through a waypoint beside it: the nominal
+            # model keeps its orientation exactly, so a turned assembly is a wrong branch for sure
+            q_nominal = nominal.home
+            report = SolveReport(True)
+            if waypoint is not None:
+                middle = np.clip(
+                    0.5 * (q_home + qa) + _DETOUR_SIZE * span * waypoint[: len(qa)], solver.lower, solver.upper
+                )
+                q_nominal, report = solver.move_actuators(q_nominal, middle)
+            if report.ok:
+                q_nominal, report = solver.move_actuators(q_nominal, qa)
+            if not report.ok:
+                report = SolveReport(False, f"the nominal model does not assemble here: {report.reason}")
+                continue
+            turned = rotation_angle(nominal.rotation, solver.tool_pose(q_nominal).rotation)
+            if turned <= _NOMINAL_TILT_TOL:
+                break
+            report = SolveReport(
+                False,
+                f"the nominal model left its assembly branch on the way here (turned {np.degrees(turned):.3g} deg)",
+            )
+        if not report.ok:
+            return q_nominal, report
+        if self._path is None:  # this is the nominal model
+            return q_nominal, report
+        closures = self.closures
+        full, report = continue_geometry(
+            self._path, q_nominal, lambda m: constraint_models(m, closures), self.actuated, self.tool_name
+        )
+        if not report.ok:
+            return full, report
+        return self.solver.assemble(full)
+
+    def branch_error(self, rotation: np.ndarray) -> str:
+        """Why a tool-frame ``rotation`` is on another assembly branch ("" when it is not).
+
+        Only for translational closed-loop mechanisms (the nominal model's tool frame keeps its
+        orientation, a Delta's platform stays parallel to the base): an assembly turned more than
+        :data:`MAX_TILT` from the nominal orientation is another branch (platform folded over).
+        """
+        ref = self.reference_rotation
+        if ref is None:
+            return ""
+        # cos of the angle between the rotations from the trace of ref^T R
+        cos_angle = 0.5 * (float(np.sum(ref * rotation)) - 1.0)
+        if cos_angle >= np.cos(MAX_TILT):
+            return ""
+        angle = np.degrees(rotation_angle(ref, rotation))
+        return (
+            f"the tool frame is turned {angle:.3g} deg from the nominal model's orientation "
+            f"(more than {np.degrees(MAX_TILT):.3g} deg): another assembly branch, not this robot's"
+        )
 
     def _assemble_home(self) -> np.ndarray:
+        """Assembly at home (actuated joints at 0, clipped to the limits) on the nominal model's branch.
+
+        A closed-loop variant is reached from the nominal model's home assembly by continuation
+        in geometry (:mod:`deltatol.assembly`); the nominal model (cached per description) is
+        assembled from the neutral configuration.
+        """
         q = pin.neutral(self.model)
         qa = np.clip(0.0, self.solver.lower, self.solver.upper)
         q[self.solver.actuated_idx] = qa
-        full, report = self.solver.assemble_from_scratch(q)
+        if not self.is_closed_loop:
+            return q
+        nominal = _nominal_assembly(self.description, self.tool_name, self.lock)
+        if nominal is not None and nominal.urdf == self.urdf:
+            full, report = self.solver.assemble(nominal.home)
+        elif nominal is not None and nominal.matches(self):
+            path = GeometryPath(nominal.model, self.model)
+            closures = self.closures
+            full, report = continue_geometry(
+                path,
+                nominal.home,
+                lambda m: constraint_models(m, closures),
+                self.actuated,
+                self.tool_name,
+            )
+            if report.ok:  # the end of the path is this model, up to the interpolation's rounding
+                full, report = self.solver.assemble(full)
+        else:  # no nominal model of the same structure: assemble from scratch
+            full, report = self.solver.assemble_from_scratch(q)
+        if report.ok and nominal is not None and nominal.translational:
+            self.reference_rotation = nominal.rotation
+            self._nominal = nominal
+            self._path = None if nominal.urdf == self.urdf else GeometryPath(nominal.model, self.model)
+            home_tilt = rotation_angle(nominal.rotation, self.solver.tool_pose(full).rotation)
+            self._translational_variant = bool(
+                home_tilt < _NOMINAL_TILT_TOL and np.abs(self.solver.loop_jacobian(full)[3:]).max() < _TRANSLATIONAL_TOL
+            )
+            self._suspect_tilt = _SUSPECT_FACTOR * home_tilt + _NOMINAL_TILT_TOL
+            reason = self.branch_error(self.solver.tool_pose(full).rotation)
+            if reason:
+                report = SolveReport(False, reason)
         if not report.ok:
             raise AssemblyError(
                 [0],
@@ -266,7 +474,7 @@ class Robot:
             if np.linalg.norm(target - home_point) < np.linalg.norm(target - self.solver.tool(start)):
                 start = self.home
             if starts is not None:
-                assembled, report = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
+                assembled, report, _ = self._assemble_at(starts[min(i, starts.shape[0] - 1)])
                 if not report.ok:
                     reasons[i] = f"q0 does not assemble: {report.reason}"
                     continue
@@ -297,6 +505,9 @@ class Robot:
         full, report = self.solver.reach(start, target)
         if not report.ok:
             return None, report.reason
+        branch = self.branch_error(self.solver.tool_pose(full).rotation)
+        if branch:
+            return None, branch
         if self._working_mode(full) != self._home_mode:
             return None, "the only solution found is in another working mode (IK branch) than home's"
         if not check_limits:
@@ -368,6 +579,76 @@ class Robot:
     def __repr__(self) -> str:
         changed = ", ".join(f"{k}={v:g}" for k, v in self.overrides.items())
         return f"Robot({self.name!r}{', ' + changed if changed else ''})"
+
+
+@dataclass(frozen=True)
+class _Nominal:
+    """A description's nominal (default-parameter) model assembled at home: the branch variants follow."""
+
+    urdf: str
+    model: pin.Model
+    closures: list[LoopClosure]
+    actuated: list[str]
+    home: np.ndarray
+    rotation: np.ndarray  # tool frame at home
+    translational: bool  # the tool frame keeps its orientation (closed-loop Jacobian has no angular part)
+    solver: LoopSolver | None = None  # on ``model``
+
+    def matches(self, robot: Robot) -> bool:
+        """True when ``robot``'s model differs from this one in placements only."""
+        return (
+            self.closures == robot.closures
+            and self.actuated == robot.actuated
+            and same_structure(self.model, robot.model)
+        )
+
+
+_NOMINALS: dict[tuple[str, str, str], _Nominal | None] = {}
+
+
+def _nominal_assembly(
+    description: Description, tool_frame: str, lock: Mapping[str, float | str]
+) -> _Nominal | None:
+    """The nominal model of ``description`` assembled at home (cached); None if it has no closures or fails."""
+    urdf = description.urdf({})
+    key = (urdf, tool_frame, repr(sorted(lock.items())))
+    if key not in _NOMINALS:
+        _NOMINALS[key] = _build_nominal(urdf, tool_frame, lock)
+    return _NOMINALS[key]
+
+
+def _build_nominal(urdf: str, tool_frame: str, lock: Mapping[str, float | str]) -> _Nominal | None:
+    try:
+        built = build_model(urdf, lock)
+        model = built.model
+        closures = parse_closures(urdf)
+        tool = tool_frame_id(model, urdf, tool_frame)
+        actuated = actuated_joints(built, urdf, tool, bool(closures))
+        solver = LoopSolver(model, constraint_models(model, closures), actuated, tool)
+    except (RuntimeError, ValueError, ModelError):
+        return None
+    if not closures:
+        return None
+    q = pin.neutral(model)
+    q[solver.actuated_idx] = np.clip(0.0, solver.lower, solver.upper)
+    home, report = solver.assemble_from_scratch(q)
+    if not report.ok:
+        return None
+    rotation = solver.tool_pose(home).rotation.copy()
+    # translational when the tool frame does not turn at home nor at a few poses around it
+    translational = bool(np.abs(solver.loop_jacobian(home)[3:]).max() < _TRANSLATIONAL_TOL)
+    span = solver.upper - solver.lower
+    for k in range(len(actuated)):
+        if not translational:
+            break
+        qa = home[solver.actuated_idx].copy()
+        qa[k] = np.clip(qa[k] + 0.25 * span[k], solver.lower[k], solver.upper[k])
+        probe, probe_report = solver.move_actuators(home, qa)
+        if probe_report.ok:
+            turned = rotation_angle(rotation, solver.tool_pose(probe).rotation)
+            translational = turned < 1e-9 and np.abs(solver.loop_jacobian(probe)[3:]).max() < _TRANSLATIONAL_TOL
+    return _Nominal(urdf, model, closures, actuated, home, rotation, translational, solver)
+
 
 
 def load(

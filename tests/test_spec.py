@@ -263,7 +263,7 @@ def test_motor_and_slider_ranges_are_parameters() -> None:
     assert nominal.kind("motor_lower") == "angle" and nominal.limits == ["motor_lower", "motor_upper"]
     # the motor range does not move the geometry
     q = np.radians([20.0, 30.0, 40.0])
-    assert np.array_equal(robot.fk(q), deltatol.load("delta_revolute").fk(q))
+    assert np.allclose(robot.fk(q), deltatol.load("delta_revolute").fk(q), rtol=0, atol=1e-12)
     prismatic = deltatol.load("delta_prismatic", slider_lower="-20mm", slider_upper="350mm")
     assert np.allclose(prismatic.lower, -0.02) and np.allclose(prismatic.upper, 0.35)
     assert deltatol.describe("delta_prismatic").kind("slider_lower") == "offset"
