@@ -143,3 +143,16 @@ class ToolFrameError(DeltatolError):
         else:
             text = f"unknown tool frame {name!r}; candidates, end links first: {shown}"
         super().__init__(text)
+
+
+class ClosedFormError(ModelError, InvalidParameterError):
+    """A model without the equal-rod Delta closed form (not a Delta, unequal rods, another layout).
+
+    Also an :class:`InvalidParameterError`: as-built parameters (unequal rods) are one reason.
+    """
+
+    def __init__(self, detail: str) -> None:
+        self.detail = detail
+        self.name = "closed form"
+        self.value = detail
+        DeltatolError.__init__(self, f"no closed form: {detail}")

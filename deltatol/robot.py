@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import closed_form
+from . import closed_form, rod_platform
 from .arrays import as_rows
 from .description import Description, describe
 from .errors import AssemblyError, JointLimitError, ModelError, ShapeError, UnreachableError
@@ -30,9 +30,6 @@ from .structure import (
 )
 
 _LIMIT_SLACK = 1e-9  # [rad or m] rounding allowed at a joint limit
-
-#: bundled Delta models and the kind of their closed form
-DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
 
 
 @dataclass(frozen=True)
@@ -142,11 +139,18 @@ class Robot:
         """Name of the tool frame."""
         return str(self.model.frames[self.solver.tool_frame].name)
 
+    @property
+    def rod_platform(self) -> rod_platform.RodPlatform | None:
+        """Rod-platform (Delta-type) geometry read from the model's structure, or None (computed once)."""
+        return rod_platform.extract(self)
+
     def closed_form(self) -> closed_form.DeltaGeometry:
-        """Closed-form geometry of a bundled Delta (equal rods in each parallelogram)."""
-        if self.name not in DELTA_KINDS:
-            raise ModelError(f"{self.name!r} has no closed form; models with one: {', '.join(DELTA_KINDS)}")
-        return closed_form.DeltaGeometry.from_parameters(DELTA_KINDS[self.name], self.parameters)
+        """Closed-form geometry of a Delta-type model (equal rods in each parallelogram), from its structure.
+
+        Raises:
+            ClosedFormError: a ModelError naming why the model has none.
+        """
+        return rod_platform.closed_form_of(self)
 
     # ----------------------------------------------------------------- checks
     def check_limits(self, q: np.ndarray) -> None:

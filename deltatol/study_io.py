@@ -11,7 +11,7 @@ from tqdm import tqdm
 
 from . import closed_form, plots
 from .output import prepare_dir, save_figure, write_csv, write_text
-from .robot import DELTA_KINDS, Robot, load
+from .robot import Robot, load
 from .studies import delta_tolerance as dt
 
 MM, UM = 1e3, 1e6
@@ -640,9 +640,9 @@ def calibration_study(
 
 
 def default_calibration_parameters(robot: Robot) -> list[str]:
-    """What ``calibrate`` identifies unless told: a Delta's per-leg lengths, else every length and
-    offset parameter that does not just follow another (angles are left out)."""
-    if robot.name in DELTA_KINDS:
+    """What ``calibrate`` identifies unless told: a Delta's (by structure) per-leg lengths, else every length
+    and offset parameter that does not just follow another (angles are left out)."""
+    if robot.rod_platform is not None:  # a Delta-type model, by its structure
         return [n for n in robot.parameters if n[-2:] in ("_1", "_2", "_3")]
     return [n for n in robot.parameters if n not in robot.description.derived and robot.description.kind(n) != "angle"]
 

@@ -1,0 +1,922 @@
+"""Exact, vectorised kinematics of rod-platform (Delta-type) closed-loop models.
+
+A Delta built of two-rod parallelograms is, kinematically, six distance constraints
+
+    |p + R b_k - X_a(k)(q) e_k| = l_k,   k = 1..6,
+
+between an elbow point ``e_k`` carried by actuator ``a(k)`` (a revolute hip or a prismatic
+slider hung from the fixed base) and a point ``b_k`` of the platform, whose pose ``(p, R)``
+is the unknown. With equal rods and equal spacings ``R`` stays the nominal rotation (the
+closed form of :mod:`deltatol.closed_form`); otherwise the platform tilts slightly.
+
+:func:`extract` reads this geometry from a Pinocchio model by its structure (never by the
+robot's name) and verifies it against Pinocchio's closed-loop FK; :func:`forward` solves the
+six constraints by Newton over a batch of poses and of as-built geometries at once;
+:func:`jacobian` and :func:`geometry_jacobian` differentiate the solution implicitly;
+:func:`parameter_rates` and :func:`perturbed` map description parameters to geometries.
+Pure numpy (Pinocchio only to read the model); SI units; no I/O.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from .closed_form import DeltaGeometry
+from .errors import ClosedFormError, ModelError
+from .structure import build_model
+
+if TYPE_CHECKING:
+    from .robot import Robot
+
+N_RODS = 6
+COINCIDE_TOL = 1e-12  # [m] joint origins meeting at one point
+VERIFY_TOL = 1e-9  # [m] agreement with Pinocchio's closed-loop FK required by extract()
+RESIDUAL_TOL = 1e-13  # [m] rod-length residual accepted as converged
+MAX_TILT = np.radians(5.0)  # [rad] platform rotation allowed away from the nominal one
+MAX_NEWTON = 30
+_STEP_TOL = 1e-11  # [m or rad] Newton step under which a row that meets RESIDUAL_TOL stops
+_CHUNK_ROWS = 1 << 16  # rows (variant x pose) solved at once: bounded memory, cache-friendly
+#: geometry-vector blocks, in order: name, per-item size, item count attribute
+GEOMETRY_BLOCKS = ("elbow", "platform_point", "length", "base_translation", "base_rotation", "tool")
+
+
+@dataclass(frozen=True)
+class RodPlatform:
+    """Geometry of a rod-platform mechanism [m, rad]; float arrays may carry leading batch axes.
+
+    Attributes:
+        base_rotation: (..., A, 3, 3) rotation of each actuator's joint frame at q = 0 (world).
+        base_translation: (..., A, 3) origin of each actuator's joint frame (world) [m].
+        axis: (A, 3) actuator axis in its joint frame (unit).
+        prismatic: (A,) True for a prismatic actuator (else revolute about ``axis`` through the origin).
+        rod_actuator: (6,) actuator index of each rod.
+        elbow: (..., 6, 3) each rod's elbow point in its actuator's joint (child) frame [m].
+        platform_point: (..., 6, 3) each rod's far end in the platform frame [m].
+        length: (..., 6) rod lengths, elbow to far end [m].
+        tool: (..., 3) the tool point in the platform frame [m].
+        rotation0: (3, 3) nominal platform rotation at home (world).
+        branch: +1 or -1: side of the plane of the three actuators' sphere centres the platform
+            lies on at home (used for the start guess and to reject the mirror assembly).
+        rod_names: which closure (or ``platform``) each rod is.
+        actuator_names: the actuated joints, in ``q``'s column order.
+    """
+
+    base_rotation: np.ndarray
+    base_translation: np.ndarray
+    axis: np.ndarray
+    prismatic: np.ndarray
+    rod_actuator: np.ndarray
+    elbow: np.ndarray
+    platform_point: np.ndarray
+    length: np.ndarray
+    tool: np.ndarray
+    rotation0: np.ndarray
+    branch: float = -1.0
+    rod_names: tuple[str, ...] = ()
+    actuator_names: tuple[str, ...] = ()
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Leading batch axes of the geometry arrays (``()`` for one geometry)."""
+        return tuple(self.length.shape[:-1])
+
+    @property
+    def n_actuated(self) -> int:
+        return int(self.axis.shape[0])
+
+    @property
+    def size(self) -> int:
+        """Length of the geometry vector (:func:`geometry_vector`)."""
+        return sum(int(np.prod(s)) for s in _block_shapes(self).values())
+
+    def __getitem__(self, index: object) -> RodPlatform:
+        """One geometry (or a sub-batch) of a batch."""
+        if not self.batch_shape:
+            raise IndexError("not a batch of geometries")
+        return replace(self, **{f: getattr(self, f)[index] for f in _BATCHED})
+
+
+_BATCHED = ("base_rotation", "base_translation", "elbow", "platform_point", "length", "tool")
+
+
+def _block_shapes(geom: RodPlatform) -> dict[str, tuple[int, ...]]:
+    a = geom.n_actuated
+    return {
+        "elbow": (N_RODS, 3),
+        "platform_point": (N_RODS, 3),
+        "length": (N_RODS,),
+        "base_translation": (a, 3),
+        "base_rotation": (a, 3),
+        "tool": (3,),
+    }
+
+
+def geometry_names(geom: RodPlatform) -> list[str]:
+    """Names of the geometry vector's entries, e.g. ``elbow[2].x``, ``base_rotation[0].z``."""
+    names = []
+    for block, shape in _block_shapes(geom).items():
+        if len(shape) == 1 and block != "tool":
+            names += [f"{block}[{i}]" for i in range(shape[0])]
+        elif block == "tool":
+            names += [f"tool.{c}" for c in "xyz"]
+        else:
+            names += [f"{block}[{i}].{c}" for i in range(shape[0]) for c in "xyz"]
+    return names
+
+
+# ----------------------------------------------------------------------------- extraction
+@dataclass(frozen=True)
+class _Recipe:
+    """Where each number of the geometry sits in a Pinocchio model (joint and frame indices)."""
+
+    actuated: tuple[int, ...]  # joint ids
+    elbow_joint: tuple[int, ...]  # per rod: first passive joint below the actuator (at the elbow)
+    end_joint: tuple[int, ...]  # per rod: joint carrying the rod's far end
+    end_frame: tuple[int, ...]  # per rod: frame id of the far end (-1: the platform's ball centre)
+    ball_joint: int  # first joint of the ball group (its origin is the ball centre)
+    platform_joint: int
+    platform_frames: tuple[int, ...]  # per rod: frame id of the platform point (-1: ball centre)
+    tool_frame: int
+    names: tuple[str, ...]
+
+
+def _origin(data: pin.Data, j: int) -> np.ndarray:
+    return np.asarray(data.oMi[j].translation)
+
+
+def _recipe(robot: Robot) -> _Recipe | str:
+    """The rod-platform structure of a robot, or why it has none."""
+    model, data = robot.model, robot.model.createData()
+    if not robot.closures:
+        return "no loop closures (a serial model)"
+    if any(c.kind != "point" for c in robot.closures):
+        return "a closure that is not a point closure"
+    pin.forwardKinematics(model, data, robot.home)
+    pin.updateFramePlacements(model, data)
+    tool = int(robot.solver.tool_frame)
+    platform = int(model.frames[tool].parentJoint)
+    idx_v = {int(model.joints[j].idx_v): j for j in range(1, model.njoints)}
+    actuated = tuple(idx_v[int(i)] for i in robot.solver.actuated_idx)
+    for j in actuated:
+        if model.parents[j] != 0:
+            return f"actuated joint {model.names[j]!r} does not hang from the fixed base"
+        if model.joints[j].nv != 1:
+            return f"actuated joint {model.names[j]!r} is not a 1-DOF joint"
+    for j in range(1, model.njoints):
+        if j not in actuated and "JointModelR" not in model.joints[j].shortname():
+            return f"passive joint {model.names[j]!r} is not revolute"
+
+    def coincide(joints: list[int]) -> bool:
+        o = _origin(data, joints[0])
+        return all(np.linalg.norm(_origin(data, j) - o) <= COINCIDE_TOL for j in joints)
+
+    def axes_rank(joints: list[int]) -> int:
+        axes = [data.oMi[j].rotation @ _joint_axis(model, j)[0] for j in joints]
+        return int(np.linalg.matrix_rank(np.array(axes), tol=1e-9))
+
+    def universal_below(j: int, what: str) -> tuple[list[int], str]:
+        """Joints from ``j`` up to (not including) the actuated one: two revolutes meeting at the elbow."""
+        chain = []
+        while j != 0 and j not in actuated:
+            chain.append(j)
+            j = int(model.parents[j])
+        if j == 0:
+            return [], f"{what} does not hang from an actuated joint"
+        chain.reverse()
+        if len(chain) != 2 or not coincide(chain) or axes_rank(chain) != 2:
+            names = ", ".join(str(model.names[c]) for c in chain)
+            return [], f"{what}: joints {names} below {model.names[j]!r} are not a universal joint at one point"
+        return chain, ""
+
+    elbow_joint, end_joint, end_frame, platform_frames, names = [], [], [], [], []
+    used = set(actuated)
+    for closure in robot.closures:
+        fa, fb = model.getFrameId(closure.frame_a), model.getFrameId(closure.frame_b)
+        if model.frames[fb].parentJoint != platform:
+            return f"closure {closure.name!r}: frame B is not on the platform (the tool's joint)"
+        chain, why = universal_below(int(model.frames[fa].parentJoint), f"closure {closure.name!r}")
+        if not chain:
+            return why
+        if platform in chain:
+            return f"closure {closure.name!r}: its rod carries the platform"
+        elbow_joint.append(chain[0])
+        end_joint.append(chain[-1])
+        end_frame.append(fa)
+        platform_frames.append(fb)
+        names.append(closure.name)
+        used.update(chain)
+    # the platform's own chain: ball joints at the rod end, then a universal joint at an elbow
+    ball = [platform]
+    j = int(model.parents[platform])
+    while j != 0 and j not in actuated and coincide([platform, j]):
+        ball.insert(0, j)
+        j = int(model.parents[j])
+    if len(ball) != 3 or axes_rank(ball) != 3:
+        return "the platform does not hang on a three-revolute ball joint"
+    chain, why = universal_below(j, "the platform's rod")
+    if not chain:
+        return why
+    elbow_joint.insert(0, chain[0])
+    end_joint.insert(0, chain[-1])
+    end_frame.insert(0, -1)
+    platform_frames.insert(0, -1)
+    names.insert(0, "platform")
+    used.update(chain)
+    used.update(ball)
+    if len(elbow_joint) != N_RODS:
+        return f"{len(elbow_joint)} rods, not {N_RODS}"
+    stray = [str(model.names[j]) for j in range(1, model.njoints) if j not in used]
+    if stray:
+        return f"joints {', '.join(stray)} are neither actuators, rods nor the platform's ball joint"
+    return _Recipe(
+        actuated,
+        tuple(elbow_joint),
+        tuple(end_joint),
+        tuple(end_frame),
+        ball[0],
+        platform,
+        tuple(platform_frames),
+        tool,
+        tuple(names),
+    )
+
+
+def _joint_axis(model: pin.Model, j: int) -> tuple[np.ndarray, bool]:
+    """Unit axis of 1-DOF joint ``j`` in its own frame and whether it is prismatic."""
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q)
+    col = pin.getJointJacobian(model, data, j, pin.LOCAL)[:, model.joints[j].idx_v]
+    lin, ang = col[:3], col[3:]
+    if np.linalg.norm(ang) > 1e-12:
+        if np.linalg.norm(lin) > 1e-12:
+            raise ModelError(f"joint {model.names[j]!r} is neither revolute about its origin nor prismatic")
+        return ang / np.linalg.norm(ang), False
+    return lin / np.linalg.norm(lin), True
+
+
+def _relative(model: pin.Model, data: pin.Data, ancestor: int, joint: int) -> pin.SE3:
+    """Placement of ``joint``'s frame in ``ancestor``'s, from the local placements (no world rounding)."""
+    out = pin.SE3.Identity()
+    while joint != ancestor:
+        out = data.liMi[joint] * out
+        joint = int(model.parents[joint])
+    return out
+
+
+def _numbers(model: pin.Model, recipe: _Recipe, q: np.ndarray) -> dict[str, np.ndarray]:
+    """The geometry numbers of a model with the recipe's structure (FK at any configuration ``q``:
+    every number is an invariant of the rigid bodies it lives on)."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    rod_act = [recipe.actuated.index(int(model.parents[e])) for e in recipe.elbow_joint]
+    zero = np.zeros(3)
+    elbow, point, length = [], [], []
+    for k in range(N_RODS):
+        ej, nj = recipe.elbow_joint[k], recipe.end_joint[k]
+        elbow.append(np.array(model.jointPlacements[ej].translation))
+        e_in_end = _relative(model, data, ej, nj).actInv(zero)
+        if recipe.end_frame[k] < 0:
+            end = _relative(model, data, nj, recipe.ball_joint).translation
+            point.append(_relative(model, data, recipe.ball_joint, recipe.platform_joint).actInv(zero))
+        else:
+            end = model.frames[recipe.end_frame[k]].placement.translation
+            point.append(np.array(model.frames[recipe.platform_frames[k]].placement.translation))
+        length.append(np.linalg.norm(end - e_in_end))
+    return {
+        "base_rotation": np.array([model.jointPlacements[j].rotation for j in recipe.actuated]),
+        "base_translation": np.array([model.jointPlacements[j].translation for j in recipe.actuated]),
+        "elbow": np.array(elbow),
+        "platform_point": np.array(point),
+        "length": np.array(length),
+        "tool": np.array(model.frames[recipe.tool_frame].placement.translation),
+        "rotation0": data.oMi[recipe.platform_joint].rotation.copy(),
+        "rod_actuator": np.array(rod_act),
+    }
+
+
+def _cache(robot: Robot) -> dict[str, object]:
+    store = robot.__dict__.setdefault("_rod_platform_cache", {})
+    assert isinstance(store, dict)
+    return store
+
+
+def extract(robot: Robot, verify: bool = True) -> RodPlatform | None:
+    """The rod-platform geometry of a robot, read from its Pinocchio model by structure.
+
+    None (with a warning naming the reason, unless the model is simply not closed-loop) when
+    the model is not a rod-platform mechanism or the geometry does not reproduce Pinocchio's
+    closed-loop FK to ``VERIFY_TOL`` at home and at 8 in-limit poses. Computed once per robot.
+    """
+    store = _cache(robot)
+    if "geometry" not in store:
+        geom, reason = _extract(robot, verify)
+        store["geometry"], store["reason"] = geom, reason
+        if geom is None and robot.closures:
+            warnings.warn(f"{robot.name}: no rod-platform fast path: {reason}", stacklevel=2)
+    result = store["geometry"]
+    assert result is None or isinstance(result, RodPlatform)
+    return result
+
+
+def why_not(robot: Robot) -> str:
+    """Why :func:`extract` gave None for ``robot`` ("" when it gave a geometry)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        extract(robot)
+    return str(_cache(robot)["reason"])
+
+
+def _extract(robot: Robot, verify: bool) -> tuple[RodPlatform | None, str]:
+    recipe = _recipe(robot)
+    if isinstance(recipe, str):
+        return None, recipe
+    try:
+        geom = _from_recipe(robot.model, recipe, robot.home)
+    except ModelError as exc:
+        return None, str(exc)
+    _cache(robot)["recipe"] = recipe
+    if verify:
+        reason = _verify(robot, geom)
+        if reason:
+            return None, reason
+    return geom, ""
+
+
+def _from_recipe(model: pin.Model, recipe: _Recipe, q: np.ndarray, like: RodPlatform | None = None) -> RodPlatform:
+    nums = _numbers(model, recipe, q)
+    axes = [_joint_axis(model, j) for j in recipe.actuated]
+    geom = RodPlatform(
+        base_rotation=nums["base_rotation"],
+        base_translation=nums["base_translation"],
+        axis=np.array([a for a, _ in axes]),
+        prismatic=np.array([p for _, p in axes]),
+        rod_actuator=nums["rod_actuator"],
+        elbow=nums["elbow"],
+        platform_point=nums["platform_point"],
+        length=nums["length"],
+        tool=nums["tool"],
+        rotation0=nums["rotation0"] if like is None else like.rotation0,
+        branch=-1.0 if like is None else like.branch,
+        rod_names=recipe.names,
+        actuator_names=tuple(str(model.names[j]) for j in recipe.actuated),
+    )
+    if like is None:
+        data = model.createData()
+        pin.forwardKinematics(model, data, q)
+        home_p = np.asarray(data.oMi[recipe.platform_joint].translation)
+        side = _side(geom, q[[model.joints[j].idx_q for j in recipe.actuated]][None], home_p[None])
+        if side is not None:
+            geom = replace(geom, branch=float(np.sign(side[0])) or -1.0)
+    return geom
+
+
+def _verify(robot: Robot, geom: RodPlatform) -> str:
+    """ "" when the geometry's FK matches Pinocchio's at home and at 8 in-limit poses, else why."""
+    lo, hi = robot.lower, robot.upper
+    span = np.minimum(hi - lo, np.where(robot.solver.prismatic, 1.0, 2.0))
+    mid = np.clip(robot.home[robot.solver.actuated_idx], lo, hi)
+    rng = np.random.default_rng(20261214)
+    poses = mid + (rng.uniform(-0.25, 0.25, (8, len(lo))) * span)
+    poses = np.vstack([robot.home[robot.solver.actuated_idx], np.clip(poses, lo, hi)])
+    warm = robot._warm.copy()
+    try:
+        sol = robot.solve_fk(poses, check_limits=False)
+    finally:
+        robot._warm = warm
+    points, _, ok = forward(geom, poses)
+    if not sol.ok[0]:
+        return "Pinocchio does not assemble the home pose"
+    if not ok[0]:
+        return "the rod-platform solve fails at home"
+    usable = sol.ok
+    if (usable & ~ok).any():
+        return f"the rod-platform solve fails at pose {poses[np.flatnonzero(usable & ~ok)[0]]} that Pinocchio assembles"
+    gap = np.abs(points[usable] - sol.value[usable]).max()
+    if gap > VERIFY_TOL:
+        return f"rod-platform FK differs from Pinocchio's closed-loop FK by {gap:.3g} m"
+    return ""
+
+
+def geometry_of(robot: Robot, model: pin.Model) -> RodPlatform:
+    """The geometry of another model with ``robot``'s rod-platform structure (a variant)."""
+    if extract(robot) is None:
+        raise ModelError(f"{robot.name}: not a rod-platform model ({why_not(robot)})")
+    recipe = _cache(robot)["recipe"]
+    assert isinstance(recipe, _Recipe)
+    if model.njoints != robot.model.njoints or model.nframes != robot.model.nframes:
+        raise ModelError("the model's structure differs from the robot's")
+    return _from_recipe(model, recipe, robot.home, like=extract(robot))
+
+
+# ----------------------------------------------------------------------------- kinematics
+def _rodrigues(w: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors ``w`` (..., 3)."""
+    theta = np.linalg.norm(w, axis=-1)[..., None, None]
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
+    k = _skew(w)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    out = np.zeros((*w.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -w[..., 2], w[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = w[..., 2], -w[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -w[..., 1], w[..., 0]
+    return out
+
+
+def _rotation_angle(r: np.ndarray) -> np.ndarray:
+    return np.arccos(np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0))
+
+
+def _elbows(geom: RodPlatform, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World elbow points (B, N, 6, 3), their d/dq (B, N, 6, 3) and the vectors hip -> elbow (B, N, 6, 3).
+
+    ``geom`` carries one batch axis B (possibly 1); ``q`` is (N, A).
+    """
+    act = geom.rod_actuator
+    rot = geom.base_rotation[:, act]  # (B, 6, 3, 3)
+    trans = geom.base_translation[:, act][:, None]  # (B, 1, 6, 3)
+    axis = geom.axis[act]  # (6, 3)
+    qk = q[:, act][None, :, :, None]  # (1, N, 6, 1)
+    e = geom.elbow  # (B, 6, 3)
+    pris = geom.prismatic[act][None, None, :, None]
+    r_axis = np.einsum("bkij,kj->bki", rot, axis)[:, None]  # world axis (B, 1, 6, 3)
+    r_e = np.einsum("bkij,bkj->bki", rot, e)[:, None]
+    r_ae = np.einsum("bkij,bkj->bki", rot, np.cross(axis[None], e))[:, None]
+    along = np.einsum("kj,bkj->bk", axis, e)[:, None, :, None] * r_axis
+    c, s = np.cos(qk), np.sin(qk)
+    rev = along + c * (r_e - along) + s * r_ae
+    rev_d = -s * (r_e - along) + c * r_ae
+    arm = np.where(pris, r_e + qk * r_axis, rev)
+    d_arm = np.where(pris, np.broadcast_to(r_axis, rev_d.shape), rev_d)
+    return trans + arm, d_arm, arm
+
+
+def _as_batch(geom: RodPlatform) -> tuple[RodPlatform, tuple[int, ...]]:
+    shape = geom.batch_shape
+    flat = {f: getattr(geom, f).reshape(-1, *getattr(geom, f).shape[len(shape) :]) for f in _BATCHED}
+    return replace(geom, **flat), shape
+
+
+def _groups(geom: RodPlatform) -> list[np.ndarray] | None:
+    groups = [np.flatnonzero(geom.rod_actuator == a) for a in range(geom.n_actuated)]
+    return groups if len(groups) == 3 and all(g.size for g in groups) else None
+
+
+def _centres(geom: RodPlatform, elbows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Sphere centres (B, N, 3, 3) and radii (B, 1, 3) of the equal-rod approximation."""
+    groups = _groups(geom)
+    if groups is None:
+        return None
+    rb = np.einsum("ij,bkj->bki", geom.rotation0, geom.platform_point)[:, None]  # (B, 1, 6, 3)
+    c = elbows - rb
+    centres = np.stack([c[:, :, g].mean(axis=2) for g in groups], axis=2)
+    radii = np.stack([geom.length[:, g].mean(axis=1) for g in groups], axis=1)[:, None]
+    return centres, radii
+
+
+def _side(geom: RodPlatform, q: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+    """Signed height (N,) of platform origins ``p`` over the plane of the sphere centres (one geometry)."""
+    batch, _ = _as_batch(geom)
+    e, _, _ = _elbows(batch, q)
+    cr = _centres(batch, e)
+    if cr is None:
+        return None
+    c = cr[0][0]
+    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+    return np.einsum("ni,ni->n", p - c[:, 0], n) / np.linalg.norm(n, axis=1)
+
+
+def _guess(geom: RodPlatform, cr: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """Platform origins (B, N, 3) from three spheres (the equal-rod closed form), on the home side."""
+    if cr is None:
+        raise ModelError("the start guess needs three actuators with rods each; pass start=")
+    c, rad = cr
+    c1, c2, c3 = c[..., 0, :], c[..., 1, :], c[..., 2, :]
+    r1, r2, r3 = rad[..., 0], rad[..., 1], rad[..., 2]
+    ex = c2 - c1
+    d = np.linalg.norm(ex, axis=-1)
+    ex = ex / d[..., None]
+    v = c3 - c1
+    i = np.einsum("...j,...j->...", ex, v)
+    ey = v - i[..., None] * ex
+    j = np.linalg.norm(ey, axis=-1)
+    ey = ey / j[..., None]
+    ez = np.cross(ex, ey)
+    x = (r1**2 - r2**2 + d**2) / (2 * d)
+    y = (r1**2 - r3**2 + i**2 + j**2 - 2 * i * x) / (2 * j)
+    z = np.sqrt(np.maximum(r1**2 - x**2 - y**2, 0.0))
+    return c1 + x[..., None] * ex + y[..., None] * ey + (geom.branch * z)[..., None] * ez
+
+
+@dataclass(frozen=True)
+class _Solved:
+    p: np.ndarray  # (B, N, 3) platform origin
+    rot: np.ndarray  # (B, N, 3, 3)
+    ok: np.ndarray  # (B, N)
+    d: np.ndarray  # (B, N, 6, 3) rod vectors elbow -> platform point
+    rb: np.ndarray  # (B, N, 6, 3) R b_k
+    d_elbow: np.ndarray  # (B, N, 6, 3) d elbow / d q
+    arm: np.ndarray  # (B, N, 6, 3) hip -> elbow
+
+
+def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None) -> _Solved:
+    """Newton on the six rod constraints; ``geom`` has one batch axis B, ``q`` is (N, A)."""
+    elbows, d_elbow, arm = _elbows(geom, q)
+    b_n, n_poses = elbows.shape[0], q.shape[0]
+    shape = (b_n, n_poses)
+    centres = _centres(geom, elbows)
+    if start is None:
+        p = _guess(geom, centres)
+        rot = np.broadcast_to(geom.rotation0, (*shape, 3, 3)).copy()
+    else:
+        rot = np.array(np.broadcast_to(start[1], (*shape, 3, 3)), dtype=float)
+        p = np.broadcast_to(start[0], (*shape, 3)) - np.einsum("bnij,bj->bni", rot, geom.tool)
+    pts, lens = geom.platform_point, geom.length
+    rb = np.einsum("bnij,bkj->bnki", rot, pts)
+    d = p[..., None, :] + rb - elbows
+    err = np.abs(np.linalg.norm(d, axis=-1) - lens[:, None]).max(axis=-1).reshape(-1)
+    active = np.flatnonzero(~(err < RESIDUAL_TOL))  # NaN rows are active too, and fail
+    failed = np.zeros(b_n * n_poses, dtype=bool)
+    p_f, rot_f = p.reshape(-1, 3).copy(), rot.reshape(-1, 3, 3)
+    el_f = elbows.reshape(-1, N_RODS, 3)
+    for _ in range(MAX_NEWTON):
+        if active.size == 0:
+            break
+        bi = active // n_poses
+        r_a = rot_f[active]
+        rb_a = np.einsum("nij,nkj->nki", r_a, pts[bi])
+        d_a = p_f[active][:, None, :] + rb_a - el_f[active]
+        f = 0.5 * (np.einsum("nki,nki->nk", d_a, d_a) - lens[bi] ** 2)
+        jac = np.concatenate([d_a, np.cross(rb_a, d_a)], axis=-1)  # (n, 6, 6)
+        good = np.isfinite(f).all(axis=1) & np.isfinite(jac).all(axis=(1, 2))
+        step = np.zeros((active.size, 6))
+        try:
+            step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
+        except np.linalg.LinAlgError:  # some singular rows: find them, solve the others
+            good &= np.abs(np.linalg.det(np.where(good[:, None, None], jac, np.eye(6)))) > 1e-300
+            if good.any():
+                step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
+        good &= np.isfinite(step).all(axis=1)
+        p_f[active] += step[:, :3]
+        rot_f[active] = _rodrigues(step[:, 3:]) @ r_a
+        failed[active[~good]] = True
+        rb_a = np.einsum("nij,nkj->nki", rot_f[active], pts[bi])
+        d_a = p_f[active][:, None, :] + rb_a - el_f[active]
+        res = np.abs(np.linalg.norm(d_a, axis=-1) - lens[bi]).max(axis=1)
+        # converged: residual met and the last step tiny (one polishing step after quadratic convergence)
+        small = np.abs(step).max(axis=1) < _STEP_TOL
+        active = active[good & ~((res < RESIDUAL_TOL) & small)]
+    failed[active] = True
+    p, rot = p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3)
+    ok = ~failed.reshape(shape)
+    ok &= _rotation_angle(np.einsum("bnij,kj->bnik", rot, geom.rotation0)) < MAX_TILT
+    if centres is not None:  # Newton may have crossed to the mirror assembly: reject it
+        c = centres[0]
+        nrm = np.cross(c[..., 1, :] - c[..., 0, :], c[..., 2, :] - c[..., 0, :])
+        ok &= np.sign(np.einsum("bni,bni->bn", p - c[..., 0, :], nrm)) == geom.branch
+    rb = np.einsum("bnij,bkj->bnki", rot, pts)
+    d = p[..., None, :] + rb - elbows
+    return _Solved(p, rot, ok, d, rb, d_elbow, arm)
+
+
+_Chunk = Callable[[RodPlatform, np.ndarray, "tuple[np.ndarray, np.ndarray] | None"], list[np.ndarray]]
+
+
+def _run(
+    geom: RodPlatform, q: object, fn: _Chunk, start: tuple[np.ndarray, np.ndarray] | None = None
+) -> list[np.ndarray]:
+    """Apply ``fn(batch geometry chunk, q, start chunk)`` over chunks of variants; outputs (B..., N, ...)."""
+    qa = np.atleast_2d(np.asarray(q, dtype=float))
+    if qa.shape[-1] != geom.n_actuated:
+        raise ModelError(f"q has {qa.shape[-1]} columns, the model {geom.n_actuated} actuators")
+    batch, shape = _as_batch(geom)
+    if not shape:
+        batch = replace(batch, **{f: getattr(batch, f).reshape(1, *getattr(geom, f).shape) for f in _BATCHED})
+    b_n = batch.length.shape[0]
+    n = qa.shape[0]
+    per = max(1, _CHUNK_ROWS // max(n, 1))
+    outs: list[list[np.ndarray]] = []
+    for lo in range(0, b_n, per):
+        chunk = batch[lo : lo + per]
+        st = None
+        if start is not None:
+            sp = np.broadcast_to(start[0], (*(shape or (1,)), n, 3)).reshape(b_n, n, 3)[lo : lo + per]
+            sr = np.broadcast_to(start[1], (*(shape or (1,)), n, 3, 3)).reshape(b_n, n, 3, 3)[lo : lo + per]
+            st = (sp, sr)
+        for n_lo in range(0, n, _CHUNK_ROWS if per == 1 else n):
+            sub = slice(n_lo, n_lo + (_CHUNK_ROWS if per == 1 else n))
+            st_sub = None if st is None else (st[0][:, sub], st[1][:, sub])
+            outs.append(fn(chunk, qa[sub], st_sub))
+    # stitch: chunks over poses (when per == 1) then over variants
+    n_pose_chunks = 1 if per > 1 else -(-n // _CHUNK_ROWS)
+    results = []
+    for i in range(len(outs[0])):
+        rows = [
+            np.concatenate([o[i] for o in outs[c : c + n_pose_chunks]], axis=1)
+            for c in range(0, len(outs), n_pose_chunks)
+        ]
+        full = np.concatenate(rows, axis=0)
+        results.append(full.reshape(*shape, *full.shape[1:]) if shape else full[0])
+    return results
+
+
+def forward(
+    geom: RodPlatform, q: object, start: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tool points, platform rotations and ok flags at poses ``q`` (N, A).
+
+    With a batch of geometries (leading shape ``S``), every geometry at every pose: outputs
+    (S..., N, 3), (S..., N, 3, 3), (S..., N). ``start`` = (tool points, rotations) broadcastable
+    to the outputs starts Newton there instead of the equal-rod closed-form guess. A row is ok
+    when the six rod lengths are met to ``RESIDUAL_TOL`` on the home side of the base, with the
+    platform within ``MAX_TILT`` of its nominal rotation; other rows are NaN.
+    """
+
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
+        s = _solve(chunk, qc, st)
+        t = s.p + np.einsum("bnij,bj->bni", s.rot, chunk.tool)
+        t[~s.ok] = np.nan
+        rot = s.rot.copy()
+        rot[~s.ok] = np.nan
+        return [t, rot, s.ok]
+
+    points, rotations, ok = _run(geom, q, fn, start)
+    return points, rotations, ok.astype(bool)
+
+
+def _implicit(s: _Solved, chunk: RodPlatform, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d(p, theta) = -A^-1 rhs for constraint derivatives ``rhs`` (B, N, 6, m): (B, N, 3, m) twice."""
+    jac = np.concatenate([s.d, np.cross(s.rb, s.d)], axis=-1)
+    jac = np.where(s.ok[..., None, None], jac, np.eye(6))
+    x = -np.linalg.solve(jac, rhs)
+    x[~s.ok] = np.nan
+    return x[..., :3, :], x[..., 3:, :]
+
+
+def jacobian(geom: RodPlatform, q: object) -> np.ndarray:
+    """d tool point / d actuated joints (S..., N, 3, A) by implicit differentiation of the rod constraints."""
+
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
+        s = _solve(chunk, qc)
+        a_n = chunk.n_actuated
+        onehot = (chunk.rod_actuator[:, None] == np.arange(a_n)[None]).astype(float)  # (6, A)
+        rhs = -np.einsum("bnki,bnki->bnk", s.d, s.d_elbow)[..., None] * onehot  # (B, N, 6, A)
+        dp, dth = _implicit(s, chunk, rhs)
+        c = np.einsum("bnij,bj->bni", s.rot, chunk.tool)
+        return [dp + np.cross(dth, c[..., None, :], axisa=-2, axisb=-1, axisc=-2)]
+
+    return _run(geom, q, fn)[0]
+
+
+def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
+    """d(tool point, platform rotation) / d(geometry vector) (S..., N, 6, m), actuators held.
+
+    The geometry vector is :func:`geometry_vector`'s: elbows, platform points, lengths, base
+    translations, base rotation increments (world frame, ``R <- exp([w]) R``), tool point.
+    Rows 0-2: tool point [m per unit]; rows 3-5: platform rotation increment (world) [rad per unit].
+    """
+
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
+        s = _solve(chunk, qc)
+        a_n = chunk.n_actuated
+        b_n, n = s.ok.shape
+        act = chunk.rod_actuator
+        eye6 = np.eye(N_RODS)
+        # elbow e_k: d elbow_world = R_a Rot(q) de  -> df = -d^T R_a Rot(q) de
+        rot_a = chunk.base_rotation[:, act]  # (B, 6, 3, 3)
+        axis = chunk.axis[act]
+        qk = qc[:, act]  # (N, 6)
+        rot_q = _rodrigues(axis[None] * qk[..., None])  # (N, 6, 3, 3)
+        rot_q = np.where(chunk.prismatic[act][None, :, None, None], np.eye(3), rot_q)
+        full = np.einsum("bkij,nkjl->bnkil", rot_a, rot_q)  # (B, N, 6, 3, 3)
+        g_e = -np.einsum("bnki,bnkil->bnkl", s.d, full)  # (B, N, 6, 3)
+        g_b = np.einsum("bnki,bnil->bnkl", s.d, s.rot)
+        g_l = -np.broadcast_to(chunk.length[:, None], (b_n, n, N_RODS))
+        g_t = -s.d
+        g_w = -np.cross(s.arm, s.d)
+        blocks = [
+            (g_e[..., :, None, :] * eye6[:, :, None]).reshape(b_n, n, N_RODS, 18),
+            (g_b[..., :, None, :] * eye6[:, :, None]).reshape(b_n, n, N_RODS, 18),
+            g_l[..., None] * eye6,
+        ]
+        onehot = (act[:, None] == np.arange(a_n)[None]).astype(float)  # (6, A)
+        for g in (g_t, g_w):
+            blocks.append((g[..., None, :] * onehot[None, None, :, :, None]).reshape(b_n, n, N_RODS, 3 * a_n))
+        blocks.append(np.zeros((b_n, n, N_RODS, 3)))
+        rhs = np.concatenate(blocks, axis=-1)
+        dp, dth = _implicit(s, chunk, rhs)
+        c = np.einsum("bnij,bj->bni", s.rot, chunk.tool)
+        dt = dp + np.cross(dth, c[..., None, :], axisa=-2, axisb=-1, axisc=-2)
+        dt[..., -3:] += s.rot
+        return [np.concatenate([dt, dth], axis=-2)]
+
+    return _run(geom, q, fn)[0]
+
+
+# ----------------------------------------------------------------------------- parameters
+def geometry_vector(geom: RodPlatform) -> np.ndarray:
+    """(S..., m) the geometry's numbers (base rotations as zero increments), :func:`geometry_names` order."""
+    shape = geom.batch_shape
+    parts = []
+    for block in GEOMETRY_BLOCKS:
+        if block == "base_rotation":
+            parts.append(np.zeros((*shape, 3 * geom.n_actuated)))
+        else:
+            parts.append(getattr(geom, block).reshape(*shape, -1))
+    return np.concatenate(parts, axis=-1)
+
+
+def displaced(geom: RodPlatform, delta: np.ndarray) -> RodPlatform:
+    """Geometries (M batch) with geometry-vector changes ``delta`` (M, m) applied to one geometry."""
+    if geom.batch_shape:
+        raise ModelError("displaced() takes one geometry, not a batch")
+    delta = np.atleast_2d(delta)
+    m = delta.shape[0]
+    out: dict[str, Any] = {}
+    col = 0
+    for block, shape in _block_shapes(geom).items():
+        size = int(np.prod(shape))
+        part = delta[:, col : col + size].reshape(m, *shape)
+        col += size
+        if block == "base_rotation":
+            out[block] = _rodrigues(part) @ geom.base_rotation[None]
+        else:
+            out[block] = getattr(geom, block)[None] + part
+    return replace(geom, **out)
+
+
+def _difference(a: RodPlatform, b: RodPlatform) -> np.ndarray:
+    """Geometry-vector difference a - b (rotations as world increments log(R_a R_b^T))."""
+    d = geometry_vector(a) - geometry_vector(b)
+    start = sum(int(np.prod(s)) for k, s in _block_shapes(a).items() if GEOMETRY_BLOCKS.index(k) < 4)
+    rot = [pin.log3(ra @ rb.T) for ra, rb in zip(a.base_rotation, b.base_rotation, strict=True)]
+    d[start : start + 3 * a.n_actuated] = np.concatenate(rot)
+    return d
+
+
+_RATE_STEP = {"length": 1e-3, "offset": 1e-3, "angle": 1e-5}  # [m], [m], [rad]
+_AFFINE_TOL = 1e-12  # second difference [m or rad] under which a parameter counts as affine
+
+
+@dataclass(frozen=True)
+class ParameterRates:
+    """d(geometry vector)/d(parameters) of a rod-platform robot.
+
+    Attributes:
+        names: the parameters (columns).
+        matrix: (m, k) rates [geometry unit per parameter unit].
+        affine: (k,) True where the parameter enters the geometry affinely (exact rates).
+        curvature: (k,) largest second difference seen [per unit squared].
+    """
+
+    names: tuple[str, ...]
+    matrix: np.ndarray
+    affine: np.ndarray
+    curvature: np.ndarray
+
+    @property
+    def affine_names(self) -> list[str]:
+        return [n for n, a in zip(self.names, self.affine, strict=True) if a]
+
+
+def parameter_rates(robot: Robot, names: list[str] | None = None) -> ParameterRates:
+    """Rates of the geometry vector w.r.t. description parameters, by central differences of the
+    geometry re-extracted from the models built at nominal +- a step; a second difference tells
+    which parameters enter affinely (their rates are exact; the bundled lengths all do)."""
+    geom = extract(robot)
+    if geom is None:
+        raise ModelError(f"{robot.name}: not a rod-platform model ({why_not(robot)})")
+    names = list(robot.parameters) if names is None else list(names)
+    cols, affine, curv = [], [], []
+    for name in names:
+        value = robot.parameters[name]
+        step = _RATE_STEP[robot.description.kind(name)]
+
+        def at(v: float, name: str = name) -> RodPlatform:
+            urdf = robot.description.urdf({**robot.overrides, name: v})
+            return geometry_of(robot, build_model(urdf, robot.lock).model)
+
+        plus, minus = _difference(at(value + step), geom), _difference(at(value - step), geom)
+        second = np.abs(plus + minus).max()
+        if second <= _AFFINE_TOL:
+            cols.append((plus - minus) / (2 * step))
+        else:  # not affine: a smaller step for the first-order rate
+            small = step * 1e-2
+            cols.append((_difference(at(value + small), geom) - _difference(at(value - small), geom)) / (2 * small))
+        affine.append(second <= _AFFINE_TOL)
+        curv.append(second / step**2)
+    matrix = np.array(cols).T.reshape(geom.size, len(names))
+    return ParameterRates(tuple(names), matrix, np.array(affine), np.array(curv))
+
+
+def perturbed(geom: RodPlatform, rates: ParameterRates | np.ndarray, deviations: object) -> RodPlatform:
+    """As-built geometries (batch of M) for parameter ``deviations`` (M, k), first order in the rates
+    (exact for affine parameters)."""
+    matrix = rates.matrix if isinstance(rates, ParameterRates) else np.asarray(rates)
+    dev = np.atleast_2d(np.asarray(deviations, dtype=float))
+    return displaced(geom, dev @ matrix.T)
+
+
+# ----------------------------------------------------------------------------- closed form
+def delta_geometry(geom: RodPlatform, tol: float = 1e-12) -> DeltaGeometry:
+    """The equal-rod closed form (:class:`DeltaGeometry`) of a rod-platform geometry.
+
+    Needs three actuators of one kind with two rods each, legs laid out as the closed form
+    assumes (revolute: hip at ``R_i u_i`` in the base plane, axis along the leg's tangent,
+    elbows at ``L_i`` along the arm, symmetric about it; prismatic: vertical rails at
+    ``R_i u_i``), equal rods in each leg whose platform points are the elbows' offsets, and
+    platform points in the tool's plane at ``r_i u_i`` from the tool point.
+
+    Raises:
+        ClosedFormError: the geometry has none (names why).
+    """
+    if geom.batch_shape:
+        raise ModelError("delta_geometry() takes one geometry, not a batch")
+    groups = _groups(geom)
+    if groups is None or any(g.size != 2 for g in groups):
+        raise ClosedFormError("the closed form needs three actuators with two rods each")
+    kinds = set(geom.prismatic.tolist())
+    if len(kinds) != 1:
+        raise ClosedFormError("the closed form needs actuators of one kind")
+    kind = "prismatic" if geom.prismatic[0] else "revolute"
+    ez = np.array([0.0, 0.0, 1.0])
+    base_r, plat_r, upper, lower, phis = [], [], [], [], []
+    world_b = (geom.platform_point - geom.tool) @ geom.rotation0.T  # tool -> platform points, world
+    for a, g in enumerate(groups):
+        ka, kb = g
+        la, lb = geom.length[ka], geom.length[kb]
+        if abs(la - lb) > tol:
+            raise ClosedFormError(
+                f"the closed form needs equal rods; rods {geom.rod_names[ka]} and {geom.rod_names[kb]} of "
+                f"{geom.actuator_names[a]} are {la!r} and {lb!r} m"
+            )
+        rot, hip = geom.base_rotation[a], geom.base_translation[a]
+        mid = (geom.elbow[ka] + geom.elbow[kb]) / 2
+        half = (geom.elbow[ka] - geom.elbow[kb]) / 2
+        if kind == "revolute":
+            phi = np.arctan2(hip[1], hip[0])
+            u = np.array([np.cos(phi), np.sin(phi), 0.0])
+            tangent = np.cross(ez, u)
+            checks = {
+                "hip off the base plane": abs(hip[2]),
+                "hip axis not along the leg's tangent": np.abs(rot @ geom.axis[a] - tangent).max(),
+                "arm not along the leg": np.abs(rot @ mid - np.linalg.norm(mid) * u).max(),
+                "rods not spaced along the hip axis": np.abs(np.cross(rot @ half, tangent)).max(),
+            }
+            radius, arm = float(np.linalg.norm(hip[:2])), float(np.linalg.norm(mid))
+        else:
+            elbow0 = hip + rot @ mid
+            phi = np.arctan2(elbow0[1], elbow0[0])
+            u = np.array([np.cos(phi), np.sin(phi), 0.0])
+            checks = {
+                "elbow off the base plane at q = 0": abs(elbow0[2]),
+                "rail not vertical": np.abs(rot @ geom.axis[a] - ez).max(),
+            }
+            radius, arm = float(np.linalg.norm(elbow0[:2])), 0.0
+        pmid = (world_b[ka] + world_b[kb]) / 2
+        checks["platform points off the tool's plane"] = abs(pmid[2])
+        checks["platform point not along the leg"] = np.abs(pmid - np.dot(pmid, u) * u).max()
+        checks["platform points not offset as the elbows"] = np.abs((world_b[ka] - world_b[kb]) / 2 - rot @ half).max()
+        bad = [what for what, gap in checks.items() if gap > tol]
+        if bad:
+            raise ClosedFormError(f"leg of {geom.actuator_names[a]}: {', '.join(bad)}")
+        base_r.append(radius)
+        plat_r.append(float(np.dot(pmid, u)))
+        upper.append(arm)
+        lower.append(float(la))
+        phis.append(phi)
+    return DeltaGeometry(
+        kind=kind,
+        base_radius=np.array(base_r),
+        platform_radius=np.array(plat_r),
+        upper_arm=np.array(upper),
+        lower_arm=np.array(lower),
+        leg_angle=np.mod(np.array(phis), 2 * np.pi),
+    )
+
+
+def closed_form_of(robot: Robot) -> DeltaGeometry:
+    """The closed-form geometry of a robot whose structure is a three-leg parallelogram Delta.
+
+    Raises:
+        ClosedFormError: not a rod-platform model, or one without a closed form (names why).
+    """
+    geom = extract(robot)
+    if geom is None:
+        raise ClosedFormError(f"{robot.name} is not a rod-platform (Delta-type) model: {why_not(robot)}")
+    try:
+        return delta_geometry(geom)
+    except ClosedFormError as exc:
+        raise ClosedFormError(f"{robot.name}: {exc.detail}") from None
