@@ -439,28 +439,60 @@ def _rotation_angle(r: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0))
 
 
+@dataclass(frozen=True)
+class _Arms:
+    """Per-variant world vectors (B, 6, 3) of the rods' elbows: ``E = w + c u + s v`` with
+    ``c, s = cos q, sin q`` for a revolute actuator, ``c, s = q, 0`` for a prismatic one."""
+
+    w: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+
+
+def _arms(geom: RodPlatform) -> _Arms:
+    act = geom.rod_actuator
+    rot = geom.base_rotation[:, act]  # (B, 6, 3, 3)
+    trans = geom.base_translation[:, act]
+    axis = geom.axis[act]  # (6, 3)
+    e = geom.elbow
+    r_axis = np.einsum("bkij,kj->bki", rot, axis)
+    r_e = np.einsum("bkij,bkj->bki", rot, e)
+    along = np.einsum("kj,bkj->bk", axis, e)[..., None] * r_axis
+    r_ae = np.einsum("bkij,bkj->bki", rot, np.cross(axis[None], e))
+    pris = geom.prismatic[act][None, :, None]
+    return _Arms(
+        np.where(pris, trans + r_e, trans + along),
+        np.where(pris, r_axis, r_e - along),
+        np.where(pris, 0.0, r_ae),
+    )
+
+
+def _cos_sin(geom: RodPlatform, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-actuator ``c, s`` (N, A) of the elbow formula."""
+    if geom.prismatic.all():
+        return q, np.zeros_like(q)
+    c, s = np.cos(q), np.sin(q)
+    if geom.prismatic.any():
+        c, s = np.where(geom.prismatic, q, c), np.where(geom.prismatic, 0.0, s)
+    return c, s
+
+
 def _elbows(geom: RodPlatform, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World elbow points (B, N, 6, 3), their d/dq (B, N, 6, 3) and the vectors hip -> elbow (B, N, 6, 3).
 
     ``geom`` carries one batch axis B (possibly 1); ``q`` is (N, A).
     """
+    arms = _arms(geom)
     act = geom.rod_actuator
-    rot = geom.base_rotation[:, act]  # (B, 6, 3, 3)
-    trans = geom.base_translation[:, act][:, None]  # (B, 1, 6, 3)
-    axis = geom.axis[act]  # (6, 3)
-    qk = q[:, act][None, :, :, None]  # (1, N, 6, 1)
-    e = geom.elbow  # (B, 6, 3)
+    c, s = _cos_sin(geom, q)
+    ck, sk = c[None, :, act, None], s[None, :, act, None]
+    u, v = arms.u[:, None], arms.v[:, None]
+    points = arms.w[:, None] + ck * u + sk * v
     pris = geom.prismatic[act][None, None, :, None]
-    r_axis = np.einsum("bkij,kj->bki", rot, axis)[:, None]  # world axis (B, 1, 6, 3)
-    r_e = np.einsum("bkij,bkj->bki", rot, e)[:, None]
-    r_ae = np.einsum("bkij,bkj->bki", rot, np.cross(axis[None], e))[:, None]
-    along = np.einsum("kj,bkj->bk", axis, e)[:, None, :, None] * r_axis
-    c, s = np.cos(qk), np.sin(qk)
-    rev = along + c * (r_e - along) + s * r_ae
-    rev_d = -s * (r_e - along) + c * r_ae
-    arm = np.where(pris, r_e + qk * r_axis, rev)
-    d_arm = np.where(pris, np.broadcast_to(r_axis, rev_d.shape), rev_d)
-    return trans + arm, d_arm, arm
+    rev_d = np.cos(q)[None, :, act, None] * v - np.sin(q)[None, :, act, None] * u
+    d_points = np.where(pris, np.broadcast_to(u, points.shape), rev_d)
+    trans = geom.base_translation[:, act][:, None]
+    return points, d_points, points - trans
 
 
 def _as_batch(geom: RodPlatform) -> tuple[RodPlatform, tuple[int, ...]]:
@@ -474,14 +506,19 @@ def _groups(geom: RodPlatform) -> list[np.ndarray] | None:
     return groups if len(groups) == 3 and all(g.size for g in groups) else None
 
 
-def _centres(geom: RodPlatform, elbows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Sphere centres (B, N, 3, 3) and radii (B, 1, 3) of the equal-rod approximation."""
+def _centres(geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+    """Sphere centres (B, N, 3, 3) and radii (B, 1, 3) of the equal-rod approximation (each
+    actuator's rods averaged; exact for a parallelogram of equal rods)."""
     groups = _groups(geom)
     if groups is None:
         return None
-    rb = np.einsum("ij,bkj->bki", geom.rotation0, geom.platform_point)[:, None]  # (B, 1, 6, 3)
-    c = elbows - rb
-    centres = np.stack([c[:, :, g].mean(axis=2) for g in groups], axis=2)
+    arms = _arms(geom) if arms is None else arms
+    rb = np.einsum("ij,bkj->bki", geom.rotation0, geom.platform_point)  # (B, 6, 3)
+    w = np.stack([(arms.w - rb)[:, g].mean(axis=1) for g in groups], axis=1)  # (B, 3, 3)
+    u = np.stack([arms.u[:, g].mean(axis=1) for g in groups], axis=1)
+    v = np.stack([arms.v[:, g].mean(axis=1) for g in groups], axis=1)
+    c, s = _cos_sin(geom, q)
+    centres = w[:, None] + c[None, :, :, None] * u[:, None] + s[None, :, :, None] * v[:, None]
     radii = np.stack([geom.length[:, g].mean(axis=1) for g in groups], axis=1)[:, None]
     return centres, radii
 
@@ -489,13 +526,16 @@ def _centres(geom: RodPlatform, elbows: np.ndarray) -> tuple[np.ndarray, np.ndar
 def _side(geom: RodPlatform, q: np.ndarray, p: np.ndarray) -> np.ndarray | None:
     """Signed height (N,) of platform origins ``p`` over the plane of the sphere centres (one geometry)."""
     batch, _ = _as_batch(geom)
-    e, _, _ = _elbows(batch, q)
-    cr = _centres(batch, e)
+    cr = _centres(batch, q)
     if cr is None:
         return None
-    c = cr[0][0]
-    n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
-    return np.einsum("ni,ni->n", p - c[:, 0], n) / np.linalg.norm(n, axis=1)
+    return _height(cr[0][0], p)
+
+
+def _height(c: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Signed distances (...) of points ``p`` (..., 3) from the planes through centres ``c`` (..., 3, 3)."""
+    n = np.cross(c[..., 1, :] - c[..., 0, :], c[..., 2, :] - c[..., 0, :])
+    return np.einsum("...i,...i->...", p - c[..., 0, :], n) / np.linalg.norm(n, axis=-1)
 
 
 def _guess(geom: RodPlatform, cr: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
@@ -506,18 +546,19 @@ def _guess(geom: RodPlatform, cr: tuple[np.ndarray, np.ndarray] | None) -> np.nd
     c1, c2, c3 = c[..., 0, :], c[..., 1, :], c[..., 2, :]
     r1, r2, r3 = rad[..., 0], rad[..., 1], rad[..., 2]
     ex = c2 - c1
-    d = np.linalg.norm(ex, axis=-1)
+    d = np.sqrt(np.einsum("...j,...j->...", ex, ex))
     ex = ex / d[..., None]
     v = c3 - c1
     i = np.einsum("...j,...j->...", ex, v)
     ey = v - i[..., None] * ex
-    j = np.linalg.norm(ey, axis=-1)
+    j = np.sqrt(np.einsum("...j,...j->...", ey, ey))
     ey = ey / j[..., None]
     ez = np.cross(ex, ey)
     x = (r1**2 - r2**2 + d**2) / (2 * d)
     y = (r1**2 - r3**2 + i**2 + j**2 - 2 * i * x) / (2 * j)
     z = np.sqrt(np.maximum(r1**2 - x**2 - y**2, 0.0))
-    return c1 + x[..., None] * ex + y[..., None] * ey + (geom.branch * z)[..., None] * ez
+    z *= geom.branch  # ez is along the normal of the centres' plane: the height's sign is the branch
+    return c1 + x[..., None] * ex + y[..., None] * ey + z[..., None] * ez
 
 
 @dataclass(frozen=True)
@@ -525,70 +566,78 @@ class _Solved:
     p: np.ndarray  # (B, N, 3) platform origin
     rot: np.ndarray  # (B, N, 3, 3)
     ok: np.ndarray  # (B, N)
-    d: np.ndarray  # (B, N, 6, 3) rod vectors elbow -> platform point
-    rb: np.ndarray  # (B, N, 6, 3) R b_k
-    d_elbow: np.ndarray  # (B, N, 6, 3) d elbow / d q
-    arm: np.ndarray  # (B, N, 6, 3) hip -> elbow
 
 
 def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None) -> _Solved:
     """Newton on the six rod constraints; ``geom`` has one batch axis B, ``q`` is (N, A)."""
-    elbows, d_elbow, arm = _elbows(geom, q)
-    b_n, n_poses = elbows.shape[0], q.shape[0]
+    arms = _arms(geom)
+    act = geom.rod_actuator
+    c, s = _cos_sin(geom, q)
+    b_n, n_poses = geom.length.shape[0], q.shape[0]
     shape = (b_n, n_poses)
-    centres = _centres(geom, elbows)
+    centres = _centres(geom, q, arms)
+    pts, lens = geom.platform_point, geom.length
+    # d_k = p + R b_k - E_k, E_k = w_k + c u_k + s v_k
+    ck, sk = c[None, :, act, None], s[None, :, act, None]
     if start is None:
         p = _guess(geom, centres)
-        rot = np.broadcast_to(geom.rotation0, (*shape, 3, 3)).copy()
+        rot = np.empty((*shape, 3, 3))
+        rot[:] = geom.rotation0
+        fixed = (np.einsum("ij,bkj->bki", geom.rotation0, pts) - arms.w)[:, None]  # (B, 1, 6, 3)
+        d = p[..., None, :] + fixed
     else:
         rot = np.array(np.broadcast_to(start[1], (*shape, 3, 3)), dtype=float)
         p = np.broadcast_to(start[0], (*shape, 3)) - np.einsum("bnij,bj->bni", rot, geom.tool)
-    pts, lens = geom.platform_point, geom.length
-    rb = np.einsum("bnij,bkj->bnki", rot, pts)
-    d = p[..., None, :] + rb - elbows
-    err = np.abs(np.linalg.norm(d, axis=-1) - lens[:, None]).max(axis=-1).reshape(-1)
+        d = p[..., None, :] + np.einsum("bnij,bkj->bnki", rot, pts) - arms.w[:, None]
+    d -= ck * arms.u[:, None]
+    d -= sk * arms.v[:, None]
+    sq = np.einsum("bnki,bnki->bnk", d, d)
+    err = (np.abs(sq - lens[:, None] ** 2) / (2 * lens[:, None])).max(axis=-1).reshape(-1)
     active = np.flatnonzero(~(err < RESIDUAL_TOL))  # NaN rows are active too, and fail
+    checked = active if start is None else np.arange(b_n * n_poses)
     failed = np.zeros(b_n * n_poses, dtype=bool)
     p_f, rot_f = p.reshape(-1, 3).copy(), rot.reshape(-1, 3, 3)
-    el_f = elbows.reshape(-1, N_RODS, 3)
-    for _ in range(MAX_NEWTON):
-        if active.size == 0:
-            break
-        bi = active // n_poses
-        r_a = rot_f[active]
-        rb_a = np.einsum("nij,nkj->nki", r_a, pts[bi])
-        d_a = p_f[active][:, None, :] + rb_a - el_f[active]
-        f = 0.5 * (np.einsum("nki,nki->nk", d_a, d_a) - lens[bi] ** 2)
-        jac = np.concatenate([d_a, np.cross(rb_a, d_a)], axis=-1)  # (n, 6, 6)
-        good = np.isfinite(f).all(axis=1) & np.isfinite(jac).all(axis=(1, 2))
-        step = np.zeros((active.size, 6))
-        try:
-            step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
-        except np.linalg.LinAlgError:  # some singular rows: find them, solve the others
-            good &= np.abs(np.linalg.det(np.where(good[:, None, None], jac, np.eye(6)))) > 1e-300
-            if good.any():
+    if active.size:
+        bi, ni = active // n_poses, active % n_poses
+        cka, ska = c[ni][:, act, None], s[ni][:, act, None]
+        el = arms.w[bi] + cka * arms.u[bi] + ska * arms.v[bi]  # (n, 6, 3)
+        pts_a, lens_a = pts[bi], lens[bi]
+        todo = np.arange(active.size)
+        for _ in range(MAX_NEWTON):
+            if todo.size == 0:
+                break
+            rows = active[todo]
+            r_a = rot_f[rows]
+            rb_a = np.einsum("nij,nkj->nki", r_a, pts_a[todo])
+            d_a = p_f[rows][:, None, :] + rb_a - el[todo]
+            f = 0.5 * (np.einsum("nki,nki->nk", d_a, d_a) - lens_a[todo] ** 2)
+            jac = np.concatenate([d_a, np.cross(rb_a, d_a)], axis=-1)  # (n, 6, 6)
+            good = np.isfinite(f).all(axis=1) & np.isfinite(jac).all(axis=(1, 2))
+            step = np.zeros((todo.size, 6))
+            try:
                 step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
-        good &= np.isfinite(step).all(axis=1)
-        p_f[active] += step[:, :3]
-        rot_f[active] = _rodrigues(step[:, 3:]) @ r_a
-        failed[active[~good]] = True
-        rb_a = np.einsum("nij,nkj->nki", rot_f[active], pts[bi])
-        d_a = p_f[active][:, None, :] + rb_a - el_f[active]
-        res = np.abs(np.linalg.norm(d_a, axis=-1) - lens[bi]).max(axis=1)
-        # converged: residual met and the last step tiny (one polishing step after quadratic convergence)
-        small = np.abs(step).max(axis=1) < _STEP_TOL
-        active = active[good & ~((res < RESIDUAL_TOL) & small)]
-    failed[active] = True
-    p, rot = p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3)
-    ok = ~failed.reshape(shape)
-    ok &= _rotation_angle(np.einsum("bnij,kj->bnik", rot, geom.rotation0)) < MAX_TILT
-    if centres is not None:  # Newton may have crossed to the mirror assembly: reject it
-        c = centres[0]
-        nrm = np.cross(c[..., 1, :] - c[..., 0, :], c[..., 2, :] - c[..., 0, :])
-        ok &= np.sign(np.einsum("bni,bni->bn", p - c[..., 0, :], nrm)) == geom.branch
-    rb = np.einsum("bnij,bkj->bnki", rot, pts)
-    d = p[..., None, :] + rb - elbows
-    return _Solved(p, rot, ok, d, rb, d_elbow, arm)
+            except np.linalg.LinAlgError:  # some singular rows: find them, solve the others
+                good &= np.abs(np.linalg.det(np.where(good[:, None, None], jac, np.eye(6)))) > 1e-300
+                if good.any():
+                    step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
+            good &= np.isfinite(step).all(axis=1)
+            p_f[rows] += step[:, :3]
+            rot_f[rows] = _rodrigues(step[:, 3:]) @ r_a
+            failed[rows[~good]] = True
+            rb_a = np.einsum("nij,nkj->nki", rot_f[rows], pts_a[todo])
+            d_a = p_f[rows][:, None, :] + rb_a - el[todo]
+            res = np.abs(np.sqrt(np.einsum("nki,nki->nk", d_a, d_a)) - lens_a[todo]).max(axis=1)
+            # converged: residual met and the last step tiny (one polishing step after quadratic convergence)
+            small = np.abs(step).max(axis=1) < _STEP_TOL
+            todo = todo[good & ~((res < RESIDUAL_TOL) & small)]
+        failed[active[todo]] = True
+    if checked.size:  # Newton may have tilted the platform away or crossed to the mirror assembly
+        tilt = _rotation_angle(rot_f[checked] @ geom.rotation0.T)
+        failed[checked[~(tilt < MAX_TILT)]] = True
+        if centres is not None:
+            height = _height(centres[0].reshape(-1, 3, 3)[checked], p_f[checked])
+            failed[checked[np.sign(height) != geom.branch]] = True
+    return _Solved(p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3), ~failed.reshape(shape))
 
 
 _Chunk = Callable[[RodPlatform, np.ndarray, "tuple[np.ndarray, np.ndarray] | None"], list[np.ndarray]]
@@ -597,39 +646,35 @@ _Chunk = Callable[[RodPlatform, np.ndarray, "tuple[np.ndarray, np.ndarray] | Non
 def _run(
     geom: RodPlatform, q: object, fn: _Chunk, start: tuple[np.ndarray, np.ndarray] | None = None
 ) -> list[np.ndarray]:
-    """Apply ``fn(batch geometry chunk, q, start chunk)`` over chunks of variants; outputs (B..., N, ...)."""
+    """Apply ``fn(geometry chunk (B batch), poses, start chunk)`` over chunks of variants x poses.
+
+    Outputs have the geometry's batch shape, then the poses, then ``fn``'s trailing axes.
+    """
     qa = np.atleast_2d(np.asarray(q, dtype=float))
-    if qa.shape[-1] != geom.n_actuated:
-        raise ModelError(f"q has {qa.shape[-1]} columns, the model {geom.n_actuated} actuators")
+    if qa.ndim != 2 or qa.shape[-1] != geom.n_actuated:
+        raise ModelError(f"q has shape {qa.shape}; the model has {geom.n_actuated} actuators: (N, {geom.n_actuated})")
     batch, shape = _as_batch(geom)
     if not shape:
         batch = replace(batch, **{f: getattr(batch, f).reshape(1, *getattr(geom, f).shape) for f in _BATCHED})
-    b_n = batch.length.shape[0]
-    n = qa.shape[0]
+    b_n, n = batch.length.shape[0], qa.shape[0]
     per = max(1, _CHUNK_ROWS // max(n, 1))
-    outs: list[list[np.ndarray]] = []
+    n_step = n if per > 1 else _CHUNK_ROWS
+    st_p = st_r = None
+    if start is not None:
+        st_p = np.broadcast_to(start[0], (*(shape or (1,)), n, 3)).reshape(b_n, n, 3)
+        st_r = np.broadcast_to(start[1], (*(shape or (1,)), n, 3, 3)).reshape(b_n, n, 3, 3)
+    out: list[np.ndarray] = []
     for lo in range(0, b_n, per):
         chunk = batch[lo : lo + per]
-        st = None
-        if start is not None:
-            sp = np.broadcast_to(start[0], (*(shape or (1,)), n, 3)).reshape(b_n, n, 3)[lo : lo + per]
-            sr = np.broadcast_to(start[1], (*(shape or (1,)), n, 3, 3)).reshape(b_n, n, 3, 3)[lo : lo + per]
-            st = (sp, sr)
-        for n_lo in range(0, n, _CHUNK_ROWS if per == 1 else n):
-            sub = slice(n_lo, n_lo + (_CHUNK_ROWS if per == 1 else n))
-            st_sub = None if st is None else (st[0][:, sub], st[1][:, sub])
-            outs.append(fn(chunk, qa[sub], st_sub))
-    # stitch: chunks over poses (when per == 1) then over variants
-    n_pose_chunks = 1 if per > 1 else -(-n // _CHUNK_ROWS)
-    results = []
-    for i in range(len(outs[0])):
-        rows = [
-            np.concatenate([o[i] for o in outs[c : c + n_pose_chunks]], axis=1)
-            for c in range(0, len(outs), n_pose_chunks)
-        ]
-        full = np.concatenate(rows, axis=0)
-        results.append(full.reshape(*shape, *full.shape[1:]) if shape else full[0])
-    return results
+        for n_lo in range(0, n, n_step):
+            sub = slice(n_lo, n_lo + n_step)
+            st = None if st_p is None or st_r is None else (st_p[lo : lo + per, sub], st_r[lo : lo + per, sub])
+            results = fn(chunk, qa[sub], st)
+            if not out:
+                out = [np.empty((b_n, n, *r.shape[2:]), dtype=r.dtype) for r in results]
+            for o, r in zip(out, results, strict=True):
+                o[lo : lo + per, sub] = r
+    return [o.reshape(*shape, *o.shape[1:]) if shape else o[0] for o in out]
 
 
 def forward(
@@ -648,17 +693,23 @@ def forward(
         s = _solve(chunk, qc, st)
         t = s.p + np.einsum("bnij,bj->bni", s.rot, chunk.tool)
         t[~s.ok] = np.nan
-        rot = s.rot.copy()
-        rot[~s.ok] = np.nan
-        return [t, rot, s.ok]
+        s.rot[~s.ok] = np.nan
+        return [t, s.rot, s.ok]
 
     points, rotations, ok = _run(geom, q, fn, start)
-    return points, rotations, ok.astype(bool)
+    return points, rotations, ok
 
 
-def _implicit(s: _Solved, chunk: RodPlatform, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _rods(s: _Solved, chunk: RodPlatform, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rod vectors d (elbow -> platform point), R b, d elbow / dq and hip -> elbow, all (B, N, 6, 3)."""
+    elbows, d_elbow, arm = _elbows(chunk, q)
+    rb = np.einsum("bnij,bkj->bnki", s.rot, chunk.platform_point)
+    return s.p[..., None, :] + rb - elbows, rb, d_elbow, arm
+
+
+def _implicit(s: _Solved, d: np.ndarray, rb: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d(p, theta) = -A^-1 rhs for constraint derivatives ``rhs`` (B, N, 6, m): (B, N, 3, m) twice."""
-    jac = np.concatenate([s.d, np.cross(s.rb, s.d)], axis=-1)
+    jac = np.concatenate([d, np.cross(rb, d)], axis=-1)
     jac = np.where(s.ok[..., None, None], jac, np.eye(6))
     x = -np.linalg.solve(jac, rhs)
     x[~s.ok] = np.nan
@@ -670,10 +721,11 @@ def jacobian(geom: RodPlatform, q: object) -> np.ndarray:
 
     def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
         s = _solve(chunk, qc)
+        d, rb, d_elbow, _ = _rods(s, chunk, qc)
         a_n = chunk.n_actuated
         onehot = (chunk.rod_actuator[:, None] == np.arange(a_n)[None]).astype(float)  # (6, A)
-        rhs = -np.einsum("bnki,bnki->bnk", s.d, s.d_elbow)[..., None] * onehot  # (B, N, 6, A)
-        dp, dth = _implicit(s, chunk, rhs)
+        rhs = -np.einsum("bnki,bnki->bnk", d, d_elbow)[..., None] * onehot  # (B, N, 6, A)
+        dp, dth = _implicit(s, d, rb, rhs)
         c = np.einsum("bnij,bj->bni", s.rot, chunk.tool)
         return [dp + np.cross(dth, c[..., None, :], axisa=-2, axisb=-1, axisc=-2)]
 
@@ -690,6 +742,7 @@ def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
 
     def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
         s = _solve(chunk, qc)
+        d, rb, _, arm = _rods(s, chunk, qc)
         a_n = chunk.n_actuated
         b_n, n = s.ok.shape
         act = chunk.rod_actuator
@@ -701,11 +754,11 @@ def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
         rot_q = _rodrigues(axis[None] * qk[..., None])  # (N, 6, 3, 3)
         rot_q = np.where(chunk.prismatic[act][None, :, None, None], np.eye(3), rot_q)
         full = np.einsum("bkij,nkjl->bnkil", rot_a, rot_q)  # (B, N, 6, 3, 3)
-        g_e = -np.einsum("bnki,bnkil->bnkl", s.d, full)  # (B, N, 6, 3)
-        g_b = np.einsum("bnki,bnil->bnkl", s.d, s.rot)
+        g_e = -np.einsum("bnki,bnkil->bnkl", d, full)  # (B, N, 6, 3)
+        g_b = np.einsum("bnki,bnil->bnkl", d, s.rot)
         g_l = -np.broadcast_to(chunk.length[:, None], (b_n, n, N_RODS))
-        g_t = -s.d
-        g_w = -np.cross(s.arm, s.d)
+        g_t = -d
+        g_w = -np.cross(arm, d)
         blocks = [
             (g_e[..., :, None, :] * eye6[:, :, None]).reshape(b_n, n, N_RODS, 18),
             (g_b[..., :, None, :] * eye6[:, :, None]).reshape(b_n, n, N_RODS, 18),
@@ -716,7 +769,7 @@ def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
             blocks.append((g[..., None, :] * onehot[None, None, :, :, None]).reshape(b_n, n, N_RODS, 3 * a_n))
         blocks.append(np.zeros((b_n, n, N_RODS, 3)))
         rhs = np.concatenate(blocks, axis=-1)
-        dp, dth = _implicit(s, chunk, rhs)
+        dp, dth = _implicit(s, d, rb, rhs)
         c = np.einsum("bnij,bj->bni", s.rot, chunk.tool)
         dt = dp + np.cross(dth, c[..., None, :], axisa=-2, axisb=-1, axisc=-2)
         dt[..., -3:] += s.rot
@@ -854,14 +907,15 @@ def delta_geometry(geom: RodPlatform, tol: float = 1e-12) -> DeltaGeometry:
     ez = np.array([0.0, 0.0, 1.0])
     base_r, plat_r, upper, lower, phis = [], [], [], [], []
     world_b = (geom.platform_point - geom.tool) @ geom.rotation0.T  # tool -> platform points, world
-    for a, g in enumerate(groups):
-        ka, kb = g
+    for a, (ka, kb) in enumerate(groups):  # unequal rods first: they also tilt the home platform
         la, lb = geom.length[ka], geom.length[kb]
         if abs(la - lb) > tol:
             raise ClosedFormError(
                 f"the closed form needs equal rods; rods {geom.rod_names[ka]} and {geom.rod_names[kb]} of "
                 f"{geom.actuator_names[a]} are {la!r} and {lb!r} m"
             )
+    for a, (ka, kb) in enumerate(groups):
+        la = geom.length[ka]
         rot, hip = geom.base_rotation[a], geom.base_translation[a]
         mid = (geom.elbow[ka] + geom.elbow[kb]) / 2
         half = (geom.elbow[ka] - geom.elbow[kb]) / 2
