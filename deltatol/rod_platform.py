@@ -311,16 +311,18 @@ def extract(robot: Robot, verify: bool = True) -> RodPlatform | None:
     """The rod-platform geometry of a robot, read from its Pinocchio model by structure.
 
     None (with a warning naming the reason, unless the model is simply not closed-loop) when
-    the model is not a rod-platform mechanism or the geometry does not reproduce Pinocchio's
-    closed-loop FK to ``VERIFY_TOL`` at home and at 8 in-limit poses. Computed once per robot.
+    the model is not a rod-platform mechanism or (``verify``) the geometry does not reproduce
+    Pinocchio's closed-loop FK to ``VERIFY_TOL`` at home and at 8 in-limit poses. Computed
+    once per robot (and per ``verify``).
     """
     store = _cache(robot)
-    if "geometry" not in store:
+    key = "geometry" if verify else "unverified"
+    if key not in store:
         geom, reason = _extract(robot, verify)
-        store["geometry"], store["reason"] = geom, reason
+        store[key], store[f"{key}_reason"] = geom, reason
         if geom is None and robot.closures:
             warnings.warn(f"{robot.name}: no rod-platform fast path: {reason}", stacklevel=2)
-    result = store["geometry"]
+    result = store[key]
     assert result is None or isinstance(result, RodPlatform)
     return result
 
@@ -330,7 +332,7 @@ def why_not(robot: Robot) -> str:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         extract(robot)
-    return str(_cache(robot)["reason"])
+    return str(_cache(robot)["geometry_reason"])
 
 
 def _extract(robot: Robot, verify: bool) -> tuple[RodPlatform | None, str]:
@@ -350,6 +352,10 @@ def _extract(robot: Robot, verify: bool) -> tuple[RodPlatform | None, str]:
 
 
 def _from_recipe(model: pin.Model, recipe: _Recipe, q: np.ndarray, like: RodPlatform | None = None) -> RodPlatform:
+    """The geometry of ``model``; with ``like`` its reference rotation and branch, else its own:
+    the branch and the start rotation from the design pose (every joint at zero, as the URDF
+    draws it), then the nominal rotation from the rod-platform solve at the home pose ``q``
+    (independent of the branch Pinocchio's assembly found)."""
     nums = _numbers(model, recipe, q)
     axes = [_joint_axis(model, j) for j in recipe.actuated]
     geom = RodPlatform(
@@ -362,23 +368,45 @@ def _from_recipe(model: pin.Model, recipe: _Recipe, q: np.ndarray, like: RodPlat
         platform_point=nums["platform_point"],
         length=nums["length"],
         tool=nums["tool"],
-        rotation0=nums["rotation0"] if like is None else like.rotation0,
+        rotation0=np.eye(3) if like is None else like.rotation0,
         branch=-1.0 if like is None else like.branch,
         rod_names=recipe.names,
         actuator_names=tuple(str(model.names[j]) for j in recipe.actuated),
     )
-    if like is None:
-        data = model.createData()
-        pin.forwardKinematics(model, data, q)
-        home_p = np.asarray(data.oMi[recipe.platform_joint].translation)
-        side = _side(geom, q[[model.joints[j].idx_q for j in recipe.actuated]][None], home_p[None])
-        if side is not None:
-            geom = replace(geom, branch=float(np.sign(side[0])) or -1.0)
-    return geom
+    if like is not None:
+        return geom
+    idx = [model.joints[j].idx_q for j in recipe.actuated]
+    data = model.createData()
+    design = pin.neutral(model)
+    pin.forwardKinematics(model, data, design)
+    geom = replace(geom, rotation0=data.oMi[recipe.platform_joint].rotation.copy())
+    side = _side(geom, design[idx][None], np.asarray(data.oMi[recipe.platform_joint].translation)[None])
+    if side is not None and np.isfinite(side[0]) and side[0] != 0.0:
+        geom = replace(geom, branch=float(np.sign(side[0])))
+    batch, _ = _as_batch(geom)
+    solved = _solve(batch, q[idx][None])
+    if not solved.ok[0, 0]:
+        raise ModelError("the rod-platform solve fails at the home pose (from the design pose's rotation)")
+    return replace(geom, rotation0=solved.rot[0, 0].copy())
+
+
+def _platform_rotations(robot: Robot, configs: np.ndarray) -> np.ndarray:
+    joint = robot.model.frames[robot.solver.tool_frame].parentJoint
+    data = robot.model.createData()
+    out = []
+    for c in configs:
+        pin.forwardKinematics(robot.model, data, c)
+        out.append(data.oMi[joint].rotation.copy())
+    return np.array(out).reshape(-1, 3, 3)
 
 
 def _verify(robot: Robot, geom: RodPlatform) -> str:
-    """ "" when the geometry's FK matches Pinocchio's at home and at 8 in-limit poses, else why."""
+    """ "" when the geometry's FK matches Pinocchio's at home and at 8 in-limit poses, else why.
+
+    Poses where Pinocchio's assembly has the platform more than ``MAX_TILT`` away from the
+    rod-platform solution's rotation (another assembly branch) are not compared; at least
+    one pose must be.
+    """
     lo, hi = robot.lower, robot.upper
     span = np.minimum(hi - lo, np.where(robot.solver.prismatic, 1.0, 2.0))
     mid = np.clip(robot.home[robot.solver.actuated_idx], lo, hi)
@@ -391,11 +419,14 @@ def _verify(robot: Robot, geom: RodPlatform) -> str:
     finally:
         robot._warm = warm
     points, _, ok = forward(geom, poses)
-    if not sol.ok[0]:
-        return "Pinocchio does not assemble the home pose"
     if not ok[0]:
         return "the rod-platform solve fails at home"
-    usable = sol.ok
+    usable = sol.ok.copy()
+    rot_pin = _platform_rotations(robot, sol.configuration[usable])
+    same = np.array([_rotation_angle(r @ geom.rotation0.T) < MAX_TILT for r in rot_pin], dtype=bool)
+    usable[np.flatnonzero(usable)[~same]] = False
+    if not usable.any():
+        return "cannot verify: Pinocchio's closed-loop FK assembles no check pose on the home branch"
     if (usable & ~ok).any():
         return f"the rod-platform solve fails at pose {poses[np.flatnonzero(usable & ~ok)[0]]} that Pinocchio assembles"
     gap = np.abs(points[usable] - sol.value[usable]).max()
