@@ -537,21 +537,25 @@ def _groups(geom: RodPlatform) -> list[np.ndarray] | None:
     return groups if len(groups) == 3 and all(g.size for g in groups) else None
 
 
-def _centres(geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None) -> tuple[np.ndarray, np.ndarray] | None:
+def _centres(geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None) -> tuple[np.ndarray, ...] | None:
     """Sphere centres (B, N, 3, 3) and radii (B, 1, 3) of the equal-rod approximation (each
-    actuator's rods averaged; exact for a parallelogram of equal rods)."""
+    actuator's rods averaged; exact for a parallelogram of equal rods), and each rod's offset
+    from its actuator's average, (B, 6, 3) three times: ``E_k - R0 b_k = C_a + dw + c du + s dv``."""
     groups = _groups(geom)
     if groups is None:
         return None
     arms = _arms(geom) if arms is None else arms
     rb = np.einsum("ij,bkj->bki", geom.rotation0, geom.platform_point)  # (B, 6, 3)
-    w = np.stack([(arms.w - rb)[:, g].mean(axis=1) for g in groups], axis=1)  # (B, 3, 3)
-    u = np.stack([arms.u[:, g].mean(axis=1) for g in groups], axis=1)
-    v = np.stack([arms.v[:, g].mean(axis=1) for g in groups], axis=1)
+    act = geom.rod_actuator
+    means = []
+    for vec in (arms.w - rb, arms.u, arms.v):
+        mean = np.stack([vec[:, g].mean(axis=1) for g in groups], axis=1)  # (B, 3, 3)
+        means.append((mean, vec - mean[:, act]))
+    (w, dw), (u, du), (v, dv) = means
     c, s = _cos_sin(geom, q)
     centres = w[:, None] + c[None, :, :, None] * u[:, None] + s[None, :, :, None] * v[:, None]
     radii = np.stack([geom.length[:, g].mean(axis=1) for g in groups], axis=1)[:, None]
-    return centres, radii
+    return centres, radii, dw, du, dv
 
 
 def _side(geom: RodPlatform, q: np.ndarray, p: np.ndarray) -> np.ndarray | None:
@@ -569,11 +573,11 @@ def _height(c: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", p - c[..., 0, :], n) / np.linalg.norm(n, axis=-1)
 
 
-def _guess(geom: RodPlatform, cr: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+def _guess(geom: RodPlatform, cr: tuple[np.ndarray, ...] | None) -> np.ndarray:
     """Platform origins (B, N, 3) from three spheres (the equal-rod closed form), on the home side."""
     if cr is None:
         raise ModelError("the start guess needs three actuators with rods each; pass start=")
-    c, rad = cr
+    c, rad = cr[0], cr[1]
     c1, c2, c3 = c[..., 0, :], c[..., 1, :], c[..., 2, :]
     r1, r2, r3 = rad[..., 0], rad[..., 1], rad[..., 2]
     ex = c2 - c1
@@ -597,6 +601,7 @@ class _Solved:
     p: np.ndarray  # (B, N, 3) platform origin
     rot: np.ndarray  # (B, N, 3, 3)
     ok: np.ndarray  # (B, N)
+    moved: np.ndarray  # flat rows whose rotation is not rotation0 (Newton or start rows)
 
 
 def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None) -> _Solved:
@@ -610,20 +615,28 @@ def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray
     pts, lens = geom.platform_point, geom.length
     # d_k = p + R b_k - E_k, E_k = w_k + c u_k + s v_k
     ck, sk = c[None, :, act, None], s[None, :, act, None]
-    if start is None:
+    if start is None and centres is not None:
         p = _guess(geom, centres)
         rot = np.empty((*shape, 3, 3))
         rot[:] = geom.rotation0
-        fixed = (np.einsum("ij,bkj->bki", geom.rotation0, pts) - arms.w)[:, None]  # (B, 1, 6, 3)
-        d = p[..., None, :] + fixed
+        # rod k of actuator a: d_k = (p - C_a) - (dw_k + c du_k + s dv_k); du = dv = 0 for parallelograms
+        _, _, dw, du, dv = centres
+        d = (p[:, :, None, :] - centres[0])[:, :, act] - dw[:, None]
+        if du.any():
+            d -= ck * du[:, None]
+        if dv.any():
+            d -= sk * dv[:, None]
     else:
+        if start is None:
+            raise ModelError("the start guess needs three actuators with rods each; pass start=")
         rot = np.array(np.broadcast_to(start[1], (*shape, 3, 3)), dtype=float)
         p = np.broadcast_to(start[0], (*shape, 3)) - np.einsum("bnij,bj->bni", rot, geom.tool)
         d = p[..., None, :] + np.einsum("bnij,bkj->bnki", rot, pts) - arms.w[:, None]
-    d -= ck * arms.u[:, None]
-    d -= sk * arms.v[:, None]
+        d -= ck * arms.u[:, None]
+        d -= sk * arms.v[:, None]
     sq = np.einsum("bnki,bnki->bnk", d, d)
-    err = (np.abs(sq - lens[:, None] ** 2) / (2 * lens[:, None])).max(axis=-1).reshape(-1)
+    # |d| - l = (|d|^2 - l^2) / (|d| + l): compared with the shortest rod's 2 l, a little stricter
+    err = (np.abs(sq - lens[:, None] ** 2).max(axis=-1) / (2 * lens.min(axis=-1)[:, None])).reshape(-1)
     active = np.flatnonzero(~(err < RESIDUAL_TOL))  # NaN rows are active too, and fail
     checked = active if start is None else np.arange(b_n * n_poses)
     failed = np.zeros(b_n * n_poses, dtype=bool)
@@ -668,7 +681,7 @@ def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray
         if centres is not None:
             height = _height(centres[0].reshape(-1, 3, 3)[checked], p_f[checked])
             failed[checked[np.sign(height) != geom.branch]] = True
-    return _Solved(p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3), ~failed.reshape(shape))
+    return _Solved(p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3), ~failed.reshape(shape), checked)
 
 
 _Chunk = Callable[[RodPlatform, np.ndarray, "tuple[np.ndarray, np.ndarray] | None"], list[np.ndarray]]
@@ -722,7 +735,11 @@ def forward(
 
     def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
         s = _solve(chunk, qc, st)
-        t = s.p + np.einsum("bnij,bj->bni", s.rot, chunk.tool)
+        t = s.p + (chunk.tool @ chunk.rotation0.T)[:, None]
+        if s.moved.size:
+            rows, tool = s.moved, chunk.tool[s.moved // qc.shape[0]]
+            turned = np.einsum("nij,nj->ni", s.rot.reshape(-1, 3, 3)[rows], tool)
+            t.reshape(-1, 3)[rows] = s.p.reshape(-1, 3)[rows] + turned
         t[~s.ok] = np.nan
         s.rot[~s.ok] = np.nan
         return [t, s.rot, s.ok]
