@@ -41,7 +41,7 @@ RESIDUAL_TOL = 1e-13  # [m] rod-length residual accepted as converged
 MAX_TILT = np.radians(5.0)  # [rad] platform rotation allowed away from the nominal one
 MAX_NEWTON = 30
 _STEP_TOL = 1e-11  # [m or rad] Newton step under which a row that meets RESIDUAL_TOL stops
-_CHUNK_ROWS = 1 << 16  # rows (variant x pose) solved at once: bounded memory, cache-friendly
+_CHUNK_ROWS = 1 << 14  # rows (variant x pose) solved at once: bounded memory, cache-friendly
 #: geometry-vector blocks, in order: name, per-item size, item count attribute
 GEOMETRY_BLOCKS = ("elbow", "platform_point", "length", "base_translation", "base_rotation", "tool")
 
@@ -604,6 +604,81 @@ class _Solved:
     moved: np.ndarray  # flat rows whose rotation is not rotation0 (Newton or start rows)
 
 
+def _turn(rot: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """``R b_k`` (n, 6, 3) for rotations (n, 3, 3) and points (n, 6, 3), without einsum's overhead."""
+    return (
+        pts[..., 0, None] * rot[:, None, :, 0]
+        + pts[..., 1, None] * rot[:, None, :, 1]
+        + pts[..., 2, None] * rot[:, None, :, 2]
+    )
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _newton(
+    active: np.ndarray,
+    failed: np.ndarray,
+    p_f: np.ndarray,
+    rot_f: np.ndarray,
+    arms: _Arms,
+    c: np.ndarray,
+    s: np.ndarray,
+    geom: RodPlatform,
+    n_poses: int,
+) -> None:
+    """Newton on flat rows ``active``, in place on ``p_f`` (R, 3), ``rot_f`` (R, 3, 3) and ``failed``.
+
+    Unknowns: the platform origin and a world rotation increment (``R <- exp([w]) R``); the
+    rows still iterating are kept compact and written back as they finish. A row stops when
+    its rod-length residual is under ``RESIDUAL_TOL`` after a step under ``_STEP_TOL`` (one
+    polishing step past quadratic convergence).
+    """
+    act = geom.rod_actuator
+    bi, ni = active // n_poses, active % n_poses
+    el = arms.w[bi] + c[ni][:, act, None] * arms.u[bi] + s[ni][:, act, None] * arms.v[bi]  # (n, 6, 3)
+    pts, lens = geom.platform_point[bi], geom.length[bi]
+    rows, p, rot = active, p_f[active], rot_f[active]
+    last = np.full(rows.size, np.inf)
+    for _ in range(MAX_NEWTON + 1):
+        rb = _turn(rot, pts)
+        d = p[:, None, :] + rb - el
+        sq = (d * d).sum(axis=-1)
+        res = np.abs(np.sqrt(sq) - lens).max(axis=1)
+        done = (res < RESIDUAL_TOL) & (last < _STEP_TOL)
+        bad = ~np.isfinite(res)
+        finish = done | bad
+        if finish.any():
+            p_f[rows[finish]], rot_f[rows[finish]] = p[finish], rot[finish]
+            failed[rows[bad]] = True
+            keep = ~finish
+            rows, p, rot, el, pts, lens = rows[keep], p[keep], rot[keep], el[keep], pts[keep], lens[keep]
+            rb, d, sq = rb[keep], d[keep], sq[keep]
+        if rows.size == 0:
+            return
+        f = 0.5 * (sq - lens**2)
+        jac = np.concatenate([d, _cross(rb, d)], axis=-1)  # (n, 6, 6)
+        try:
+            step = np.linalg.solve(jac, -f[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # some singular rows: solve the others, fail these
+            singular = ~(np.abs(np.linalg.det(jac)) > 1e-300)
+            step = np.full((rows.size, 6), np.nan)
+            if (~singular).any():
+                step[~singular] = np.linalg.solve(jac[~singular], -f[~singular][..., None])[..., 0]
+        p = p + step[:, :3]
+        rot = _rodrigues(step[:, 3:]) @ rot
+        last = np.abs(step).max(axis=1)
+        last[~np.isfinite(last)] = np.inf
+        p[~np.isfinite(step).all(axis=1)] = np.nan  # a singular row fails at the next check
+    p_f[rows], rot_f[rows] = p, rot
+    failed[rows] = True
+
+
 def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None) -> _Solved:
     """Newton on the six rod constraints; ``geom`` has one batch axis B, ``q`` is (N, A)."""
     arms = _arms(geom)
@@ -642,39 +717,7 @@ def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray
     failed = np.zeros(b_n * n_poses, dtype=bool)
     p_f, rot_f = p.reshape(-1, 3).copy(), rot.reshape(-1, 3, 3)
     if active.size:
-        bi, ni = active // n_poses, active % n_poses
-        cka, ska = c[ni][:, act, None], s[ni][:, act, None]
-        el = arms.w[bi] + cka * arms.u[bi] + ska * arms.v[bi]  # (n, 6, 3)
-        pts_a, lens_a = pts[bi], lens[bi]
-        todo = np.arange(active.size)
-        for _ in range(MAX_NEWTON):
-            if todo.size == 0:
-                break
-            rows = active[todo]
-            r_a = rot_f[rows]
-            rb_a = np.einsum("nij,nkj->nki", r_a, pts_a[todo])
-            d_a = p_f[rows][:, None, :] + rb_a - el[todo]
-            f = 0.5 * (np.einsum("nki,nki->nk", d_a, d_a) - lens_a[todo] ** 2)
-            jac = np.concatenate([d_a, np.cross(rb_a, d_a)], axis=-1)  # (n, 6, 6)
-            good = np.isfinite(f).all(axis=1) & np.isfinite(jac).all(axis=(1, 2))
-            step = np.zeros((todo.size, 6))
-            try:
-                step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
-            except np.linalg.LinAlgError:  # some singular rows: find them, solve the others
-                good &= np.abs(np.linalg.det(np.where(good[:, None, None], jac, np.eye(6)))) > 1e-300
-                if good.any():
-                    step[good] = np.linalg.solve(jac[good], -f[good][..., None])[..., 0]
-            good &= np.isfinite(step).all(axis=1)
-            p_f[rows] += step[:, :3]
-            rot_f[rows] = _rodrigues(step[:, 3:]) @ r_a
-            failed[rows[~good]] = True
-            rb_a = np.einsum("nij,nkj->nki", rot_f[rows], pts_a[todo])
-            d_a = p_f[rows][:, None, :] + rb_a - el[todo]
-            res = np.abs(np.sqrt(np.einsum("nki,nki->nk", d_a, d_a)) - lens_a[todo]).max(axis=1)
-            # converged: residual met and the last step tiny (one polishing step after quadratic convergence)
-            small = np.abs(step).max(axis=1) < _STEP_TOL
-            todo = todo[good & ~((res < RESIDUAL_TOL) & small)]
-        failed[active[todo]] = True
+        _newton(active, failed, p_f, rot_f, arms, c, s, geom, n_poses)
     if checked.size:  # Newton may have tilted the platform away or crossed to the mirror assembly
         tilt = _rotation_angle(rot_f[checked] @ geom.rotation0.T)
         failed[checked[~(tilt < MAX_TILT)]] = True
