@@ -400,6 +400,9 @@ def _platform_rotations(robot: Robot, configs: np.ndarray) -> np.ndarray:
     return np.array(out).reshape(-1, 3, 3)
 
 
+_UNVERIFIABLE = "cannot verify"
+
+
 def _verify(robot: Robot, geom: RodPlatform) -> str:
     """ "" when the geometry's FK matches Pinocchio's at home and at 8 in-limit poses, else why.
 
@@ -426,7 +429,7 @@ def _verify(robot: Robot, geom: RodPlatform) -> str:
     same = np.array([_rotation_angle(r @ geom.rotation0.T) < MAX_TILT for r in rot_pin], dtype=bool)
     usable[np.flatnonzero(usable)[~same]] = False
     if not usable.any():
-        return "cannot verify: Pinocchio's closed-loop FK assembles no check pose on the home branch"
+        return f"{_UNVERIFIABLE}: Pinocchio's closed-loop FK assembles no check pose on the home branch"
     if (usable & ~ok).any():
         return f"the rod-platform solve fails at pose {poses[np.flatnonzero(usable & ~ok)[0]]} that Pinocchio assembles"
     gap = np.abs(points[usable] - sol.value[usable]).max()
@@ -1055,10 +1058,18 @@ def delta_geometry(geom: RodPlatform, tol: float = 1e-12) -> DeltaGeometry:
 def closed_form_of(robot: Robot) -> DeltaGeometry:
     """The closed-form geometry of a robot whose structure is a three-leg parallelogram Delta.
 
+    The geometry is the verified one of :func:`extract`; when the only reason it has none is
+    that Pinocchio's assembly sits on another branch at every check pose (far-from-nominal
+    variants), the structural reading is used unverified: the closed form is a solver of its own.
+
     Raises:
         ClosedFormError: not a rod-platform model, or one without a closed form (names why).
     """
     geom = extract(robot)
+    if geom is None and why_not(robot).startswith(_UNVERIFIABLE):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            geom = extract(robot, verify=False)
     if geom is None:
         raise ClosedFormError(f"{robot.name} is not a rod-platform (Delta-type) model: {why_not(robot)}")
     try:

@@ -119,6 +119,12 @@ def test_forward_matches_pinocchio_random_geometries(name: str) -> None:
         p_cf, ok_cf = closed_form.forward(rod_platform.delta_geometry(geom), q)
         np.testing.assert_array_equal(ok, ok_cf)
         cf_worst = max(cf_worst, float(np.abs(points[ok] - p_cf[ok]).max()))
+        # Robot.closed_form() works whether or not Pinocchio could verify, and matches the parameters
+        kind = "prismatic" if geom.prismatic[0] else "revolute"
+        legacy = closed_form.DeltaGeometry.from_parameters(kind, robot.parameters)
+        structural = robot.closed_form()
+        for field in closed_form.LEG_PARAMETERS:
+            assert np.abs(getattr(structural, field) - getattr(legacy, field)).max() < 1e-15
     print(
         f"{name} random geometries: max gap {worst:.2e} m on {used_all} poses ({skipped_all} skipped: Pinocchio "
         f"failed or on another branch); {verified} of 4 verified by extract(); closed form gap {cf_worst:.2e} m"
