@@ -300,3 +300,22 @@ def test_speed_of_the_revolute_corners() -> None:
             "revolute", leg_angle=built.leg_angle, **{f: getattr(built, f)[m] for f in closed_form.LEG_PARAMETERS}
         )
         assert np.abs(closed_form.forward(single, q[::97])[0] - points[m, ::97]).max() < 1e-12
+
+
+def test_start_and_verification(delta_revolute: deltatol.Robot) -> None:
+    """Newton from a given start (the nominal solution) gives the same answer; a misread geometry
+    (rods 1 um long) fails extract()'s check against Pinocchio."""
+    from dataclasses import replace
+
+    geom = delta_revolute.rod_platform
+    assert geom is not None
+    q = _poses(delta_revolute, 20, 12)
+    nominal, rot, ok = rod_platform.forward(geom, q)
+    rates = rod_platform.parameter_rates(delta_revolute, ["lower_arm_1a", "lower_arm_3b"])
+    built = rod_platform.perturbed(geom, rates, [[3e-4, -2e-4]])
+    guessed, _, ok1 = rod_platform.forward(built, q)
+    started, _, ok2 = rod_platform.forward(built, q, start=(nominal, rot))
+    assert ok.all() and ok1.all() and ok2.all()
+    assert np.abs(guessed - started).max() < 1e-13
+    bad = replace(geom, length=geom.length + 1e-6)
+    assert "differs from Pinocchio" in rod_platform._verify(delta_revolute, bad)
