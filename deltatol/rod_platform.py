@@ -41,7 +41,7 @@ RESIDUAL_TOL = 1e-13  # [m] rod-length residual accepted as converged
 MAX_TILT = np.radians(5.0)  # [rad] platform rotation allowed away from the nominal one
 MAX_NEWTON = 30
 _STEP_TOL = 1e-11  # [m or rad] Newton step under which a row that meets RESIDUAL_TOL stops
-_CHUNK_ROWS = 1 << 14  # rows (variant x pose) solved at once: bounded memory, cache-friendly
+_CHUNK_ROWS = 1 << 15  # rows (variant x pose) solved at once: bounded memory, cache-friendly
 #: geometry-vector blocks, in order: name, per-item size, item count attribute
 GEOMETRY_BLOCKS = ("elbow", "platform_point", "length", "base_translation", "base_rotation", "tool")
 
@@ -540,7 +540,9 @@ def _groups(geom: RodPlatform) -> list[np.ndarray] | None:
     return groups if len(groups) == 3 and all(g.size for g in groups) else None
 
 
-def _centres(geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None) -> tuple[np.ndarray, ...] | None:
+def _centres(
+    geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None, cs: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, ...] | None:
     """Sphere centres (B, N, 3, 3) and radii (B, 1, 3) of the equal-rod approximation (each
     actuator's rods averaged; exact for a parallelogram of equal rods), and each rod's offset
     from its actuator's average, (B, 6, 3) three times: ``E_k - R0 b_k = C_a + dw + c du + s dv``."""
@@ -555,7 +557,7 @@ def _centres(geom: RodPlatform, q: np.ndarray, arms: _Arms | None = None) -> tup
         mean = np.stack([vec[:, g].mean(axis=1) for g in groups], axis=1)  # (B, 3, 3)
         means.append((mean, vec - mean[:, act]))
     (w, dw), (u, du), (v, dv) = means
-    c, s = _cos_sin(geom, q)
+    c, s = _cos_sin(geom, q) if cs is None else cs
     centres = w[:, None] + c[None, :, :, None] * u[:, None] + s[None, :, :, None] * v[:, None]
     radii = np.stack([geom.length[:, g].mean(axis=1) for g in groups], axis=1)[:, None]
     return centres, radii, dw, du, dv
@@ -682,14 +684,21 @@ def _newton(
     failed[rows] = True
 
 
-def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None) -> _Solved:
-    """Newton on the six rod constraints; ``geom`` has one batch axis B, ``q`` is (N, A)."""
+def _solve(
+    geom: RodPlatform,
+    q: np.ndarray,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
+    cs: tuple[np.ndarray, np.ndarray] | None = None,
+) -> _Solved:
+    """Newton on the six rod constraints; ``geom`` has one batch axis B, ``q`` is (N, A); ``cs``
+    the poses' :func:`_cos_sin` when already known."""
     arms = _arms(geom)
     act = geom.rod_actuator
-    c, s = _cos_sin(geom, q)
+    cs = _cos_sin(geom, q) if cs is None else cs
+    c, s = cs
     b_n, n_poses = geom.length.shape[0], q.shape[0]
     shape = (b_n, n_poses)
-    centres = _centres(geom, q, arms)
+    centres = _centres(geom, q, arms, cs)
     pts, lens = geom.platform_point, geom.length
     # d_k = p + R b_k - E_k, E_k = w_k + c u_k + s v_k
     ck, sk = c[None, :, act, None], s[None, :, act, None]
@@ -730,7 +739,8 @@ def _solve(geom: RodPlatform, q: np.ndarray, start: tuple[np.ndarray, np.ndarray
     return _Solved(p_f.reshape(*shape, 3), rot_f.reshape(*shape, 3, 3), ~failed.reshape(shape), checked)
 
 
-_Chunk = Callable[[RodPlatform, np.ndarray, "tuple[np.ndarray, np.ndarray] | None"], list[np.ndarray]]
+_Pair = tuple[np.ndarray, np.ndarray]
+_Chunk = Callable[[RodPlatform, np.ndarray, "_Pair | None", _Pair], list[np.ndarray]]
 
 
 def _run(
@@ -754,12 +764,13 @@ def _run(
         st_p = np.broadcast_to(start[0], (*(shape or (1,)), n, 3)).reshape(b_n, n, 3)
         st_r = np.broadcast_to(start[1], (*(shape or (1,)), n, 3, 3)).reshape(b_n, n, 3, 3)
     out: list[np.ndarray] = []
+    trig = {n_lo: _cos_sin(geom, qa[n_lo : n_lo + n_step]) for n_lo in range(0, n, n_step)}  # once per pose chunk
     for lo in range(0, b_n, per):
         chunk = batch[lo : lo + per]
         for n_lo in range(0, n, n_step):
             sub = slice(n_lo, n_lo + n_step)
             st = None if st_p is None or st_r is None else (st_p[lo : lo + per, sub], st_r[lo : lo + per, sub])
-            results = fn(chunk, qa[sub], st)
+            results = fn(chunk, qa[sub], st, trig[n_lo])
             if not out:
                 out = [np.empty((b_n, n, *r.shape[2:]), dtype=r.dtype) for r in results]
             for o, r in zip(out, results, strict=True):
@@ -779,8 +790,8 @@ def forward(
     platform within ``MAX_TILT`` of its nominal rotation; other rows are NaN.
     """
 
-    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
-        s = _solve(chunk, qc, st)
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: _Pair | None, cs: _Pair) -> list[np.ndarray]:
+        s = _solve(chunk, qc, st, cs)
         t = s.p + (chunk.tool @ chunk.rotation0.T)[:, None]
         if s.moved.size:
             rows, tool = s.moved, chunk.tool[s.moved // qc.shape[0]]
@@ -813,8 +824,8 @@ def _implicit(s: _Solved, d: np.ndarray, rb: np.ndarray, rhs: np.ndarray) -> tup
 def jacobian(geom: RodPlatform, q: object) -> np.ndarray:
     """d tool point / d actuated joints (S..., N, 3, A) by implicit differentiation of the rod constraints."""
 
-    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
-        s = _solve(chunk, qc)
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: _Pair | None, cs: _Pair) -> list[np.ndarray]:
+        s = _solve(chunk, qc, None, cs)
         d, rb, d_elbow, _ = _rods(s, chunk, qc)
         a_n = chunk.n_actuated
         onehot = (chunk.rod_actuator[:, None] == np.arange(a_n)[None]).astype(float)  # (6, A)
@@ -834,8 +845,8 @@ def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
     Rows 0-2: tool point [m per unit]; rows 3-5: platform rotation increment (world) [rad per unit].
     """
 
-    def fn(chunk: RodPlatform, qc: np.ndarray, st: tuple[np.ndarray, np.ndarray] | None) -> list[np.ndarray]:
-        s = _solve(chunk, qc)
+    def fn(chunk: RodPlatform, qc: np.ndarray, st: _Pair | None, cs: _Pair) -> list[np.ndarray]:
+        s = _solve(chunk, qc, None, cs)
         d, rb, _, arm = _rods(s, chunk, qc)
         a_n = chunk.n_actuated
         b_n, n = s.ok.shape
