@@ -41,6 +41,7 @@ RESIDUAL_TOL = 1e-13  # [m] rod-length residual accepted as converged
 MAX_TILT = np.radians(5.0)  # [rad] platform rotation allowed away from the nominal one
 MAX_NEWTON = 30
 _STEP_TOL = 1e-11  # [m or rad] Newton step under which a row that meets RESIDUAL_TOL stops
+_POLISHED = 1e-14  # [m per m of rod] residual at which a row stops at once
 _CHUNK_ROWS = 1 << 15  # rows (variant x pose) solved at once: bounded memory, cache-friendly
 #: geometry-vector blocks, in order: name, per-item size, item count attribute
 GEOMETRY_BLOCKS = ("elbow", "platform_point", "length", "base_translation", "base_rotation", "tool")
@@ -641,8 +642,9 @@ def _newton(
 
     Unknowns: the platform origin and a world rotation increment (``R <- exp([w]) R``); the
     rows still iterating are kept compact and written back as they finish. A row stops when
-    its rod-length residual is under ``RESIDUAL_TOL`` after a step under ``_STEP_TOL`` (one
-    polishing step past quadratic convergence).
+    its rod-length residual is near the rounding floor (``_POLISHED`` per metre of the longest
+    rod), or under ``RESIDUAL_TOL`` after a step under ``_STEP_TOL`` (one polishing step past
+    quadratic convergence).
     """
     act = geom.rod_actuator
     bi, ni = active // n_poses, active % n_poses
@@ -650,12 +652,13 @@ def _newton(
     pts, lens = geom.platform_point[bi], geom.length[bi]
     rows, p, rot = active, p_f[active], rot_f[active]
     last = np.full(rows.size, np.inf)
+    polished = _POLISHED * max(1.0, float(geom.length.max()))  # near the rounding floor of |d| - l
     for _ in range(MAX_NEWTON + 1):
         rb = _turn(rot, pts)
         d = p[:, None, :] + rb - el
         sq = (d * d).sum(axis=-1)
         res = np.abs(np.sqrt(sq) - lens).max(axis=1)
-        done = (res < RESIDUAL_TOL) & (last < _STEP_TOL)
+        done = (res < polished) | ((res < RESIDUAL_TOL) & (last < _STEP_TOL))
         bad = ~np.isfinite(res)
         finish = done | bad
         if finish.any():
