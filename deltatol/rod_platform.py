@@ -43,7 +43,7 @@ MAX_NEWTON = 30
 _STEP_TOL = 1e-11  # [m or rad] Newton step under which a row that meets RESIDUAL_TOL stops
 _POLISHED = 1e-14  # [m per m of rod] residual at which a row stops at once
 _CHUNK_ROWS = 1 << 15  # rows (variant x pose) solved at once: bounded memory, cache-friendly
-#: geometry-vector blocks, in order: name, per-item size, item count attribute
+#: blocks of the geometry vector, in order (base rotations as world rotation increments)
 GEOMETRY_BLOCKS = ("elbow", "platform_point", "length", "base_translation", "base_rotation", "tool")
 
 
