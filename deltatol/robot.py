@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import closed_form
+from . import closed_form, rod_platform
 from .arrays import as_rows
 from .assembly import GeometryPath, continue_geometry, rotation_angle, same_structure
 from .description import Description, describe
@@ -47,9 +47,6 @@ _DETOURS = np.array(
 _DETOUR_SIZE = 0.15
 _SAME_ASSEMBLY_TOL = 1e-6  # [rad or m] two assemblies this close in the passive joints are one
 _SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified
-
-#: bundled Delta models and the kind of their closed form
-DELTA_KINDS = {"delta_revolute": "revolute", "delta_prismatic": "prismatic"}
 
 
 @dataclass(frozen=True)
@@ -166,11 +163,18 @@ class Robot:
         """Name of the tool frame."""
         return str(self.model.frames[self.solver.tool_frame].name)
 
+    @property
+    def rod_platform(self) -> rod_platform.RodPlatform | None:
+        """Rod-platform (Delta-type) geometry read from the model's structure, or None (computed once)."""
+        return rod_platform.extract(self)
+
     def closed_form(self) -> closed_form.DeltaGeometry:
-        """Closed-form geometry of a bundled Delta (equal rods in each parallelogram)."""
-        if self.name not in DELTA_KINDS:
-            raise ModelError(f"{self.name!r} has no closed form; models with one: {', '.join(DELTA_KINDS)}")
-        return closed_form.DeltaGeometry.from_parameters(DELTA_KINDS[self.name], self.parameters)
+        """Closed-form geometry of a Delta-type model (equal rods in each parallelogram), from its structure.
+
+        Raises:
+            ClosedFormError: a ModelError naming why the model has none.
+        """
+        return rod_platform.closed_form_of(self)
 
     # ----------------------------------------------------------------- checks
     def check_limits(self, q: np.ndarray) -> None:
