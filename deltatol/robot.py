@@ -610,9 +610,7 @@ class _Nominal:
 _NOMINALS: dict[tuple[str, str, str], _Nominal | None] = {}
 
 
-def _nominal_assembly(
-    description: Description, tool_frame: str, lock: Mapping[str, float | str]
-) -> _Nominal | None:
+def _nominal_assembly(description: Description, tool_frame: str, lock: Mapping[str, float | str]) -> _Nominal | None:
     """The nominal model of ``description`` assembled at home (cached); None if it has no closures or fails."""
     urdf = description.urdf({})
     key = (urdf, tool_frame, repr(sorted(lock.items())))
@@ -652,7 +650,6 @@ def _build_nominal(urdf: str, tool_frame: str, lock: Mapping[str, float | str]) 
             turned = rotation_angle(rotation, solver.tool_pose(probe).rotation)
             translational = turned < 1e-9 and np.abs(solver.loop_jacobian(probe)[3:]).max() < _TRANSLATIONAL_TOL
     return _Nominal(urdf, model, closures, actuated, home, rotation, translational, solver)
-
 
 
 def load(

@@ -48,7 +48,7 @@ class RodPlatformErrorModel:
 
     def tool_points(self, q: np.ndarray) -> np.ndarray:
         """(N, 3) nominal tool points [m]."""
-        points, _, ok = rp.forward(self.geometry, q)
+        points, _, _ = rp.forward(self.geometry, q)
         return points
 
     def linear(self, q: np.ndarray) -> np.ndarray:
