@@ -26,7 +26,7 @@ from deltatol import closed_form
 from deltatol.assembly import GeometryPath, interpolate_se3, same_structure
 
 TOL = 1e-9  # [m] agreement required at every solved pose
-N_GEOMETRIES = 60  # per kind (about 30 s of CPU for the file; 100 per kind took 53 s)
+N_GEOMETRIES = 100  # per kind: 200 geometries x 24 poses (about 55 s of CPU for the file)
 N_POSES = 24  # per geometry
 UNEQUAL_EVERY = 3  # every third geometry has unequal rods (up to 1 mm per parallelogram)
 MAX_ROD_DIFFERENCE = 1e-3  # [m]
