@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .analysis.compensation import Compensation
 from .analysis.engine import Analysis
 from .output import atomic_dir, write_csv, write_text
+from .robot import Robot
 
 UM = 1e6
 MM = 1e3
@@ -119,4 +121,52 @@ def write(analysis: Analysis, out_dir: str | Path) -> Path:
             ),
         )
         write_text(folder / "summary.json", json.dumps(summary(analysis), indent=2) + "\n")
+    return Path(out_dir)
+
+
+def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:
+    """``compensation.csv`` (per pose: nominal and compensated commands, errors before and after,
+    reason) and ``summary.json``, written whole."""
+    names = [f"{n}_mm" if p else f"{n}_deg" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)]
+    scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
+    after = result.residual
+    with atomic_dir(out_dir) as folder:
+        write_csv(
+            folder / "compensation.csv",
+            [
+                *names,
+                "x_mm",
+                "y_mm",
+                "z_mm",
+                "error_before_um",
+                *(f"command_{n}" for n in names),
+                "residual_um",
+                "ok",
+                "reason",
+            ],
+            (
+                [
+                    *(f"{v:.6g}" for v in result.q[i] * scale),
+                    *(f"{v:.6f}" for v in result.desired[i] * MM),
+                    f"{result.error_before[i] * UM:.4f}",
+                    *(f"{v:.8g}" for v in result.commands[i] * scale),
+                    f"{after[i] * UM:.6f}",
+                    bool(result.ok[i]),
+                    result.reasons[i],
+                ]
+                for i in range(len(result.q))
+            ),
+        )
+        summary = {
+            "robot": robot.name,
+            "as_built": as_built,
+            "poses": len(result.q),
+            "compensated": int(result.ok.sum()),
+            "largest_error_before_um": float(np.nanmax(result.error_before) * UM),
+            "largest_residual_um": float(np.nanmax(np.where(result.ok, after, np.nan)) * UM)
+            if result.ok.any()
+            else None,
+            "failed": {str(i): result.reasons[i] for i in np.flatnonzero(~result.ok)[:50]},
+        }
+        write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
     return Path(out_dir)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -130,6 +131,43 @@ def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
     return spec.check(robot.description, robot.parameters)
 
 
+def _add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
+    ws = parser.add_argument_group("workspace (default: a joint grid over the limits, 31 values per joint)")
+    ws.add_argument("--grid", type=int, help="values per actuated joint of the joint grid")
+    ws.add_argument("--joint-range", action="append", default=[], metavar="JOINT=LO:HI[:COUNT]", help="with units")
+    ws.add_argument("--box", metavar="X0:X1,Y0:Y1,Z0:Z1", help="a Cartesian box of tool points (with units), by IK")
+    ws.add_argument("--plane", metavar="Z", help="a horizontal plane of tool points at height Z (with --xy), by IK")
+    ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle")
+    ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
+    ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
+    ws.add_argument("--workspace-samples", type=int, default=10_000, help="seeded poses for more than 3 joints")
+
+
+def _workspace(args: argparse.Namespace, robot: Robot) -> np.ndarray:
+    """The usable poses (N, n) of the workspace the flags name; unusable ones are reported."""
+    from . import workspace
+
+    space = workspace.parse_workspace(
+        robot,
+        grid=args.grid,
+        joint_range=args.joint_range,
+        box=args.box,
+        plane=args.plane,
+        xy=args.xy,
+        counts=args.counts,
+        poses=args.poses,
+        samples=args.workspace_samples,
+        seed=args.seed,
+    )
+    usable = np.asarray(space.ok, dtype=bool)
+    if not usable.any():
+        raise InvalidParameterError("workspace", len(space), "no pose of the workspace could be solved")
+    if not usable.all():
+        first = space.reasons[int(np.flatnonzero(~usable)[0])]
+        print(f"{int((~usable).sum())} of {len(space)} workspace poses are left out (not solved); first: {first}")
+    return np.asarray(space.q)[usable]
+
+
 def _add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True) -> None:
     parser.add_argument(
         "--tol",
@@ -172,7 +210,7 @@ def _variants(args: argparse.Namespace) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> None:
-    from . import analysis_files, workspace
+    from . import analysis_files
     from .analysis.engine import analyze
 
     if args.seed < 0:
@@ -181,27 +219,10 @@ def _analyze(args: argparse.Namespace) -> None:
         raise InvalidParameterError("--samples", args.samples, "a number of samples >= 0")
     robot = _load_robot(args)
     spec = _spec(args, robot)
-    space = workspace.parse_workspace(
-        robot,
-        grid=args.grid,
-        joint_range=args.joint_range,
-        box=args.box,
-        plane=args.plane,
-        xy=args.xy,
-        counts=args.counts,
-        poses=args.poses,
-        samples=args.workspace_samples,
-        seed=args.seed,
-    )
-    usable = np.asarray(space.ok, dtype=bool)
-    if not usable.any():
-        raise InvalidParameterError("workspace", len(space), "no pose of the workspace could be solved")
-    if not usable.all():
-        first = space.reasons[int(np.flatnonzero(~usable)[0])]
-        print(f"{int((~usable).sum())} of {len(space)} workspace poses are left out (not solved); first: {first}")
+    q = _workspace(args, robot)
     requirement = parse_quantity(args.require, "length", "--require") if args.require else None
-    bar = tqdm(total=int(usable.sum()), desc="monte carlo", unit="pose", disable=args.quiet or not args.samples)
-    result = analyze(robot, spec, space.q[usable], requirement, args.samples, args.seed, progress=bar.update)
+    bar = tqdm(total=len(q), desc="monte carlo", unit="pose", disable=args.quiet or not args.samples)
+    result = analyze(robot, spec, q, requirement, args.samples, args.seed, progress=bar.update)
     bar.close()
     out = analysis_files.write(result, args.out)
     pose = result.worst_pose
@@ -223,6 +244,62 @@ def _analyze(args: argparse.Namespace) -> None:
             f"lowest P(|error| <= requirement): {p.p_within[low]:.4f} (95 % CI {p.p_low[low]:.4f}-{p.p_high[low]:.4f})"
         )
     print(f"files in {out}")
+
+
+def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
+    """As-built parameter values from a CSV: ``parameter,value`` (values with units) or the
+    ``identified_parameters.csv`` that ``deltatol calibrate`` writes (``identified_m``)."""
+    import csv
+
+    from .output import OutputError
+
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.DictReader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise OutputError(Path(path), f"cannot read it as a CSV file ({exc})") from None
+    if not rows or "parameter" not in rows[0] or not ({"value", "identified_m"} & set(rows[0])):
+        raise InvalidParameterError(
+            "--as-built", path, "a CSV with columns parameter,value (with units) or parameter,identified_m"
+        )
+    values: dict[str, float | str] = {}
+    for number, row in enumerate(rows, start=2):
+        name = (row.get("parameter") or "").strip()
+        if name in values:
+            raise InvalidParameterError("--as-built", f"{path} row {number}", f"parameter {name!r} is listed twice")
+        values[name] = row["value"].strip() if "value" in row else float(row["identified_m"])
+    return values
+
+
+def _compensate(args: argparse.Namespace) -> None:
+    from . import analysis_files
+    from .analysis.compensation import compensate
+
+    nominal = _load_robot(args)
+    built_values: dict[str, float | str] = {}
+    if args.as_built:
+        built_values.update(_read_as_built(args.as_built, nominal))
+    for item in args.as_built_set:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise InvalidParameterError(
+                "--as-built-set", item, "write NAME=VALUE with a unit, e.g. lower_arm_2=1.0001m"
+            )
+        built_values[name.strip()] = value.strip()
+    if not built_values:
+        raise InvalidParameterError(
+            "--as-built", None, "give the as-built robot: --as-built FILE.csv or --as-built-set NAME=VALUE"
+        )
+    as_built = nominal.variant(**built_values)  # type: ignore[arg-type]
+    q = _workspace(args, nominal)
+    result = compensate(nominal, as_built, q)
+    out = analysis_files.write_compensation(result, nominal, args.out, as_built.overrides)
+    print(
+        f"{nominal.name}: {int(result.ok.sum())} of {len(q)} poses compensated; error before up to "
+        f"{np.nanmax(result.error_before) * 1e6:.2f} um, residual after up to "
+        f"{np.nanmax(np.where(result.ok, result.residual, np.nan)) * 1e6 if result.ok.any() else float('nan'):.2g} um; "
+        f"files in {out}"
+    )
 
 
 def _study(args: argparse.Namespace) -> None:
@@ -346,21 +423,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_robot_arguments(ana)
     _add_tolerance_arguments(ana)
-    ws = ana.add_argument_group("workspace (default: a joint grid over the limits, 31 values per joint)")
-    ws.add_argument("--grid", type=int, help="values per actuated joint of the joint grid")
-    ws.add_argument("--joint-range", action="append", default=[], metavar="JOINT=LO:HI[:COUNT]", help="with units")
-    ws.add_argument("--box", metavar="X0:X1,Y0:Y1,Z0:Z1", help="a Cartesian box of tool points (with units), by IK")
-    ws.add_argument("--plane", metavar="Z", help="a horizontal plane of tool points at height Z (with --xy), by IK")
-    ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle")
-    ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
-    ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
-    ws.add_argument("--workspace-samples", type=int, default=10_000, help="seeded poses for more than 3 joints")
+    _add_workspace_arguments(ana)
     ana.add_argument("--require", help="accuracy target with a unit (0.1mm): probabilities and the pass map")
     ana.add_argument("--samples", type=int, default=0, help="Monte Carlo samples per pose on the exact model")
     ana.add_argument("--seed", type=int, default=0, help="Monte Carlo and workspace-sampling seed")
     ana.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
     ana.add_argument("--quiet", action="store_true", help="no progress bars")
     ana.set_defaults(func=_analyze)
+    comp = sub.add_parser(
+        "compensate",
+        help="joint commands that put an as-built robot's tool where the nominal robot's is, per pose",
+    )
+    _add_robot_arguments(comp)
+    comp.add_argument(
+        "--as-built", metavar="FILE.csv", help="as-built parameters: parameter,value or calibrate's output"
+    )
+    comp.add_argument("--as-built-set", action="append", default=[], metavar="NAME=VALUE", help="an as-built value")
+    _add_workspace_arguments(comp)
+    comp.add_argument("--seed", type=int, default=0, help="workspace-sampling seed")
+    comp.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
+    comp.set_defaults(func=_compensate)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
     study.add_argument("name", choices=["delta-tolerance", "serial-links", "calibration", "sensitivity"])
     study.add_argument("--out", required=True, help="output folder")
