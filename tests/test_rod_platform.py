@@ -15,7 +15,7 @@ import deltatol
 from deltatol import closed_form, rod_platform
 from deltatol.studies import delta_tolerance as dt
 
-ROBOTS = Path(deltatol.__file__).resolve().parent.parent / "robots"
+ROBOTS = deltatol.description.robots_dir()  # the installed robots folder (a wheel or the repository)
 #: per-leg length parameters of each bundled Delta (rods of a leg kept equal)
 LEG_PARAMETERS = {
     "delta_revolute": ["base_radius", "platform_radius", "upper_arm", "lower_arm"],

@@ -267,5 +267,5 @@ def test_pint_is_not_imported_by_the_cli() -> None:
         "deltatol.describe('abb_irb2600').check_overrides({'d1': 0.44, 'twist_2': '0.01'}); "
         "print('pint' in sys.modules)"
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
