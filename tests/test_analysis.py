@@ -45,7 +45,7 @@ def test_worst_case_is_the_brute_force_maximum(k: int, asymmetric: bool) -> None
     lower = -np.full(k, 0.05)
     upper = np.full(k, 0.05) + (0.03 if asymmetric else 0.0)
     q = np.arange(n)
-    result = worst_case.worst_case(model, q, lower, upper)
+    result = worst_case.worst_case(model, q, lower, upper, exact_corners=0)  # the bounded search
     corners = np.array(list(itertools.product((-1.0, 1.0), repeat=k)))
     deviations = 0.5 * (lower + upper) + corners * 0.5 * (upper - lower)
     exact, _ = model.exact(q, np.broadcast_to(deviations, (n, *deviations.shape)))

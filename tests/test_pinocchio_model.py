@@ -74,6 +74,10 @@ def test_edits_are_exact_and_the_worst_case_is_the_brute_force_one(
     assert np.allclose(result.error, np.linalg.norm(reference[:, :, :3], axis=2).max(axis=1), rtol=0, atol=1e-12)
     # the remainder bound holds at every corner
     linear = np.einsum("ndk,mk->nmd", model.linear(q), corners)
-    assert (np.linalg.norm(reference[:, :, :3] - linear[:, :, :3], axis=2).max(axis=1) <= result.remainder).all()
+    rho = model.remainder(q, np.zeros(k), upper)
+    assert (np.linalg.norm(reference[:, :, :3] - linear[:, :, :3], axis=2).max(axis=1) <= rho).all()
+    # the bounded search (what more parameters use) proves the same worst corners
+    bounded = worst_case(model, q, lower, upper, exact_corners=0)
+    assert bounded.proven.all() and np.allclose(bounded.error, result.error, rtol=0, atol=1e-12)
     # the first-order rotation agrees with the exact one to second order
     assert np.abs(reference[:, :, 3:] - linear[:, :, 3:]).max() < 10 * half**2

@@ -1,6 +1,7 @@
 """The exact worst case over a tolerance box at every pose, and the corner that gives it.
 
-For each pose: the first-order error ``e(s) = g0 + Z s`` over the corners ``s``; a remainder
+With few parameters (``EXACT_CORNERS``) every corner is solved exactly. Otherwise, for each
+pose: the first-order error ``e(s) = g0 + Z s`` over the corners ``s``; a remainder
 bound ``rho`` of the exact error's distance from it; every corner within ``2 rho`` of the
 largest first-order error (``corner_search``); the exact error of each of those corners.
 Their largest is the worst corner, proven, where the search kept every such corner.
@@ -9,6 +10,7 @@ Pure math, no I/O.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +45,51 @@ class WorstCase:
     candidates: np.ndarray
 
 
-def worst_case(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
-    """Exact worst corner of the box ``[lower, upper]`` (deviations [m or rad]) at poses ``q``."""
+#: up to this many corners, every corner is solved exactly (cheaper than the bounds)
+EXACT_CORNERS = 128
+#: poses per chunk: memory stays bounded whatever the workspace
+CHUNK = 4096
+
+
+def worst_case(
+    model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, exact_corners: int = EXACT_CORNERS
+) -> WorstCase:
+    """Exact worst corner of the box ``[lower, upper]`` (deviations [m or rad]) at poses ``q``.
+
+    With at most ``exact_corners`` corners every one is solved exactly; beyond, the corners
+    that the remainder bound cannot rule out are. Poses go in chunks of ``CHUNK``.
+    """
+    solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
+    parts = [solve(model, q[i : i + CHUNK], lower, upper) for i in range(0, len(q), CHUNK)]
+    return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
+
+
+def _all_corners_exact(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
+    k = len(lower)
+    signs = np.array(list(itertools.product((-1.0, 1.0), repeat=k)))
+    deviations = 0.5 * (lower + upper) + signs * 0.5 * (upper - lower)
+    exact, ok = model.exact(q, np.broadcast_to(deviations, (len(q), *deviations.shape)))
+    norms = np.where(ok, np.linalg.norm(exact[:, :, :3], axis=2), -np.inf)
+    best = np.argmax(norms, axis=1)
+    rows = np.arange(len(q))
+    solved = ok[rows, best]
+    error = np.where(solved, norms[rows, best], np.nan)
+    g = model.linear(q)[:, :3]
+    linear = np.linalg.norm(np.einsum("ndk,nk->nd", g, deviations[best]), axis=1)
+    proven = ok.all(axis=1)
+    return WorstCase(
+        error=error,
+        vector=np.where(solved[:, None], exact[rows, best, :3], np.nan),
+        signs=signs[best],
+        linear=linear,
+        remainder=np.zeros(len(q)),
+        proven=proven,
+        upper_bound=np.where(proven, error, np.nan),
+        candidates=ok.sum(axis=1),
+    )
+
+
+def _bounded(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
     centre = 0.5 * (lower + upper)
     half = 0.5 * (upper - lower)
     g = model.linear(q)[:, :3]
