@@ -123,7 +123,7 @@ def analyze(
     g = model.linear(q)[:, :3]
     timings["first order"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    worst = worst_case(model, q, spec.lower, spec.upper)
+    worst = worst_case(model, q, spec.lower, spec.upper, g=g)
     timings["worst case"] = time.perf_counter() - t0
     mom = moments(g, spec)
     prob = None

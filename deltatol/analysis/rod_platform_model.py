@@ -76,6 +76,10 @@ class RodPlatformErrorModel:
         """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses ``q``."""
         n, m, k = deviations.shape
         nominal = self.tool_points(q)
+        if n > 1 and (deviations == deviations[:1]).all():  # the same variants at every pose: each at every pose
+            points, _, ok = rp.forward(rp.perturbed(self.geometry, self.rates, deviations[0]), q)
+            error = points.transpose(1, 0, 2) - nominal[:, None, :]
+            return error, ok.T & np.isfinite(nominal).all(axis=1)[:, None]
         geoms = rp.perturbed(self.geometry, self.rates, deviations.reshape(n * m, k))
         geoms = _fold_pose(geoms, np.repeat(q, m, axis=0))
         points, _, ok = rp.forward(geoms, np.zeros((1, self.geometry.n_actuated)))

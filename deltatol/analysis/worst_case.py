@@ -52,19 +52,28 @@ CHUNK = 4096
 
 
 def worst_case(
-    model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, exact_corners: int = EXACT_CORNERS
+    model: ErrorModel,
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    exact_corners: int = EXACT_CORNERS,
+    g: np.ndarray | None = None,
 ) -> WorstCase:
     """Exact worst corner of the box ``[lower, upper]`` (deviations [m or rad]) at poses ``q``.
 
     With at most ``exact_corners`` corners every one is solved exactly; beyond, the corners
-    that the remainder bound cannot rule out are. Poses go in chunks of ``CHUNK``.
+    that the remainder bound cannot rule out are. Poses go in chunks of ``CHUNK``. ``g`` is
+    ``model.linear(q)`` when the caller has it already.
     """
+    g = model.linear(q)[:, :3] if g is None else g[:, :3]
     solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
-    parts = [solve(model, q[i : i + CHUNK], lower, upper) for i in range(0, len(q), CHUNK)]
+    parts = [solve(model, q[i : i + CHUNK], g[i : i + CHUNK], lower, upper) for i in range(0, len(q), CHUNK)]
     return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
 
 
-def _all_corners_exact(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
+def _all_corners_exact(
+    model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> WorstCase:
     k = len(lower)
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=k)))
     deviations = 0.5 * (lower + upper) + signs * 0.5 * (upper - lower)
@@ -74,9 +83,8 @@ def _all_corners_exact(model: ErrorModel, q: np.ndarray, lower: np.ndarray, uppe
     rows = np.arange(len(q))
     solved = ok[rows, best]
     error = np.where(solved, norms[rows, best], np.nan)
-    g = model.linear(q)[:, :3]
     linear = np.linalg.norm(np.einsum("ndk,nk->nd", g, deviations[best]), axis=1)
-    proven = ok.all(axis=1)
+    proven = np.asarray(ok.all(axis=1))
     return WorstCase(
         error=error,
         vector=np.where(solved[:, None], exact[rows, best, :3], np.nan),
@@ -89,10 +97,9 @@ def _all_corners_exact(model: ErrorModel, q: np.ndarray, lower: np.ndarray, uppe
     )
 
 
-def _bounded(model: ErrorModel, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
+def _bounded(model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
     centre = 0.5 * (lower + upper)
     half = 0.5 * (upper - lower)
-    g = model.linear(q)[:, :3]
     z = g * half[None, None, :]
     g0 = g @ centre
     rho = model.remainder(q, centre, half)
