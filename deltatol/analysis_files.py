@@ -53,6 +53,9 @@ def summary(analysis: Analysis) -> dict[str, object]:
         "proven_poses": int(worst.proven.sum()),
         "largest_upper_bound_um": float(np.nanmax(worst.upper_bound) * UM),
         "largest_rss_um": float(analysis.moments.rss.max() * UM),
+        "worst_rotation_deg": (
+            float(np.degrees(np.nanmax(analysis.worst_rotation.error))) if analysis.worst_rotation is not None else None
+        ),
         "ranking": [analysis.spec.names[i] for i in np.argsort(analysis.contributions.rank)],
         "timings_s": analysis.timings,
     }
@@ -79,11 +82,14 @@ def write(analysis: Analysis, out_dir: str | Path) -> Path:
     """Write the analysis folder whole (built beside, swapped in at the end)."""
     joints, values = joint_columns(analysis)
     worst = analysis.worst
+    turn = analysis.worst_rotation
     names = analysis.spec.names
+    rotation_header = ["rotation_deg", "rotation_proven", "rotation_bound_deg"] if turn is not None else []
     with atomic_dir(out_dir) as folder:
         write_csv(
             folder / "worst_case.csv",
-            [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", *(f"sign_{n}" for n in names)],
+            [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", *rotation_header]
+            + [f"sign_{n}" for n in names],
             (
                 [
                     *(f"{v:.6g}" for v in values[i]),
@@ -91,8 +97,13 @@ def write(analysis: Analysis, out_dir: str | Path) -> Path:
                     f"{worst.error[i] * UM:.4f}",
                     bool(worst.proven[i]),
                     f"{worst.upper_bound[i] * UM:.4f}",
-                    *(int(s) for s in worst.signs[i]),
                 ]
+                + (
+                    [f"{np.degrees(turn.error[i]):.6f}", bool(turn.proven[i]), f"{np.degrees(turn.upper_bound[i]):.6f}"]
+                    if turn is not None
+                    else []
+                )
+                + [int(s) for s in worst.signs[i]]
                 for i in range(len(analysis.q))
             ),
         )

@@ -27,7 +27,9 @@ class QuadraticModel:
         e = np.einsum("ndk,nmk->nmd", a, deviations) + 0.5 * np.einsum("ndij,nmi,nmj->nmd", b, deviations, deviations)
         return e, np.ones(e.shape[:2], dtype=bool)
 
-    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+    def remainder(
+        self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
+    ) -> np.ndarray:
         return hessian_remainder(self.b[q], centre, half_width)
 
 

@@ -49,6 +49,7 @@ def test_analysis_files(abb_analysis: object, tmp_path: Path) -> None:
     out = analysis_files.write(abb_analysis, tmp_path / "abb")
     rows = list(csv.DictReader((out / "worst_case.csv").open()))
     assert len(rows) == 25 and "joint_1_deg" in rows[0] and "sign_offset_3" in rows[0]
+    assert all(r["rotation_proven"] == "True" and float(r["rotation_deg"]) > 0 for r in rows)
     worst = max(float(r["error_um"]) for r in rows)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["worst_error_um"] == pytest.approx(worst, abs=1e-4)

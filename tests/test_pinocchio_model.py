@@ -79,5 +79,11 @@ def test_edits_are_exact_and_the_worst_case_is_the_brute_force_one(
     # the bounded search (what more parameters use) proves the same worst corners
     bounded = worst_case(model, q, lower, upper, exact_corners=0)
     assert bounded.proven.all() and np.allclose(bounded.error, result.error, rtol=0, atol=1e-12)
+    # the worst rotation, proven, equals the brute force over the expanded models; its bound holds
+    turn = worst_case(model, q, lower, upper, exact_corners=0, rotation=True)
+    assert turn.proven.all()
+    assert np.allclose(turn.error, np.linalg.norm(reference[:, :, 3:], axis=2).max(axis=1), rtol=0, atol=1e-12)
+    rho_turn = model.remainder(q, np.zeros(k), upper, rotation=True)
+    assert (np.linalg.norm(reference[:, :, 3:] - linear[:, :, 3:], axis=2).max(axis=1) <= rho_turn).all()
     # the first-order rotation agrees with the exact one to second order
     assert np.abs(reference[:, :, 3:] - linear[:, :, 3:]).max() < 10 * half**2

@@ -36,7 +36,9 @@ class Analysis:
         spec: the tolerances.
         q: (N, n) the poses' actuated joints [rad or m].
         points: (N, 3) nominal tool points [m].
-        worst: the worst corner per pose.
+        worst: the worst corner per pose (tool point).
+        worst_rotation: the worst corner of the tool's rotation per pose [rad] (serial arms;
+            None for a Delta, whose platform translates).
         moments: first-order moments per pose.
         probability: Monte Carlo per pose (None without samples or requirement).
         contributions: per parameter.
@@ -50,6 +52,7 @@ class Analysis:
     q: np.ndarray
     points: np.ndarray
     worst: WorstCase
+    worst_rotation: WorstCase | None
     moments: Moments
     probability: Probability | None
     contributions: Contributions
@@ -120,10 +123,14 @@ def analyze(
     inexact = model.exactness(spec.lower, spec.upper) if hasattr(model, "exactness") else []
     timings["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    g = model.linear(q)[:, :3]
+    g_full = model.linear(q)
+    g = g_full[:, :3]
     timings["first order"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    worst = worst_case(model, q, spec.lower, spec.upper, g=g)
+    worst = worst_case(model, q, spec.lower, spec.upper, g=g_full)
+    rotation = (
+        worst_case(model, q, spec.lower, spec.upper, g=g_full, rotation=True) if method == "pinocchio-serial" else None
+    )
     timings["worst case"] = time.perf_counter() - t0
     mom = moments(g, spec)
     prob = None
@@ -138,6 +145,7 @@ def analyze(
         q=q,
         points=model.tool_points(q),
         worst=worst,
+        worst_rotation=rotation,
         moments=mom,
         probability=prob,
         contributions=parts,

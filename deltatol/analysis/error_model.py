@@ -6,7 +6,8 @@ An error model answers, for poses ``q`` (N, n) and the toleranced parameters:
   the rows are the error of the as-built robot's tool point at the same joint values);
 - ``exact(q, deviations)``: (N, M, d) the exact error of M as-built variants per pose, and
   (N, M) whether each was solved;
-- ``remainder(q, centre, half_width)``: (N,) a bound of ``|exact - linear|`` over the box
+- ``remainder(q, centre, half_width, rotation=False)``: (N,) a bound of ``|exact - linear|``
+  of the tool point (or, with ``rotation``, of its rotation vector) over the box
   (second order with a safety factor; 0 where the error is affine in the parameters);
 - ``tool_points(q)``: (N, 3) the nominal tool points [m].
 
@@ -35,7 +36,9 @@ class ErrorModel(Protocol):
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
-    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray: ...
+    def remainder(
+        self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
+    ) -> np.ndarray: ...
 
     def tool_points(self, q: np.ndarray) -> np.ndarray: ...
 

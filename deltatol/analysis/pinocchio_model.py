@@ -141,8 +141,11 @@ class PinocchioErrorModel:
         """(N, 3) nominal tool points [m]."""
         return self._world_twists(q)[1]
 
-    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
-        """(N,) bound of ``|exact - linear|`` of the tool point over the box [m].
+    def remainder(
+        self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
+    ) -> np.ndarray:
+        """(N,) bound of ``|exact - linear|`` of the tool point over the box [m] (with
+        ``rotation``: of the tool's rotation vector [rad], ``T^2 / 2`` for turns adding up to ``T``).
 
         The tool point is ``prod_i exp(d_i zeta_i) p``; its second-order part is at most
         ``(sum_i |w_i| a_i) (sum_j |u_j| a_j)`` with ``w_i`` the turn of twist ``i``, ``u_j`` the
@@ -154,6 +157,8 @@ class PinocchioErrorModel:
         w = twists[..., 3:]
         u = twists[..., :3] + np.cross(w, point[:, None, None, :])
         turn = (np.linalg.norm(w, axis=3) * a).sum(axis=(1, 2))
+        if rotation:
+            return REMAINDER_SAFETY * 0.5 * turn**2 + REMAINDER_FLOOR
         shift = (np.linalg.norm(u, axis=3) * a).sum(axis=(1, 2))
         return REMAINDER_SAFETY * turn * shift + REMAINDER_FLOOR
 

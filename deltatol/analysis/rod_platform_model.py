@@ -58,17 +58,20 @@ class RodPlatformErrorModel:
     def _linear_at(self, q: np.ndarray, deviation: np.ndarray) -> np.ndarray:
         return rp.geometry_jacobian(rp.perturbed(self.geometry, self.rates, deviation[None])[0], q) @ self.rates.matrix
 
-    def remainder(self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+    def remainder(
+        self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
+    ) -> np.ndarray:
         """(N,) bound of ``|exact - linear|`` [m]: the second-order term from forward differences
         of the first derivatives over the box's half-widths, with the safety factor."""
-        base = self.linear(q)[:, :3]
+        part = slice(3, 6) if rotation else slice(0, 3)
+        base = self.linear(q)[:, part]
         k = len(self.names)
         steps = np.where(half_width > 0, half_width, 1e-6)
         columns = []
         for i in range(k):
             d = np.zeros(k)
             d[i] = steps[i]
-            columns.append((self._linear_at(q, d)[:, :3] - base) / steps[i])
+            columns.append((self._linear_at(q, d)[:, part] - base) / steps[i])
         hessian = np.stack(columns, axis=-1)
         return hessian_remainder(0.5 * (hessian + np.swapaxes(hessian, 2, 3)), centre, half_width)
 

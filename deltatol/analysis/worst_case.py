@@ -58,27 +58,30 @@ def worst_case(
     upper: np.ndarray,
     exact_corners: int = EXACT_CORNERS,
     g: np.ndarray | None = None,
+    rotation: bool = False,
 ) -> WorstCase:
     """Exact worst corner of the box ``[lower, upper]`` (deviations [m or rad]) at poses ``q``.
 
     With at most ``exact_corners`` corners every one is solved exactly; beyond, the corners
     that the remainder bound cannot rule out are. Poses go in chunks of ``CHUNK``. ``g`` is
-    ``model.linear(q)`` when the caller has it already.
+    ``model.linear(q)`` when the caller has it already. With ``rotation`` the error is the
+    tool's rotation vector [rad] (rows 3-5 of the model's errors), not its point.
     """
-    g = model.linear(q)[:, :3] if g is None else g[:, :3]
+    part = slice(3, 6) if rotation else slice(0, 3)
+    g = (model.linear(q) if g is None else g)[:, part]
     solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
-    parts = [solve(model, q[i : i + CHUNK], g[i : i + CHUNK], lower, upper) for i in range(0, len(q), CHUNK)]
+    parts = [solve(model, q[i : i + CHUNK], g[i : i + CHUNK], lower, upper, part) for i in range(0, len(q), CHUNK)]
     return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
 
 
 def _all_corners_exact(
-    model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray
+    model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, part: slice
 ) -> WorstCase:
     k = len(lower)
     signs = np.array(list(itertools.product((-1.0, 1.0), repeat=k)))
     deviations = 0.5 * (lower + upper) + signs * 0.5 * (upper - lower)
     exact, ok = model.exact(q, np.broadcast_to(deviations, (len(q), *deviations.shape)))
-    norms = np.where(ok, np.linalg.norm(exact[:, :, :3], axis=2), -np.inf)
+    norms = np.where(ok, np.linalg.norm(exact[:, :, part], axis=2), -np.inf)
     best = np.argmax(norms, axis=1)
     rows = np.arange(len(q))
     solved = ok[rows, best]
@@ -87,7 +90,7 @@ def _all_corners_exact(
     proven = np.asarray(ok.all(axis=1))
     return WorstCase(
         error=error,
-        vector=np.where(solved[:, None], exact[rows, best, :3], np.nan),
+        vector=np.where(solved[:, None], exact[rows, best, part], np.nan),
         signs=signs[best],
         linear=linear,
         remainder=np.zeros(len(q)),
@@ -97,16 +100,18 @@ def _all_corners_exact(
     )
 
 
-def _bounded(model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> WorstCase:
+def _bounded(
+    model: ErrorModel, q: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray, part: slice
+) -> WorstCase:
     centre = 0.5 * (lower + upper)
     half = 0.5 * (upper - lower)
     z = g * half[None, None, :]
     g0 = g @ centre
-    rho = model.remainder(q, centre, half)
+    rho = model.remainder(q, centre, half, rotation=part.start == 3)
     found = corner_search.search(z, g0, 2.0 * rho)
     deviations = centre[None, None, :] + found.signs * half[None, None, :]
     exact, ok = model.exact(q, deviations)
-    exact = exact[:, :, :3]
+    exact = exact[:, :, part]
     norms = np.linalg.norm(exact, axis=2)
     real = np.arange(found.signs.shape[1])[None, :] < found.count[:, None]
     usable = real & ok
