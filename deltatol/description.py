@@ -8,12 +8,14 @@ import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import xacro
 from xacro import substitution_args
 
+# robots_dir and bundled_robots live in a module without xacro (the CLI help lists the names)
+from ._bundled import bundled_robots as bundled_robots
+from ._bundled import robots_dir as robots_dir
 from .errors import DeltatolError, InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
 from .packages import find_package, search_paths
 
@@ -28,17 +30,6 @@ _ARG_REF = "$(arg "
 #: so a user's description can include ``$(find deltatol)/common/delta_legs.xacro``
 BUNDLED_PACKAGE = "deltatol"
 _XACRO_LOCK = threading.Lock()  # xacro keeps its state in module globals
-
-
-def robots_dir() -> Path:
-    """Folder of the bundled robot descriptions."""
-    return Path(str(resources.files("deltatol.robots")))
-
-
-def bundled_robots() -> list[str]:
-    """Names of the bundled models (one folder each, holding ``NAME.urdf.xacro``)."""
-    root = robots_dir()
-    return sorted(p.name for p in root.iterdir() if (p / f"{p.name}.urdf.xacro").is_file())
 
 
 def resolve(name_or_path: str | Path) -> Path:

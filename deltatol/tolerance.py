@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._choices import DISTRIBUTIONS as DISTRIBUTIONS  # re-exported: defined without numpy for the CLI
 from .description import Description
 from .errors import (
     DeltatolError,
@@ -58,7 +59,6 @@ from .errors import (
 from .units import is_number
 from .units import parse_quantity as parse_quantity  # re-exported: the one unit layer is deltatol.units
 
-DISTRIBUTIONS = ("uniform", "normal", "truncnormal")
 #: a bound at least this fraction of a length's nominal value is refused as absurd
 ABSURD_LENGTH_FRACTION = 0.1
 #: an angular bound at least this large [rad] is refused as absurd (about 5.7 deg)

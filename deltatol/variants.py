@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 from scipy import stats
 
+from ._choices import MODES as MODES  # re-exported: defined without numpy for the CLI
 from .errors import InvalidParameterError
 from .tolerance import ToleranceSpec
 from .worst_case import all_corners
 
-MODES = ("sweep", "corners", "monte-carlo", "sobol")
 MAX_CORNERS = 2**20
 
 

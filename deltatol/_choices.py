@@ -1,0 +1,9 @@
+"""Choices the command line offers, kept free of numpy so ``deltatol --help`` starts fast.
+
+``deltatol.tolerance.DISTRIBUTIONS`` and ``deltatol.variants.MODES`` are these tuples.
+"""
+
+#: the distributions a tolerance can have
+DISTRIBUTIONS = ("uniform", "normal", "truncnormal")
+#: the ways ``deltatol variants`` draws deviations
+MODES = ("sweep", "corners", "monte-carlo", "sobol")
