@@ -5,18 +5,19 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-from tqdm import tqdm
-
-from . import variants
-from .description import bundled_robots
+# only light modules here (no numpy, Pinocchio, xacro): `deltatol --help` builds the parser and
+# stops; each command imports what it needs (tests/test_startup.py checks this)
+from ._bundled import bundled_robots
+from ._choices import DISTRIBUTIONS, MODES
 from .errors import DeltatolError, InvalidParameterError
-from .output import prepare_dir, write_csv, write_text
-from .robot import Robot, load
-from .tolerance import DISTRIBUTIONS, ToleranceSpec
-from .units import joint_kinds, parse_quantity
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .robot import Robot
+    from .tolerance import ToleranceSpec
 
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +50,8 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _load_robot(args: argparse.Namespace) -> Robot:
     """The robot named by ROBOT, --set, --tool, --lock and --package-path."""
+    from .robot import load
+
     lock: dict[str, float | str] = {}
     for item in args.lock:
         name, sep, value = item.partition("=")
@@ -67,6 +70,8 @@ def _load_robot(args: argparse.Namespace) -> Robot:
 
 
 def _info(args: argparse.Namespace) -> None:
+    import numpy as np
+
     robot = _load_robot(args)
     print(f"{robot.name}: {robot.description.path}")
     print(f"  tool frame: {robot.tool_name}")
@@ -97,6 +102,10 @@ def _info(args: argparse.Namespace) -> None:
 def _check(args: argparse.Namespace) -> None:
     """Reference poses of the papers, computed on the bundled models."""
     del args
+    import numpy as np
+
+    from .robot import load
+
     delta = load("delta_revolute")
     p = delta.fk(np.radians([80.0, 80.0, 80.0])) * 1000
     print(
@@ -118,6 +127,8 @@ def _check(args: argparse.Namespace) -> None:
 
 def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
     """The tolerance spec of --tol items or a --tol-file, checked against the robot."""
+    from .tolerance import ToleranceSpec
+
     if getattr(args, "tol_file", None):
         if args.tol:
             raise InvalidParameterError("--tol", args.tol, "give --tol items or a --tol-file, not both")
@@ -145,6 +156,8 @@ def _add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _workspace(args: argparse.Namespace, robot: Robot) -> np.ndarray:
     """The usable poses (N, n) of the workspace the flags name; unusable ones are reported."""
+    import numpy as np
+
     from . import workspace
 
     space = workspace.parse_workspace(
@@ -187,6 +200,11 @@ def _add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True)
 
 
 def _variants(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from . import variants
+    from .output import prepare_dir, write_csv, write_text
+
     robot = _load_robot(args)
     spec = _spec(args, robot)
     deviations = variants.generate(spec, args.mode, args.n, args.seed)
@@ -210,8 +228,12 @@ def _variants(args: argparse.Namespace) -> None:
 
 
 def _analyze(args: argparse.Namespace) -> None:
+    import numpy as np
+    from tqdm import tqdm
+
     from . import analysis_files
     from .analysis.engine import analyze
+    from .units import parse_quantity
 
     if args.seed < 0:
         raise InvalidParameterError("--seed", args.seed, "a seed is a whole number >= 0")
@@ -250,6 +272,7 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
     """As-built parameter values from a CSV: ``parameter,value`` (values with units) or the
     ``identified_parameters.csv`` that ``deltatol calibrate`` writes (``identified_m``)."""
     import csv
+    from pathlib import Path
 
     from .output import OutputError
 
@@ -272,6 +295,8 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
 
 
 def _compensate(args: argparse.Namespace) -> None:
+    import numpy as np
+
     from . import analysis_files
     from .analysis.compensation import compensate
 
@@ -355,7 +380,10 @@ def _calibrate(args: argparse.Namespace) -> None:
 
 
 def _view(args: argparse.Namespace) -> None:
+    import numpy as np
+
     from . import scenes
+    from .units import joint_kinds, parse_quantity
 
     robot = _load_robot(args)
     q = None
@@ -410,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
     var = sub.add_parser("variants", help="write perturbed-link URDF variants and an index CSV")
     _add_robot_arguments(var)
     _add_tolerance_arguments(var)
-    var.add_argument("--mode", choices=variants.MODES, default="corners")
+    var.add_argument("--mode", choices=MODES, default="corners")
     var.add_argument("--n", type=int, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
     var.add_argument("--seed", type=int, default=0)
     var.add_argument("--out", required=True, help="output folder")
