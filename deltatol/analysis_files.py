@@ -4,7 +4,8 @@ Files: ``worst_case.csv`` (a row per pose: joint columns ``<joint>_deg`` or ``<j
 ``x_mm, y_mm, z_mm``, ``error_um``, ``proven``, ``bound_um``, the worst corner's signs),
 ``statistics.csv`` (per pose: ``rss_um`` and, with Monte Carlo, ``p_within, p_low, p_high``),
 ``contributions.csv`` (per parameter: ``parameter, worst_case_um, percent_variance, rank``)
-and ``summary.json`` (the robot, its parameters, the spec, the figures that matter).
+``summary.json`` (the robot, its parameters, the spec, the figures that matter) and, unless
+skipped, the figures (``deltatol.analysis_plots``) and ``report.html`` (``deltatol.analysis_report``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from .analysis.compensation import Compensation
 from .analysis.engine import Analysis
-from .output import atomic_dir, write_csv, write_text
+from .output import atomic_dir, save_figure, write_csv, write_text
 from .robot import Robot
 
 UM = 1e6
@@ -75,8 +76,10 @@ def summary(analysis: Analysis) -> dict[str, object]:
     return out
 
 
-def write(analysis: Analysis, out_dir: str | Path) -> Path:
-    """Write the analysis folder whole (built beside, swapped in at the end)."""
+def write(analysis: Analysis, out_dir: str | Path, figures: bool = True) -> Path:
+    """Write the analysis folder whole (built beside, swapped in at the end); with ``figures``
+    also ``worst_case.png``, ``contributions.png``, ``probability.png`` (with Monte Carlo) and
+    ``report.html`` (one self-contained page, the figures inlined)."""
     joints, values = joint_columns(analysis)
     worst = analysis.worst
     names = analysis.spec.names
@@ -121,7 +124,21 @@ def write(analysis: Analysis, out_dir: str | Path) -> Path:
             ),
         )
         write_text(folder / "summary.json", json.dumps(summary(analysis), indent=2) + "\n")
+        if figures:
+            write_figures(analysis, folder)
     return Path(out_dir)
+
+
+def write_figures(analysis: Analysis, folder: Path) -> list[Path]:
+    """The figures as PNGs and ``report.html`` (the PNGs inlined) in ``folder``."""
+    from . import analysis_plots, analysis_report
+
+    written: list[Path] = []
+    for name, fig in analysis_plots.figures(analysis).items():
+        written.append(save_figure(fig, folder / name))
+    pngs = {p.name: p.read_bytes() for p in written}
+    written.append(write_text(folder / "report.html", analysis_report.report_html(analysis, pngs)))
+    return written
 
 
 def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:
