@@ -371,7 +371,10 @@ def _view(args: argparse.Namespace) -> None:
         q = np.array(
             [parse_quantity(v, k, j, what="joint") for v, k, j in zip(values, kinds, robot.actuated, strict=True)]
         )
-    if args.study:
+    if args.study and scenes.is_analysis_folder(args.study):
+        found = scenes.load_analysis(args.study, robot)  # refuses another robot or geometry
+        scene = scenes.analysis_scene(robot, found, q, package_paths=args.package_path)
+    elif args.study:
         data = scenes.load_workspace_study(args.study)
         scene = scenes.workspace_scene(robot, data, q, animate=not args.no_animation, package_paths=args.package_path)
     else:
@@ -477,7 +480,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="actuated joints, comma separated, with units: angles for revolute joints (20deg,30deg,40deg), "
         "lengths for prismatic ones (120mm); bare = SI",
     )
-    view.add_argument("--study", help="a delta-tolerance study folder: its workspace coloured by error")
+    view.add_argument(
+        "--study",
+        help="a delta-tolerance study folder or a deltatol analyze folder (made for this robot and "
+        "geometry): its workspace coloured by the worst-case error",
+    )
     view.add_argument("--html", help="write the scene as one self-contained HTML file instead of serving it")
     view.add_argument("--no-animation", action="store_true", help="no animation through the workspace")
     view.set_defaults(func=_view)

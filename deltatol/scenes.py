@@ -41,6 +41,110 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
         return {k: data[k] for k in data.files}
 
 
+class StudyRobotMismatchError(StudyFolderError):
+    """An analysis folder made for another robot, tool frame or geometry than the one loaded."""
+
+
+def is_analysis_folder(folder: str | Path) -> bool:
+    """True for a ``deltatol analyze`` folder (its summary.json names an ``error_model``)."""
+    summary = Path(folder) / "summary.json"
+    if not summary.is_file():
+        return False
+    try:
+        meta = json.loads(summary.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(meta, dict) and "error_model" in meta
+
+
+#: parameter values that differ by more than this [m or rad] are another geometry
+PARAMETER_MATCH = 1e-12
+#: differences named in the error at most
+MISMATCHES_SHOWN = 12
+
+
+def check_analysis_robot(meta: dict[str, object], robot: Robot, folder: str | Path) -> None:
+    """Refuse (:class:`StudyRobotMismatchError`) an analysis made for another robot: its name, tool
+    frame and every parameter value in ``summary.json`` must match the loaded robot's (to 1e-12)."""
+    if meta.get("robot") != robot.name:
+        raise StudyRobotMismatchError(
+            f"{folder} was analysed on robot {meta.get('robot')!r}, not on the loaded {robot.name!r}; "
+            f"load the robot it was made for ({meta.get('description')})"
+        )
+    differences: list[str] = []
+    if "tool_frame" in meta and meta["tool_frame"] != robot.tool_name:
+        differences.append(f"tool frame {meta['tool_frame']!r} in the analysis, {robot.tool_name!r} loaded")
+    saved = meta.get("parameters") or {}
+    if not isinstance(saved, dict):
+        raise StudyFolderError(f"{folder}: summary.json's parameters are not a table; run the analysis again")
+    loaded = robot.parameters
+    for name in sorted(set(saved) | set(loaded)):
+        unit = "rad" if robot.description.kind(name) == "angle" else "m"
+        if name not in loaded:
+            differences.append(f"{name} = {saved[name]!r} in the analysis, not a parameter of the loaded robot")
+        elif name not in saved:
+            differences.append(f"{name} = {loaded[name]!r} {unit} loaded, absent from the analysis")
+        elif not abs(float(saved[name]) - float(loaded[name])) <= PARAMETER_MATCH:
+            differences.append(f"{name} = {saved[name]!r} {unit} in the analysis, {loaded[name]!r} {unit} loaded")
+    shown = MISMATCHES_SHOWN
+    if len(differences) > shown:
+        differences = [*differences[:shown], f"and {len(differences) - shown} more"]
+    if differences:
+        raise StudyRobotMismatchError(
+            f"{folder} was analysed on another robot or geometry: " + "; ".join(differences) + " (load the robot with "
+            "the analysis' --set values, or run the analysis again for this one)"
+        )
+
+
+def load_analysis(folder: str | Path, robot: Robot) -> dict[str, object]:
+    """An analysis folder checked against ``robot`` (:func:`check_analysis_robot`): its summary,
+    the nominal tool points [m] and worst-case errors [um] per pose (from worst_case.csv)."""
+    import csv
+
+    path = Path(folder)
+    meta = json.loads((path / "summary.json").read_text())
+    check_analysis_robot(meta, robot, path)
+    table = path / "worst_case.csv"
+    if not table.is_file():
+        raise StudyFolderError(f"{path} lacks worst_case.csv; run the analysis again")
+    with open(table, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    try:
+        points = np.array([[float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])] for r in rows]) * 1e-3
+        error = np.array([float(r["error_um"]) for r in rows])
+        bound = np.array([float(r.get("bound_um") or r["error_um"]) for r in rows])
+    except (KeyError, ValueError) as exc:
+        raise StudyFolderError(f"{table} is not an analysis table ({exc}); run the analysis again") from None
+    return {"summary": meta, "points": points.reshape(-1, 3), "error_um": error, "bound_um": bound}
+
+
+def analysis_scene(
+    robot: Robot,
+    analysis: dict[str, object],
+    q: np.ndarray | None = None,
+    package_paths: Sequence[str | Path] = (),
+) -> Scene:
+    """The robot (at ``q``, default its worst pose) and the analysis' tool points coloured by the
+    worst-case error; poses whose worst case exceeds the requirement drawn again in red beside."""
+    meta: dict[str, object] = analysis["summary"]  # type: ignore[assignment]
+    points: np.ndarray = analysis["points"]  # type: ignore[assignment]
+    error: np.ndarray = analysis["error_um"]  # type: ignore[assignment]
+    scene = Scene(robot, package_paths=package_paths)
+    if q is None:
+        joints = meta.get("worst_pose_joints") or {}
+        q = np.array([float(joints[n]) for n in robot.actuated]) if isinstance(joints, dict) and joints else None  # type: ignore[arg-type]
+    scene.show(q if q is not None else robot.home[robot.solver.actuated_idx])
+    size = float(np.clip(0.01 * np.ptp(points, axis=0).max(), 0.004, 0.02)) if len(points) else 0.01
+    scene.point_cloud("error", points, error, size=size, label="worst-case position error [um]")
+    requirement = meta.get("requirement_um")
+    if isinstance(requirement, int | float):
+        bound: np.ndarray = analysis["bound_um"]  # type: ignore[assignment]
+        above = bound > requirement
+        if above.any():
+            scene.point_cloud("above_requirement", points[above], color=(0.85, 0.1, 0.1), size=size * 1.6)
+    return scene
+
+
 def workspace_scene(
     robot: Robot,
     study: dict[str, np.ndarray],
