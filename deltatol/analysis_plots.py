@@ -166,10 +166,11 @@ def worst_case_figure(analysis: Analysis) -> Figure:
         list(range(len(worst))[::-1]), [f"pose {i}: q = {_joint_text(analysis, i)}" for i in worst], fontsize=8
     )
     for k, i in enumerate(worst):
-        ax2.text(err[i], len(worst) - 1 - k, f" {err[i]:.2f}", va="center", fontsize=8)
+        ax2.text(0.01 * err[worst[0]], len(worst) - 1 - k, f"{err[i]:.2f} um", va="center", fontsize=8, color="white")
     if req is not None:
-        ax2.axvline(req * UM, color="tab:red", ls="--", lw=1.5)
-    ax2.set_xlim(0, float(np.nanmax(err[worst])) * 1.15)
+        ax2.axvline(req * UM, color="k", ls="--", lw=1.2, label=f"requirement {req * UM:.0f} um")
+        ax2.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    ax2.set_xlim(0, max(float(np.nanmax(err[worst])), req * UM if req is not None else 0.0) * 1.05)
     ax2.set_xlabel("worst-case position error [um]" + (" (red: above the requirement)" if exceed.any() else ""))
     ax2.set_title(f"the {len(worst)} worst poses")
     ax2.grid(axis="x", alpha=0.3)
@@ -226,7 +227,7 @@ def probability_figure(analysis: Analysis) -> Figure | None:
         f"{analysis.robot.name}: P(|error| <= {req_um:.0f} um) over {n:,} poses, "
         f"{int(np.median(prob.samples))} Monte Carlo samples per pose\n"
         f"lowest: {p[low]:.3f} at pose {low} (95 % interval {prob.p_low[low]:.3f} - {prob.p_high[low]:.3f}); "
-        f"mean {p.mean():.3f}"
+        f"mean {p.mean():.3f}" + ("; every sample within the requirement" if p.min() == 1.0 else "")
     )
     if _three_actuators(analysis):
         fig = Figure(figsize=(14, 6), layout=ConstrainedLayoutEngine(wspace=0.08))
