@@ -76,10 +76,11 @@ def summary(analysis: Analysis) -> dict[str, object]:
     return out
 
 
-def write(analysis: Analysis, out_dir: str | Path, figures: bool = True) -> Path:
+def write(analysis: Analysis, out_dir: str | Path, figures: bool = True, scene: bool = True) -> Path:
     """Write the analysis folder whole (built beside, swapped in at the end); with ``figures``
     also ``worst_case.png``, ``contributions.png``, ``probability.png`` (with Monte Carlo) and
-    ``report.html`` (one self-contained page, the figures inlined)."""
+    ``report.html`` (one self-contained page, the figures inlined; with ``scene`` also the meshcat
+    scene of the robot at its worst pose, when meshcat can start here)."""
     joints, values = joint_columns(analysis)
     worst = analysis.worst
     names = analysis.spec.names
@@ -125,11 +126,11 @@ def write(analysis: Analysis, out_dir: str | Path, figures: bool = True) -> Path
         )
         write_text(folder / "summary.json", json.dumps(summary(analysis), indent=2) + "\n")
         if figures:
-            write_figures(analysis, folder)
+            write_figures(analysis, folder, scene)
     return Path(out_dir)
 
 
-def write_figures(analysis: Analysis, folder: Path) -> list[Path]:
+def write_figures(analysis: Analysis, folder: Path, scene: bool = True) -> list[Path]:
     """The figures as PNGs and ``report.html`` (the PNGs inlined) in ``folder``."""
     from . import analysis_plots, analysis_report
 
@@ -137,8 +138,42 @@ def write_figures(analysis: Analysis, folder: Path) -> list[Path]:
     for name, fig in analysis_plots.figures(analysis).items():
         written.append(save_figure(fig, folder / name))
     pngs = {p.name: p.read_bytes() for p in written}
-    written.append(write_text(folder / "report.html", analysis_report.report_html(analysis, pngs)))
+    page = worst_pose_scene(analysis) if scene else None
+    written.append(write_text(folder / "report.html", analysis_report.report_html(analysis, pngs, page)))
     return written
+
+
+def worst_pose_scene(analysis: Analysis) -> str | None:
+    """The meshcat scene (self-contained HTML) of the robot at its worst pose with the tool points
+    coloured by the worst case; None (with a warning) where meshcat cannot start or draw the robot.
+    The meshcat server it starts is closed before returning."""
+    import contextlib
+    import io
+    import warnings
+
+    from . import scenes
+    from .errors import DeltatolError
+
+    pose = analysis.worst_pose
+    found: dict[str, object] = {
+        "summary": {
+            "worst_pose_joints": dict(zip(analysis.robot.actuated, analysis.q[pose].tolist(), strict=True)),
+            "requirement_um": analysis.requirement * UM if analysis.requirement is not None else None,
+        },
+        "points": analysis.points,
+        "error_um": analysis.worst.error * UM,
+        "bound_um": analysis.worst.upper_bound * UM,
+    }
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its server's URL
+            view = scenes.analysis_scene(analysis.robot, found)
+    except DeltatolError as exc:
+        warnings.warn(f"report.html without the meshcat scene: {exc}", stacklevel=3)
+        return None
+    try:
+        return view.html(f"deltatol: {analysis.robot.name} at its worst pose")
+    finally:
+        view.close()
 
 
 def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:

@@ -127,8 +127,9 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
     return out
 
 
-def report_html(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
-    """The page; ``pngs``: figure file name -> PNG bytes, inlined as data URIs."""
+def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
+    """The page; ``pngs``: figure file name -> PNG bytes, inlined as data URIs; ``scene``: a
+    self-contained meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
     robot = analysis.robot
     w = analysis.worst
     pose = analysis.worst_pose
@@ -188,6 +189,13 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
         parts.append(
             f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
             f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
+        )
+    if scene is not None:
+        parts.append(
+            f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
+            "scroll to zoom; the tool points coloured by the worst-case error [um], those above the requirement "
+            f"in red.</p><iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
+            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
         )
     c = analysis.contributions
     order = np.argsort(c.rank)

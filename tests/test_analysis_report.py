@@ -39,9 +39,8 @@ def serial_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     robot = deltatol.load("abb_irb2600")
     spec = ToleranceSpec((Tolerance("a2", -50e-6, 50e-6), Tolerance("twist_2", -1e-4, 1e-4)))
     q = np.random.default_rng(1).uniform(robot.lower, robot.upper, size=(30, 6))
-    return analysis_files.write(
-        analyze(robot, spec, q, requirement=0.1e-3), tmp_path_factory.mktemp("analysis") / "abb"
-    )
+    result = analyze(robot, spec, q, requirement=0.1e-3)
+    return analysis_files.write(result, tmp_path_factory.mktemp("analysis") / "abb", scene=False)
 
 
 def test_report_html_headline_spec_and_figures(delta_folder: Path, delta_analysis: Analysis) -> None:
@@ -61,6 +60,10 @@ def test_report_html_headline_spec_and_figures(delta_folder: Path, delta_analysi
     assert sorted(files) == ["contributions.png", "probability.png", "worst_case.png"]
     for name, data in files.items():
         assert base64.b64decode(data) == (delta_folder / name).read_bytes()
+    # the meshcat scene of the worst pose, inlined (its server closed again)
+    assert (
+        page.count("<iframe") == 1 and re.search(r'srcdoc="\s*&lt;!DOCTYPE html&gt;', page) and "&lt;/body&gt;" in page
+    )
 
 
 @pytest.mark.parametrize("folder", ["delta_folder", "serial_folder"])
@@ -71,7 +74,8 @@ def test_figures_are_pngs_of_a_reasonable_size(folder: str, request: pytest.Fixt
         assert names == ["contributions.png", "probability.png", "worst_case.png"]
     else:
         assert names == ["contributions.png", "worst_case.png"]  # no probability without Monte Carlo
-        assert "<h1>Tolerance analysis: abb_irb2600</h1>" in (out / "report.html").read_text()
+        page = (out / "report.html").read_text()
+        assert "<h1>Tolerance analysis: abb_irb2600</h1>" in page and "<iframe" not in page  # scene=False
     for name in names:
         with Image.open(io.BytesIO((out / name).read_bytes())) as image:
             assert image.format == "PNG"
