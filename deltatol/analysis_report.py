@@ -61,6 +61,11 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[object]], numeric: Seq
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def _mm(value: float) -> str:
+    """A coordinate [mm] to 0.01 mm, without a negative zero."""
+    return f"{value:.2f}".replace("-0.00", "0.00")
+
+
 def _bound(value: float, kind: str) -> str:
     """A tolerance bound [m or rad] in um or deg."""
     if kind == "angle":
@@ -180,7 +185,7 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
     corner = ", ".join(f"{n} {'+' if s > 0 else '-'}" for n, s in zip(analysis.spec.names, w.signs[pose], strict=True))
     parts.append(
         f"<p class='note'>Worst pose {pose}: {_e(joints)}; tool point "
-        f"({', '.join(f'{v:.2f}' for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
+        f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
         f"- bound): {_e(corner)}.</p>"
     )
     for name, data in pngs.items():

@@ -136,6 +136,12 @@ def analysis_scene(
     scene.show(q if q is not None else robot.home[robot.solver.actuated_idx])
     size = float(np.clip(0.01 * np.ptp(points, axis=0).max(), 0.004, 0.02)) if len(points) else 0.01
     scene.point_cloud("error", points, error, size=size, label="worst-case position error [um]")
+    finite = points[np.isfinite(points).all(axis=1)]
+    if len(finite):  # look at the workspace and the robot's base from the front, a little above
+        box = np.vstack([finite, np.zeros((1, 3))])
+        target = 0.5 * (box.min(axis=0) + box.max(axis=0))
+        span = float(max(np.ptp(box, axis=0).max(), 0.2))
+        scene.set_camera(tuple(target + span * np.array([0.65, -0.95, 0.35])), tuple(target))  # type: ignore[arg-type]
     requirement = meta.get("requirement_um")
     if isinstance(requirement, int | float):
         bound: np.ndarray = analysis["bound_um"]  # type: ignore[assignment]
