@@ -198,8 +198,8 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
     if scene is not None:
         parts.append(
             f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
-            "scroll to zoom; the tool points coloured by the worst-case error [um], those above the requirement "
-            f"in red.</p><iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
+            "scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
+            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
             "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
         )
     c = analysis.contributions

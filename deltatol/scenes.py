@@ -125,7 +125,7 @@ def analysis_scene(
     package_paths: Sequence[str | Path] = (),
 ) -> Scene:
     """The robot (at ``q``, default its worst pose) and the analysis' tool points coloured by the
-    worst-case error; poses whose worst case exceeds the requirement drawn again in red beside."""
+    worst-case error [um]."""
     meta: dict[str, object] = analysis["summary"]  # type: ignore[assignment]
     points: np.ndarray = analysis["points"]  # type: ignore[assignment]
     error: np.ndarray = analysis["error_um"]  # type: ignore[assignment]
@@ -142,12 +142,6 @@ def analysis_scene(
         target = 0.5 * (box.min(axis=0) + box.max(axis=0))
         span = float(max(np.ptp(box, axis=0).max(), 0.2))
         scene.set_camera(tuple(target + span * np.array([0.65, -0.95, 0.35])), tuple(target))  # type: ignore[arg-type]
-    requirement = meta.get("requirement_um")
-    if isinstance(requirement, int | float):
-        bound: np.ndarray = analysis["bound_um"]  # type: ignore[assignment]
-        above = bound > requirement
-        if above.any():
-            scene.point_cloud("above_requirement", points[above], color=(0.85, 0.1, 0.1), size=size * 1.6)
     return scene
 
 
