@@ -191,6 +191,10 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
     for name, data in pngs.items():
         uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
         caption = CAPTIONS.get(name, name)
+        if name == "worst_case.png" and len(robot.actuated) != 3:
+            caption = (
+                "Worst-case position error: histogram over the poses and the worst poses (red: above the requirement)."
+            )
         parts.append(
             f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
             f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
