@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import NonFiniteError, ShapeError
+from .errors import ModelError, NonFiniteError, ShapeError
 
 
 def as_rows(values: object, width: int, what: str) -> tuple[np.ndarray, bool]:
@@ -23,3 +23,14 @@ def as_rows(values: object, width: int, what: str) -> tuple[np.ndarray, bool]:
     if bad.size:
         raise NonFiniteError(what, bad.tolist())
     return arr, single
+
+
+def three_numbers(text: str, what: str) -> list[float]:
+    """The three numbers of a URDF attribute such as ``xyz="0 0 0.1"`` (``what`` names it in errors)."""
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise ModelError(f"{what} needs three numbers, got {text!r}")
+    return values

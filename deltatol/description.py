@@ -16,6 +16,7 @@ from xacro import substitution_args
 # robots_dir and bundled_robots live in a module without xacro (the CLI help lists the names)
 from ._bundled import bundled_robots as bundled_robots
 from ._bundled import robots_dir as robots_dir
+from .arrays import three_numbers
 from .errors import DeltatolError, InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
 from .packages import find_package, search_paths
 
@@ -266,13 +267,7 @@ def _origin_parameters(path: Path, root: ET.Element, package_paths: tuple[Path, 
 
 
 def _floats(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split()]
-    except ValueError:
-        values = []
-    if len(values) != 3:
-        raise ModelError(f"an origin needs three numbers, got {text!r}")
-    return values
+    return three_numbers(text, "an origin")
 
 
 def _rewrite_origins(urdf: str, overrides: dict[str, float]) -> str:

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .arrays import three_numbers
 from .errors import ModelError, ToolFrameError
 from .units import parse_quantity
 
@@ -210,14 +211,7 @@ def _fix_at(el: ET.Element, value: float) -> None:
 
 
 def _triple(el: ET.Element | None, key: str, default: str = "0 0 0") -> list[float]:
-    text = el.attrib.get(key, default) if el is not None else default
-    try:
-        values = [float(v) for v in text.split()]
-    except ValueError:
-        values = []
-    if len(values) != 3:
-        raise ModelError(f"<{key}> needs three numbers, got {text!r}")
-    return values
+    return three_numbers(el.attrib.get(key, default) if el is not None else default, f"<{key}>")
 
 
 def constraint_models(model: pin.Model, closures: list[LoopClosure]) -> list[object]:

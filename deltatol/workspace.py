@@ -137,14 +137,7 @@ def joint_grid(
         text = f"{samples:,} poses sampled uniformly (seed {seed}) within {_describe_ranges(robot, lo, hi)}"
         return _joint_workspace(robot, q, text, None)
     per_joint = _counts(names, DEFAULT_COUNT if counts is None else counts, "counts")
-    total = math.prod(per_joint)
-    if total > max_poses:
-        raise WorkspaceError(
-            f"a joint grid of {' x '.join(map(str, per_joint))} = {total:,} poses is over the limit of "
-            f"{max_poses:,} poses; use fewer values per joint (counts) or a sample"
-        )
-    axes = [np.linspace(a, b, c) for a, b, c in zip(lo, hi, per_joint, strict=True)]
-    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(names))
+    q = _grid(lo, hi, per_joint, max_poses, "a joint grid", "use fewer values per joint (counts) or a sample")
     text = f"joint grid {' x '.join(map(str, per_joint))} over {_describe_ranges(robot, lo, hi)}"
     return _joint_workspace(robot, q, text, tuple(per_joint))
 
@@ -276,14 +269,7 @@ def cartesian_grid(
     for axis, a, b in zip("xyz", lo, hi, strict=True):
         if a > b:
             raise InvalidParameterError(kind, (a, b), f"the {axis} range needs lo <= hi [m]")
-    total = math.prod(per_axis)
-    if total > max_poses:
-        raise WorkspaceError(
-            f"a Cartesian grid of {' x '.join(map(str, per_axis))} = {total:,} points is over the limit of "
-            f"{max_poses:,}; use fewer points per axis (counts)"
-        )
-    axes = [np.linspace(a, b, c) for a, b, c in zip(lo, hi, per_axis, strict=True)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    points = _grid(lo, hi, per_axis, max_poses, "a Cartesian grid", "use fewer points per axis (counts)")
     shape = tuple(per_axis) if kind == "box" else tuple(per_axis[:2])
     order = serpentine(shape)
     ranges = ", ".join(f"{ax} {a * 1e3:g}..{b * 1e3:g} mm" for ax, a, b in zip("xyz", lo, hi, strict=True))
@@ -411,6 +397,18 @@ def from_csv(path: str | Path, robot: Robot) -> Workspace:
 
 
 # ----------------------------------------------------------------------------- CLI-facing parser
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, counts: Sequence[int], max_poses: int, what: str, advice: str) -> np.ndarray:
+    """(prod(counts), len(counts)) grid over ``[lo, hi]`` per axis (first axis slowest), refused
+    with its size before allocating when over ``max_poses``."""
+    total = math.prod(counts)
+    if total > max_poses:
+        raise WorkspaceError(
+            f"{what} of {' x '.join(map(str, counts))} = {total:,} poses is over the limit of {max_poses:,}; {advice}"
+        )
+    axes = [np.linspace(a, b, c) for a, b, c in zip(lo, hi, counts, strict=True)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(counts))
 
 
 def parse_workspace(
