@@ -272,15 +272,12 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
     """As-built parameter values from a CSV: ``parameter,value`` (values with units) or the
     ``identified_parameters.csv`` that ``deltatol calibrate`` writes (``identified_m``)."""
     import csv
-    from pathlib import Path
-
-    from .output import OutputError
 
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.DictReader(fh))
     except (OSError, UnicodeDecodeError) as exc:
-        raise OutputError(Path(path), f"cannot read it as a CSV file ({exc})") from None
+        raise InvalidParameterError("--as-built", path, f"cannot read it as a CSV file ({exc})") from None
     if not rows or "parameter" not in rows[0] or not ({"value", "identified_m"} & set(rows[0])):
         raise InvalidParameterError(
             "--as-built", path, "a CSV with columns parameter,value (with units) or parameter,identified_m"
@@ -315,7 +312,7 @@ def _compensate(args: argparse.Namespace) -> None:
         raise InvalidParameterError(
             "--as-built", None, "give the as-built robot: --as-built FILE.csv or --as-built-set NAME=VALUE"
         )
-    as_built = nominal.variant(**built_values)  # type: ignore[arg-type]
+    as_built = nominal.variant(**built_values)
     q = _workspace(args, nominal)
     result = compensate(nominal, as_built, q)
     out = analysis_files.write_compensation(result, nominal, args.out, as_built.overrides)

@@ -154,7 +154,7 @@ class Robot:
     def is_closed_loop(self) -> bool:
         return bool(self.constraints)
 
-    def variant(self, **overrides: float) -> Robot:
+    def variant(self, **overrides: float | str) -> Robot:
         """The same robot with further parameter overrides (an as-built variant)."""
         return Robot(self.description, {**self.overrides, **overrides}, self.tool_name, self.lock)
 

@@ -120,7 +120,7 @@ def analyze(
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     model, method = error_model(robot, spec.names)
-    inexact = model.exactness(spec.lower, spec.upper) if hasattr(model, "exactness") else []
+    inexact = model.exactness(spec.lower, spec.upper)
     timings["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     g_full = model.linear(q)

@@ -9,7 +9,8 @@ An error model answers, for poses ``q`` (N, n) and the toleranced parameters:
 - ``remainder(q, centre, half_width, rotation=False)``: (N,) a bound of ``|exact - linear|``
   of the tool point (or, with ``rotation``, of its rotation vector) over the box
   (second order with a safety factor; 0 where the error is affine in the parameters);
-- ``tool_points(q)``: (N, 3) the nominal tool points [m].
+- ``tool_points(q)``: (N, 3) the nominal tool points [m];
+- ``exactness(lower, upper)``: the parameters whose as-built geometry is first order only.
 
 Implementations: the rod-platform fast path of Delta robots, and Pinocchio for any model.
 Pure math, no I/O.
@@ -41,6 +42,8 @@ class ErrorModel(Protocol):
     ) -> np.ndarray: ...
 
     def tool_points(self, q: np.ndarray) -> np.ndarray: ...
+
+    def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]: ...
 
 
 def hessian_remainder(hessian: np.ndarray, centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:

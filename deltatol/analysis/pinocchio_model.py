@@ -57,6 +57,7 @@ class PinocchioErrorModel:
         self._order = _composition_order(robot, self.names)
         self._joint_edits = self._edits(model.jointPlacements, "joints")
         self._frame_edits = self._edits([f.placement for f in model.frames], "frames")
+        self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
         self._actuated = robot.solver.actuated_idx
         self._home = robot.home.copy()
 
@@ -72,6 +73,14 @@ class PinocchioErrorModel:
 
     # ------------------------------------------------------------------ per pose
     def _world_twists(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``_world_twists_at(q)``, reused while the same poses come back (linear, remainder,
+        exact and the rotation search all ask for them; the result depends on ``q`` alone)."""
+        key = np.ascontiguousarray(q, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self._world_twists_at(q))
+        return self._last[1]
+
+    def _world_twists_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World twists (N, E, k, 6) of the edits on the tool's chain, in composition order,
         and the nominal tool points (N, 3) and rotations (N, 3, 3).
 
