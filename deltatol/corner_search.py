@@ -7,12 +7,23 @@ error comes within ``2 rho`` of the largest linear error is a candidate: a corne
 cannot be the exact worst one (its exact error is below ``L* - rho``, and the linear worst
 corner's is above). Re-solving the candidates exactly proves the worst corner.
 
-Up to ``BRUTE_FORCE_MAX_PARAMETERS`` parameters, every corner is visited in Gray-code order
-(one generator flips per step: six flops), compiled with numba and parallel over poses;
-with ``g0 = 0`` (symmetric bounds) half the corners suffice. Beyond that, every vertex of the
-zonotope is a candidate (the largest linear error is at one, so it is exact), but corners
-that are not vertices may come within the margin too: the result is then labelled unproven,
-its exact worst error within ``2 rho`` of the reported one.
+A fixed-point ascent (``s <- sign(Z^T u)``, ``u <- e(s) / |e(s)|``) first finds a corner near
+the maximum; its error less the margin is the threshold ``T`` every candidate must reach.
+
+- Up to ``BRUTE_FORCE_MAX_PARAMETERS`` parameters, every corner is visited in Gray-code order
+  (compiled with numba, parallel over poses): the smallest generators' ``2^INNER`` sums are
+  tabulated, and a walk over the others skips a whole table when a bound of its largest
+  error, ``|o|^2 + 2 sum |o . z_i| + max |t|^2``, stays under ``T^2``. With ``g0 = 0``
+  (symmetric bounds) half the corners suffice.
+- Beyond, a branch and bound over directions ``u`` on the sphere: the largest linear error is
+  ``max_u (u . g0 + sum_i |u . z_i|)``. Each spherical triangle of a subdivided octahedron
+  is bounded from above over its circumscribed cap (generators whose sign is fixed over the
+  cap summed first, the others bounded one by one); triangles under ``T`` are dropped; a
+  generator whose flip would cost more than the triangle's slack keeps its sign, and once
+  at most ``ENUMERATE_MAX`` remain free their combinations are listed. Every corner within
+  the margin lies in some triangle that is not dropped, so the list is complete unless a
+  triangle reaches ``MAX_DEPTH`` unresolved (then the result is labelled unproven, with the
+  triangle's bound as the upper bound).
 """
 
 from __future__ import annotations
@@ -26,11 +37,22 @@ from . import worst_case
 from .errors import InvalidParameterError
 
 #: largest number of parameters whose 2^k corners are all visited (2^15 steps per pose with
-#: symmetric bounds); beyond, the zonotope's vertices (8 C(k, 2) candidates) are enumerated
+#: symmetric bounds); beyond, the branch and bound over directions
 BRUTE_FORCE_MAX_PARAMETERS = 16
+#: most parameters the branch and bound takes (corners are 64-bit codes)
+BRANCH_MAX_PARAMETERS = 62
 #: corners kept per pose (candidates within the margin of the linear maximum); poses with
 #: more are searched again keeping more, up to the last figure
 KEEP = (32, 512, 4096)
+#: the lowest generators whose 2^INNER sign combinations are tabulated per pose (Gray walk)
+INNER = 7
+#: branch and bound: free generators listed at a leaf, and the deepest subdivision
+ENUMERATE_MAX = 4
+MAX_DEPTH = 18  # triangles of about 4e-6 rad
+#: most triangles visited per pose before the search gives up (labelled unproven)
+MAX_TRIANGLES = 200_000
+#: fixed-point ascent: starting directions and iterations
+ASCENT_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -55,14 +77,18 @@ class CornerSearch:
     upper_bound: np.ndarray
 
 
-def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float) -> CornerSearch:
+def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: str = "auto") -> CornerSearch:
     """Corners whose linear error ``|g0 + z s|`` is within ``margin`` of the maximum, per pose.
 
     Args:
         z: (N, d, k) scaled parameter Jacobians ``G diag(w)``.
         g0: (N, d) error at the box centre, ``G c``.
         margin: (N,) or scalar allowance [same unit], typically twice the remainder bound.
+        method: ``"gray"`` (every corner), ``"branch"`` (branch and bound over directions) or
+            ``"auto"``: the Gray walk up to ``BRUTE_FORCE_MAX_PARAMETERS`` parameters.
     """
+    if method not in ("auto", "gray", "branch"):
+        raise InvalidParameterError("method", method, "auto, gray or branch")
     z = np.ascontiguousarray(z, dtype=float)
     n, d, k = z.shape
     g0 = np.ascontiguousarray(np.broadcast_to(g0, (n, d)), dtype=float)
@@ -71,28 +97,70 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float) -> CornerS
         raise InvalidParameterError("parameters", k, "name at least one toleranced parameter")
     if d != 3:
         raise InvalidParameterError("z", z.shape, "3-D errors (a position or a rotation): shape (N, 3, k)")
-    if k <= BRUTE_FORCE_MAX_PARAMETERS:
-        symmetric = bool(np.all(g0 == 0.0))
-        codes, sq, count, complete = _gray_search(z, g0, margins, KEEP[0], symmetric)
-        for keep in KEEP[1:]:
-            again = np.flatnonzero(~complete)
-            if not again.size:
+    if not np.isfinite(z).all() or not np.isfinite(g0).all():
+        raise InvalidParameterError("z", "non-finite entries", "finite Jacobians (solve the poses first)")
+    if k > BRANCH_MAX_PARAMETERS:
+        return _vertex_search(z, g0)
+    # the smallest generators first: they are the Gray walk's table and the bound's tail
+    order = np.argsort(np.linalg.norm(z, axis=1), axis=1, kind="stable")
+    zs = np.ascontiguousarray(np.take_along_axis(z, order[:, None, :], axis=2))
+    lower = ascent(zs, g0)
+    threshold = np.maximum(lower * (1.0 - 1e-12) - margins, 0.0)  # rounding: the ascent's corner stays in
+    gray = method == "gray" or (method == "auto" and k <= BRUTE_FORCE_MAX_PARAMETERS)
+    symmetric = bool(np.all(g0 == 0.0)) and gray
+    found: tuple[np.ndarray, ...] | None = None
+    for keep in KEEP:
+        rows = np.arange(n) if found is None else np.flatnonzero(~found[3])
+        if not rows.size:
+            break
+        if gray:
+            part = _gray_search(zs[rows], g0[rows], threshold[rows], margins[rows], keep, symmetric)
+        else:
+            part = _branch_search(zs[rows], g0[rows], threshold[rows], margins[rows], keep)
+        if found is None:
+            found = part
+        else:
+            codes = np.pad(found[0], ((0, 0), (0, keep - found[0].shape[1])), mode="edge")
+            sq = np.pad(found[1], ((0, 0), (0, keep - found[1].shape[1])), mode="edge")
+            count, complete, upper = found[2].copy(), found[3].copy(), found[4].copy()
+            codes[rows], sq[rows], count[rows], complete[rows], upper[rows] = part
+            found = (codes, sq, count, complete, upper)
+    assert found is not None
+    codes, sq, count, complete, upper = found
+    width = max(1, int(count.max()))
+    codes, sq = codes[:, :width], sq[:, :width]
+    permuted = ((codes[:, :, None] >> np.arange(k)) & 1) * 2.0 - 1.0
+    signs = np.empty_like(permuted)
+    np.put_along_axis(signs, np.broadcast_to(order[:, None, :], permuted.shape), permuted, axis=2)
+    linear = np.sqrt(np.maximum(sq, 0.0))
+    if symmetric:  # each kept corner stands for its mirror too: same linear error, own exact one
+        signs = np.stack([signs, -signs], axis=2).reshape(n, 2 * width, k)
+        linear = np.repeat(linear, 2, axis=1)
+        count = 2 * count
+    linear[np.arange(linear.shape[1])[None, :] >= count[:, None]] = np.nan
+    return CornerSearch(signs, linear, count, complete, np.maximum(upper, linear[:, 0]))
+
+
+def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
+    """(N,) the linear error of a corner reached by fixed-point ascent from several directions:
+    a lower bound of the largest ``|g0 + z s|`` (usually equal to it)."""
+    n = z.shape[0]
+    norms = np.linalg.norm(z, axis=1)
+    starts = [z[np.arange(n), :, np.argmax(norms, axis=1)], g0 + z.sum(axis=2)]
+    starts += [np.broadcast_to(e, (n, 3)) for e in np.eye(3)]
+    best = np.zeros(n)
+    for u in starts:
+        u = np.array(u, dtype=float)
+        for _ in range(ASCENT_ITERATIONS):
+            s = np.where(np.einsum("ndk,nd->nk", z, u) >= 0.0, 1.0, -1.0)
+            e = g0 + np.einsum("ndk,nk->nd", z, s)
+            size = np.linalg.norm(e, axis=1)
+            best = np.maximum(best, size)
+            new = e / np.where(size > 0, size, 1.0)[:, None]
+            if np.array_equal(new, u):
                 break
-            more = _gray_search(z[again], g0[again], margins[again], keep, symmetric)
-            codes = np.pad(codes, ((0, 0), (0, keep - codes.shape[1])), mode="edge")
-            sq = np.pad(sq, ((0, 0), (0, keep - sq.shape[1])), mode="edge")
-            codes[again], sq[again], count[again], complete[again] = more
-        width = int(count.max())
-        codes, sq = codes[:, :width], sq[:, :width]
-        signs = ((codes[:, :, None] >> np.arange(k)) & 1) * 2.0 - 1.0
-        linear = np.sqrt(sq)
-        if symmetric:  # each kept corner stands for its mirror too: same linear error, own exact one
-            signs = np.stack([signs, -signs], axis=2).reshape(n, 2 * width, k)
-            linear = np.repeat(linear, 2, axis=1)
-            count = 2 * count
-        linear[np.arange(linear.shape[1])[None, :] >= count[:, None]] = np.nan
-        return CornerSearch(signs, linear, count, complete, linear[:, 0].copy())
-    return _vertex_search(z, g0)
+            u = new
+    return best
 
 
 def _vertex_search(z: np.ndarray, g0: np.ndarray) -> CornerSearch:
@@ -136,21 +204,40 @@ def _flip_order(bits: int) -> np.ndarray:
     return np.log2(t & -t).astype(np.int64)
 
 
-#: the lowest generators whose 2^INNER sign combinations are tabulated per pose
-INNER = 7
+@numba.njit(cache=True)
+def _keep(code: int, sq: float, kept_code: np.ndarray, kept_sq: np.ndarray, used: int) -> int:
+    """Add a corner to a pose's list (no duplicates; beyond its size only counted); the new count."""
+    size = kept_sq.shape[0]
+    for r in range(min(used, size)):
+        if kept_code[r] == code:
+            return used
+    if used < size:
+        kept_code[used] = code
+        kept_sq[used] = sq
+    else:  # full: the largest stay
+        low = 0
+        for r in range(1, size):
+            if kept_sq[r] < kept_sq[low]:
+                low = r
+        if sq > kept_sq[low]:
+            kept_code[low] = code
+            kept_sq[low] = sq
+    return used + 1
 
 
 @numba.njit(parallel=True, cache=True, fastmath=True)
 def _gray_kernel(
-    z: np.ndarray, g0: np.ndarray, flips: np.ndarray, inner: int, keep: int, symmetric: bool
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """Per pose, the ``keep`` largest ``|g0 + z s|^2`` over the corners and their codes (bit i
-    set: s_i = +1). The lowest ``inner`` generators are tabulated; a Gray-code walk flips the
-    others; with ``symmetric`` the last sign stays +1."""
+    z: np.ndarray, g0: np.ndarray, floor_sq: np.ndarray, flips: np.ndarray, inner: int, keep: int, symmetric: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per pose, every corner with ``|g0 + z s|^2 >= floor_sq`` (up to ``keep``, and how many
+    there are), codes with bit i set for s_i = +1. The lowest ``inner`` generators are
+    tabulated; a Gray-code walk flips the others, skipping a table whose bound is under the
+    floor; with ``symmetric`` the last sign stays +1."""
     n, _, k = z.shape
     m_inner = 1 << inner
     codes = np.zeros((n, keep), dtype=np.int64)
     best = np.full((n, keep), -1.0)
+    used = np.zeros(n, dtype=np.int64)
     for p in numba.prange(n):
         t0 = np.zeros(m_inner)
         t1 = np.zeros(m_inner)
@@ -162,6 +249,10 @@ def _gray_kernel(
                 t0[m] += sgn * z[p, 0, i]
                 t1[m] += sgn * z[p, 1, i]
                 t2[m] += sgn * z[p, 2, i]
+        table_max = 0.0
+        for m in range(m_inner):
+            table_max = max(table_max, t0[m] * t0[m] + t1[m] * t1[m] + t2[m] * t2[m])
+        slack = 1e-9 * (table_max + floor_sq[p])  # rounding room of the bound
         signs = -np.ones(k)
         code = 0
         if symmetric:
@@ -174,8 +265,8 @@ def _gray_kernel(
             o2 += signs[i] * z[p, 2, i]
         kept_sq = best[p]
         kept_code = codes[p]
-        low = 0
-        floor = -1.0
+        floor = floor_sq[p]
+        count = 0
         for t in range(flips.shape[0] + 1):
             if t > 0:
                 i = inner + flips[t - 1]
@@ -185,6 +276,11 @@ def _gray_kernel(
                 o0 += 2.0 * sgn * z[p, 0, i]
                 o1 += 2.0 * sgn * z[p, 1, i]
                 o2 += 2.0 * sgn * z[p, 2, i]
+            bound = o0 * o0 + o1 * o1 + o2 * o2 + table_max + slack
+            for i in range(inner):
+                bound += 2.0 * abs(o0 * z[p, 0, i] + o1 * z[p, 1, i] + o2 * z[p, 2, i])
+            if bound < floor:
+                continue
             top = -1.0
             for m in range(m_inner):  # branch-free: vectorised
                 e0 = o0 + t0[m]
@@ -193,34 +289,255 @@ def _gray_kernel(
                 sq = e0 * e0 + e1 * e1 + e2 * e2
                 buf[m] = sq
                 top = max(top, sq)
-            if top > floor:
+            if top >= floor:
                 for m in range(m_inner):
-                    if buf[m] > floor:
-                        kept_sq[low] = buf[m]
-                        kept_code[low] = code | m
-                        low = 0
-                        for r in range(1, keep):
-                            if kept_sq[r] < kept_sq[low]:
-                                low = r
-                        floor = kept_sq[low]
-    return codes, best
+                    if buf[m] >= floor:
+                        if count < keep:
+                            kept_sq[count] = buf[m]
+                            kept_code[count] = code | m
+                        else:  # full: the largest stay
+                            low = 0
+                            for r in range(1, keep):
+                                if kept_sq[r] < kept_sq[low]:
+                                    low = r
+                            if buf[m] > kept_sq[low]:
+                                kept_sq[low] = buf[m]
+                                kept_code[low] = code | m
+                        count += 1
+        used[p] = count
+    return codes, best, used
 
 
 def _gray_search(
-    z: np.ndarray, g0: np.ndarray, margin: np.ndarray, keep: int, symmetric: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Every corner in Gray-code order; the ``keep`` largest squared norms and their codes."""
+    z: np.ndarray, g0: np.ndarray, threshold: np.ndarray, margin: np.ndarray, keep: int, symmetric: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every corner in Gray-code order: those over ``threshold``, best first, and which are within
+    ``margin`` of the best; (codes, squared norms, count, complete, upper bound)."""
     k = z.shape[2]
     free = k - 1 if symmetric else k  # with g0 = 0, e(-s) = -e(s): the last sign stays +1
     inner = min(INNER, free)
-    codes, sq = _gray_kernel(z, g0, _flip_order(free - inner), inner, keep, symmetric)
+    codes, sq, seen = _gray_kernel(z, g0, threshold**2, _flip_order(free - inner), inner, keep, symmetric)
+    return _finish(codes, sq, seen, margin, np.zeros(len(z), dtype=bool), np.zeros(len(z)))
+
+
+def _finish(
+    codes: np.ndarray, sq: np.ndarray, seen: np.ndarray, margin: np.ndarray, unresolved: np.ndarray, bound: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sort each pose's corners, keep those within the margin of the best, pad with the best."""
     order = np.argsort(-sq, axis=1)
     codes, sq = np.take_along_axis(codes, order, axis=1), np.take_along_axis(sq, order, axis=1)
     linear = np.sqrt(np.maximum(sq, 0.0))
     within = (sq >= 0.0) & (linear >= linear[:, :1] - margin[:, None])
     count = within.sum(axis=1)
-    complete = (count < keep) | (keep >= (1 << free))
+    keep = codes.shape[1]
+    complete = (seen <= keep) & ~unresolved
     pad = ~within
     codes[pad] = np.broadcast_to(codes[:, :1], codes.shape)[pad]
     sq[pad] = np.broadcast_to(sq[:, :1], sq.shape)[pad]
-    return codes, sq, count, complete
+    upper = np.where(unresolved, np.maximum(bound, linear[:, 0]), linear[:, 0])
+    return codes, sq, count, complete, upper
+
+
+@numba.njit(cache=True)
+def _normalise(v: np.ndarray) -> None:
+    size = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    v[0] /= size
+    v[1] /= size
+    v[2] /= size
+
+
+@numba.njit(cache=True)
+def _support(z: np.ndarray, g0: np.ndarray, p: int, norms: np.ndarray) -> float:
+    """The crude bound ``|g0| + sum |z_i|`` of pose ``p``'s largest linear error."""
+    return np.sqrt(g0[p, 0] ** 2 + g0[p, 1] ** 2 + g0[p, 2] ** 2) + norms.sum()
+
+
+@numba.njit(parallel=True, cache=True)
+def _branch_kernel(
+    z: np.ndarray,
+    g0: np.ndarray,
+    threshold: np.ndarray,
+    margin: np.ndarray,
+    keep: int,
+    enumerate_max: int,
+    max_depth: int,
+    max_triangles: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """Branch and bound over directions (see the module docstring), per pose: every corner with
+    ``|g0 + z s| >= T`` (up to ``keep``; T rises as better corners appear), how many, whether a
+    triangle stayed unresolved, the largest bound of those, and the triangles visited."""
+    n, _, k = z.shape
+    codes = np.zeros((n, keep), dtype=np.int64)
+    best = np.full((n, keep), -1.0)
+    used = np.zeros(n, dtype=np.int64)
+    unresolved = np.zeros(n, dtype=np.bool_)
+    open_bound = np.zeros(n)
+    visits = np.zeros(n, dtype=np.int64)
+    stack_size = 8 + 3 * (max_depth + 1)
+    for p in numba.prange(n):
+        norms = np.empty(k)
+        for i in range(k):
+            norms[i] = np.sqrt(z[p, 0, i] ** 2 + z[p, 1, i] ** 2 + z[p, 2, i] ** 2)
+        stack = np.empty((stack_size, 3, 3))
+        depth = np.empty(stack_size, dtype=np.int64)
+        top = 0
+        for sx in (-1.0, 1.0):
+            for sy in (-1.0, 1.0):
+                for sz in (-1.0, 1.0):
+                    stack[top, 0] = (sx, 0.0, 0.0)
+                    stack[top, 1] = (0.0, sy, 0.0)
+                    stack[top, 2] = (0.0, 0.0, sz)
+                    depth[top] = 0
+                    top += 1
+        t = threshold[p]
+        found_best = -1.0
+        count = 0
+        kept_code = codes[p]
+        kept_sq = best[p]
+        sign = np.empty(k)
+        fixed = np.empty(k, dtype=np.bool_)
+        cost = np.empty(k)
+        listed = np.empty(k, dtype=np.int64)
+        c = np.empty(3)
+        e = np.empty(3)
+        tri = np.empty((3, 3))
+        mid01 = np.empty(3)
+        mid12 = np.empty(3)
+        mid20 = np.empty(3)
+        visited = 0
+        while top > 0:
+            top -= 1
+            visited += 1
+            if visited > max_triangles:
+                unresolved[p] = True
+                open_bound[p] = max(open_bound[p], _support(z, g0, p, norms))
+                break
+            tri[:, :] = stack[top]
+            dep = depth[top]
+            for r in range(3):
+                c[r] = tri[0, r] + tri[1, r] + tri[2, r]
+            _normalise(c)
+            cos_a = 1.0
+            for j in range(3):
+                cos_a = min(cos_a, c[0] * tri[j, 0] + c[1] * tri[j, 1] + c[2] * tri[j, 2])
+            cos_a = min(cos_a - 1e-15, 1.0)  # a hair wider: rounding never drops a direction
+            sin_a = np.sqrt(max(0.0, 1.0 - cos_a * cos_a))
+            w0, w1, w2 = g0[p, 0], g0[p, 1], g0[p, 2]
+            free_bound = 0.0
+            for i in range(k):
+                if norms[i] == 0.0:
+                    sign[i] = 1.0
+                    fixed[i] = False
+                    cost[i] = 0.0
+                    continue
+                cb = (z[p, 0, i] * c[0] + z[p, 1, i] * c[1] + z[p, 2, i] * c[2]) / norms[i]
+                acb = abs(cb)
+                sb = np.sqrt(max(0.0, 1.0 - cb * cb))
+                low = acb * cos_a - sb * sin_a  # cos(angle + a): > 0 when the sign holds over the cap
+                sign[i] = 1.0 if cb >= 0.0 else -1.0
+                if low > 0.0:
+                    fixed[i] = True
+                    cost[i] = 2.0 * norms[i] * low  # a flip costs at least this anywhere in the cap
+                    w0 += sign[i] * z[p, 0, i]
+                    w1 += sign[i] * z[p, 1, i]
+                    w2 += sign[i] * z[p, 2, i]
+                else:
+                    fixed[i] = False
+                    cost[i] = 0.0
+                    free_bound += norms[i] * (1.0 if acb >= cos_a else acb * cos_a + sb * sin_a)
+            # the corner of the cap's centre direction: a lower bound that raises the threshold
+            e[0], e[1], e[2] = w0, w1, w2
+            code = 0
+            for i in range(k):
+                if sign[i] > 0:
+                    code |= 1 << i
+                if not fixed[i]:
+                    e[0] += sign[i] * z[p, 0, i]
+                    e[1] += sign[i] * z[p, 1, i]
+                    e[2] += sign[i] * z[p, 2, i]
+            size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+            if size >= t:
+                count = _keep(code, size * size, kept_code, kept_sq, count)
+                if size > found_best:
+                    found_best = size
+                    t = max(t, size - margin[p])
+            wn = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+            if wn > 0.0:
+                cw = (w0 * c[0] + w1 * c[1] + w2 * c[2]) / wn
+                sw = np.sqrt(max(0.0, 1.0 - cw * cw))
+                upper = wn * (1.0 if cw >= cos_a else cw * cos_a + sw * sin_a)
+            else:
+                upper = 0.0
+            upper += free_bound
+            upper += 1e-12 * (wn + free_bound)  # rounding room
+            if upper < t:
+                continue
+            slack = upper - t
+            m = 0
+            for i in range(k):
+                if not fixed[i] or cost[i] <= slack:
+                    listed[m] = i
+                    m += 1
+            if m > enumerate_max:
+                if dep >= max_depth:
+                    unresolved[p] = True
+                    open_bound[p] = max(open_bound[p], upper)
+                    continue
+                for r in range(3):
+                    mid01[r] = tri[0, r] + tri[1, r]
+                    mid12[r] = tri[1, r] + tri[2, r]
+                    mid20[r] = tri[2, r] + tri[0, r]
+                _normalise(mid01)
+                _normalise(mid12)
+                _normalise(mid20)
+                for child in range(4):
+                    if child == 0:
+                        stack[top, 0], stack[top, 1], stack[top, 2] = tri[0], mid01, mid20
+                    elif child == 1:
+                        stack[top, 0], stack[top, 1], stack[top, 2] = mid01, tri[1], mid12
+                    elif child == 2:
+                        stack[top, 0], stack[top, 1], stack[top, 2] = mid20, mid12, tri[2]
+                    else:
+                        stack[top, 0], stack[top, 1], stack[top, 2] = mid01, mid12, mid20
+                    depth[top] = dep + 1
+                    top += 1
+                continue
+            # list the free generators' combinations (Gray order), the others at their signs
+            e[0], e[1], e[2] = g0[p, 0], g0[p, 1], g0[p, 2]
+            code = 0
+            for i in range(k):
+                if sign[i] > 0:
+                    code |= 1 << i
+                e[0] += sign[i] * z[p, 0, i]
+                e[1] += sign[i] * z[p, 1, i]
+                e[2] += sign[i] * z[p, 2, i]
+            for step in range(1 << m):
+                if step > 0:
+                    b = 0
+                    while not (step >> b) & 1:
+                        b += 1
+                    i = listed[b]
+                    sign[i] = -sign[i]
+                    code ^= 1 << i
+                    e[0] += 2.0 * sign[i] * z[p, 0, i]
+                    e[1] += 2.0 * sign[i] * z[p, 1, i]
+                    e[2] += 2.0 * sign[i] * z[p, 2, i]
+                size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+                if size >= t:
+                    count = _keep(code, size * size, kept_code, kept_sq, count)
+                    if size > found_best:
+                        found_best = size
+                        t = max(t, size - margin[p])
+        used[p] = count
+        visits[p] = visited
+    return codes, best, used, unresolved, open_bound, visits
+
+
+def _branch_search(
+    z: np.ndarray, g0: np.ndarray, threshold: np.ndarray, margin: np.ndarray, keep: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The branch and bound over directions: (codes, squared norms, count, complete, upper bound)."""
+    codes, sq, seen, unresolved, bound, _ = _branch_kernel(
+        z, g0, threshold, margin, keep, ENUMERATE_MAX, MAX_DEPTH, MAX_TRIANGLES
+    )
+    return _finish(codes, sq, seen, margin, unresolved, bound)

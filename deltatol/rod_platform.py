@@ -886,6 +886,55 @@ def geometry_jacobian(geom: RodPlatform, q: object) -> np.ndarray:
     return _run(geom, q, fn)[0]
 
 
+@dataclass(frozen=True)
+class PoseFrames:
+    """One geometry solved at poses: what the compiled error-model kernels start from.
+
+    Attributes:
+        elbow: (N, 6, 3) world elbow points [m].
+        hip: (6, 3) each rod's actuator-frame origin (world) [m].
+        frames: (N, 6, 3, 3) each rod's actuator frame at the pose (world), which carries the
+            elbow's joint-frame coordinates.
+        platform: (N, 3) platform origins [m]; rotation: (N, 3, 3) platform rotations.
+        points: (N, 3) tool points [m] (NaN where not solved); ok: (N,) solved.
+    """
+
+    elbow: np.ndarray
+    hip: np.ndarray
+    frames: np.ndarray
+    platform: np.ndarray
+    rotation: np.ndarray
+    points: np.ndarray
+    ok: np.ndarray
+
+
+def pose_frames(geom: RodPlatform, q: object) -> PoseFrames:
+    """The nominal solution of one geometry at poses ``q`` (N, A), with each rod's frames."""
+    if geom.batch_shape:
+        raise ModelError("pose_frames() takes one geometry, not a batch")
+    qa = np.atleast_2d(np.asarray(q, dtype=float))
+    if qa.ndim != 2 or qa.shape[-1] != geom.n_actuated:
+        raise ModelError(f"q has shape {qa.shape}; the model has {geom.n_actuated} actuators: (N, {geom.n_actuated})")
+    batch = replace(geom, **{f: getattr(geom, f)[None] for f in _BATCHED})
+    p = np.empty((len(qa), 3))
+    rot = np.empty((len(qa), 3, 3))
+    ok = np.empty(len(qa), dtype=bool)
+    elbow = np.empty((len(qa), N_RODS, 3))
+    for lo in range(0, len(qa), _CHUNK_ROWS):
+        sub = slice(lo, lo + _CHUNK_ROWS)
+        solved = _solve(batch, qa[sub])
+        p[sub], rot[sub], ok[sub] = solved.p[0], solved.rot[0], solved.ok[0]
+        elbow[sub] = _elbows(batch, qa[sub])[0][0]
+    act = geom.rod_actuator
+    rot_a = geom.base_rotation[act]  # (6, 3, 3)
+    turn = _rodrigues(geom.axis[act][None] * qa[:, act, None])  # (N, 6, 3, 3)
+    turn = np.where(geom.prismatic[act][None, :, None, None], np.eye(3), turn)
+    frames = np.einsum("kij,nkjl->nkil", rot_a, turn)
+    points = p + np.einsum("nij,j->ni", rot, geom.tool)
+    points[~ok] = np.nan
+    return PoseFrames(elbow, geom.base_translation[act].copy(), frames, p, rot, points, ok)
+
+
 # ----------------------------------------------------------------------------- parameters
 def geometry_vector(geom: RodPlatform) -> np.ndarray:
     """(S..., m) the geometry's numbers (base rotations as zero increments), :func:`geometry_names` order."""

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import closed_form
+from deltatol import closed_form, rod_platform, workspace
 from deltatol.analysis.engine import analyze
 from deltatol.analysis.rod_platform_model import RodPlatformErrorModel
 from deltatol.tolerance import ToleranceSpec
@@ -87,3 +87,103 @@ def test_all_fifteen_parameters_against_brute_force_on_pinocchio() -> None:
     built = robot.variant(**worst)
     assert np.linalg.norm(built.fk(q[0]) - robot.fk(q[0])) == pytest.approx(result.worst.error[0], abs=1e-10)
     print(f"\nuser Delta, 15 lengths at +-30 um, 75/75/75 deg: worst {result.worst.error[0] * 1e6:.4f} um")
+
+
+# ----------------------------------------------------------------------------- compiled kernels
+def _model_with_synthetic_rates(name: str, seed: int) -> tuple[RodPlatformErrorModel, np.ndarray]:
+    """The model of a bundled Delta with 8 random parameters that move every block of the
+    geometry vector (elbows, platform points, lengths, base translations, base rotations, tool),
+    and poses of its workspace."""
+    robot = deltatol.load(name)
+    geometry = robot.rod_platform
+    assert geometry is not None
+    rng = np.random.default_rng(seed)
+    k = 8
+    matrix = rng.normal(size=(geometry.size, k)) * 0.3
+    rates = rod_platform.ParameterRates(tuple(f"p{i}" for i in range(k)), matrix, np.ones(k, bool), np.zeros(k))
+    q = workspace.joint_grid(robot, counts=5).q
+    return RodPlatformErrorModel(robot, list(rates.names), geometry, rates), q
+
+
+@pytest.mark.parametrize("name", ["delta_revolute", "delta_prismatic"])
+def test_compiled_solves_equal_the_numpy_solver(name: str) -> None:
+    """Exact errors of the kernels against rod_platform.forward of the perturbed geometries."""
+    model, q = _model_with_synthetic_rates(name, 1)
+    rng = np.random.default_rng(2)
+    dev = rng.uniform(-1, 1, size=(len(q), 3, 8)) * 1e-4
+    errors, ok = model.exact(q, dev)
+    nominal, _, nominal_ok = rod_platform.forward(model.geometry, q)
+    for i in range(len(q)):
+        built = rod_platform.perturbed(model.geometry, model.rates, dev[i])
+        points, _, built_ok = rod_platform.forward(built, q[i : i + 1])
+        assert np.array_equal(ok[i], built_ok[:, 0] & nominal_ok[i])
+        if ok[i].any():
+            assert np.abs(errors[i][ok[i]] - (points[:, 0] - nominal[i])[ok[i]]).max() < 1e-12
+    assert ok.mean() > 0.6  # the prismatic grid has unreachable corners (both solvers agree on them)
+
+
+@pytest.mark.parametrize("name", ["delta_revolute", "delta_prismatic"])
+def test_compiled_first_derivatives_equal_the_implicit_numpy_ones(name: str) -> None:
+    model, q = _model_with_synthetic_rates(name, 3)
+    expected = rod_platform.geometry_jacobian(model.geometry, q) @ model.rates.matrix
+    got = model.linear(q)
+    solved = np.isfinite(expected).all(axis=(1, 2))
+    assert solved.mean() > 0.8
+    assert np.abs(got[solved] - expected[solved]).max() < 1e-9
+
+
+@pytest.mark.parametrize("name", ["delta_revolute", "delta_prismatic"])
+def test_closed_form_second_derivatives_equal_finite_differences(name: str) -> None:
+    """The Hessian (tool point and platform rotation) against Richardson-extrapolated central
+    differences of the exact solves, every block of the geometry moved (base rotations too)."""
+    model, q = _model_with_synthetic_rates(name, 4)
+    q = q[::7]
+    k = 8
+    hessian = model.hessian(q)
+    solved = np.isfinite(hessian).all(axis=(1, 2, 3))
+    q, hessian = q[solved], hessian[solved]
+
+    def central(h: float) -> np.ndarray:
+        out = np.zeros((len(q), 3, k, k))
+        for i in range(k):
+            for j in range(k):
+                d = np.zeros((4, k))
+                d[0, i] += h
+                d[0, j] += h
+                d[1, i] += h
+                d[1, j] -= h
+                d[2, i] -= h
+                d[2, j] += h
+                d[3, i] -= h
+                d[3, j] -= h
+                e, _ = model.exact(q, np.broadcast_to(d, (len(q), 4, k)).copy())
+                out[:, :, i, j] = (e[:, 0] - e[:, 1] - e[:, 2] + e[:, 3]) / (4 * h * h)
+        return out
+
+    fd = (4 * central(1e-5) - central(2e-5)) / 3
+    inside = np.isfinite(fd).all(axis=(1, 2, 3))  # a pose at the edge of the reach may lose a step
+    assert inside.sum() >= 10
+    scale = np.abs(fd[inside]).max(axis=(1, 2, 3))
+    relative = np.abs(hessian[inside, :3] - fd[inside]).max(axis=(1, 2, 3)) / scale
+    # regular poses agree to the differences' rounding; near a singularity (second derivatives
+    # of 10^4 per m) the differences' truncation is the larger part, and shrinks with the step
+    assert np.median(relative) < 1e-6
+    assert relative.max() < 2e-3
+
+
+def test_remainder_bounds_the_exact_minus_linear_error() -> None:
+    """Over random corners of a +-100 um box at many poses: |exact - linear| <= remainder."""
+    robot = deltatol.load("delta_revolute")
+    names = ["base_radius_1", "platform_radius_2", "upper_arm_3", "lower_arm_1a", "lower_arm_2b", "upper_arm_1"]
+    model = RodPlatformErrorModel.for_robot(robot, names)
+    assert model is not None
+    q = workspace.joint_grid(robot, counts=9).q
+    half = np.full(len(names), 100e-6)
+    rho = model.remainder(q, np.zeros(len(names)), half)
+    signs = np.random.default_rng(5).choice((-1.0, 1.0), size=(len(q), 16, len(names)))
+    exact, ok = model.exact(q, signs * half)
+    linear = np.einsum("ndk,nmk->nmd", model.linear(q)[:, :3], signs * half)
+    gap = np.linalg.norm(exact - linear, axis=2)
+    assert ok.mean() > 0.9
+    assert np.all(gap[ok] <= np.broadcast_to(rho[:, None], gap.shape)[ok])
+    assert np.nanmax(gap / rho[:, None]) > 0.05  # and the bound is not vacuous

@@ -1,21 +1,26 @@
-"""The error model of Delta-type robots on the rod-platform fast path (exact, vectorised).
+"""The error model of Delta-type robots on the rod-platform fast path (exact, compiled).
 
 The as-built geometry of a deviation is the nominal one plus the parameter rates times it
 (exact for parameters that enter the geometry affinely: every length of the bundled Deltas;
-``parameter_rates`` says which). Each (pose, variant) pair is solved as its own geometry at
-the zero pose: the pose's actuator motion is folded into the elbow points, so a batch of
-pairs is one vectorised solve. Pure math, no I/O.
+``parameter_rates`` says which). The nominal robot is solved once per pose; each (pose,
+variant) row is then solved by Newton from its first-order prediction, and the first and
+second derivatives come in closed form from the rod constraints
+(:mod:`deltatol.analysis.rod_platform_kernels`). Pure math, no I/O.
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import rod_platform as rp
 from ..robot import Robot
+from . import rod_platform_kernels as kernels
 from .error_model import hessian_remainder
+
+#: poses whose second derivatives are held at once (k = 15: 44 MB)
+HESSIAN_CHUNK = 4096
 
 
 class RodPlatformErrorModel:
@@ -32,6 +37,9 @@ class RodPlatformErrorModel:
         self.names = list(names)
         self.geometry = geometry
         self.rates = rates
+        self._last: tuple[bytes, _Poses] | None = None
+        self._polished = kernels.POLISHED * max(1.0, float(geometry.length.max()))
+        self._tilt_cos = float(np.cos(rp.MAX_TILT))
 
     @classmethod
     def for_robot(cls, robot: Robot, names: list[str]) -> RodPlatformErrorModel | None:
@@ -46,64 +54,98 @@ class RodPlatformErrorModel:
         del lower, upper
         return [n for n, a in zip(self.names, self.rates.affine, strict=True) if not a]
 
+    # ------------------------------------------------------------------ per pose
+    def _at(self, q: np.ndarray) -> _Poses:
+        """The nominal solution and first derivatives at poses ``q``, reused while the same poses
+        come back (linear, remainder and exact all ask for them)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        key = q.tobytes()
+        if self._last is None or self._last[0] != key:
+            frames = rp.pose_frames(self.geometry, q)
+            motion, jac, _ = self._derivatives(frames, second=False)
+            self._last = (key, _Poses(frames, motion, jac))
+        return self._last[1]
+
+    def _derivatives(self, frames: rp.PoseFrames, second: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        g = self.geometry
+        return kernels.derivatives(
+            frames.elbow, frames.hip, frames.frames, frames.platform, frames.rotation, frames.ok,
+            g.rod_actuator.astype(np.int64), g.n_actuated, g.platform_point, g.length, g.tool,
+            np.ascontiguousarray(self.rates.matrix), second,
+        )  # fmt: skip
+
     def tool_points(self, q: np.ndarray) -> np.ndarray:
         """(N, 3) nominal tool points [m]."""
-        points, _, _ = rp.forward(self.geometry, q)
-        return points
+        return self._at(q).frames.points
 
     def linear(self, q: np.ndarray) -> np.ndarray:
         """(N, 6, k) d(tool point [m], platform rotation [rad]) / d parameters."""
-        return rp.geometry_jacobian(self.geometry, q) @ self.rates.matrix
+        return self._at(q).jacobian
 
-    def _linear_at(self, q: np.ndarray, deviation: np.ndarray) -> np.ndarray:
-        return rp.geometry_jacobian(rp.perturbed(self.geometry, self.rates, deviation[None])[0], q) @ self.rates.matrix
+    def hessian(self, q: np.ndarray) -> np.ndarray:
+        """(N, 6, k, k) second derivatives of (tool point [m], platform rotation vector [rad]), in
+        closed form by implicit differentiation of the rod constraints (poses in chunks)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        k = len(self.names)
+        out = np.empty((len(q), 6, k, k))
+        for lo in range(0, len(q), HESSIAN_CHUNK):
+            frames = rp.pose_frames(self.geometry, q[lo : lo + HESSIAN_CHUNK])
+            out[lo : lo + HESSIAN_CHUNK] = self._derivatives(frames, second=True)[2]
+        return out
 
     def remainder(
         self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
     ) -> np.ndarray:
-        """(N,) bound of ``|exact - linear|`` [m]: the second-order term from forward differences
-        of the first derivatives over the box's half-widths, with the safety factor."""
+        """(N,) bound of ``|exact - linear|`` [m or rad] over the box: the second-order term of
+        the closed-form Hessian, with the safety factor (:func:`hessian_remainder`)."""
         part = slice(3, 6) if rotation else slice(0, 3)
-        base = self.linear(q)[:, part]
-        k = len(self.names)
-        steps = np.where(half_width > 0, half_width, 1e-6)
-        columns = []
-        for i in range(k):
-            d = np.zeros(k)
-            d[i] = steps[i]
-            columns.append((self._linear_at(q, d)[:, part] - base) / steps[i])
-        hessian = np.stack(columns, axis=-1)
-        return hessian_remainder(0.5 * (hessian + np.swapaxes(hessian, 2, 3)), centre, half_width)
+        q = np.ascontiguousarray(q, dtype=float)
+        out = np.empty(len(q))
+        for lo in range(0, len(q), HESSIAN_CHUNK):
+            rows = slice(lo, lo + HESSIAN_CHUNK)
+            out[rows] = hessian_remainder(self.hessian(q[rows])[:, part], centre, half_width)
+        return out
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses ``q``."""
+        """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses
+        ``q``, and (N, M) solved. Each (pose, variant) is solved by Newton from its first-order
+        prediction (compiled, parallel over rows)."""
         n, m, k = deviations.shape
-        nominal = self.tool_points(q)
-        if n > 1 and (deviations == deviations[:1]).all():  # the same variants at every pose: each at every pose
-            points, _, ok = rp.forward(rp.perturbed(self.geometry, self.rates, deviations[0]), q)
-            error = points.transpose(1, 0, 2) - nominal[:, None, :]
-            return error, ok.T & np.isfinite(nominal).all(axis=1)[:, None]
-        geoms = rp.perturbed(self.geometry, self.rates, deviations.reshape(n * m, k))
-        geoms = _fold_pose(geoms, np.repeat(q, m, axis=0))
-        points, _, ok = rp.forward(geoms, np.zeros((1, self.geometry.n_actuated)))
-        error = points[:, 0].reshape(n, m, 3) - nominal[:, None, :]
-        return error, ok[:, 0].reshape(n, m) & np.isfinite(nominal).all(axis=1)[:, None]
+        at = self._at(q)
+        f = at.frames
+        g = self.geometry
+        common = (
+            f.elbow, f.hip, f.frames, f.platform, f.rotation, g.rod_actuator.astype(np.int64), g.n_actuated,
+            g.platform_point, g.length, g.tool, self._polished, self._tilt_cos,
+        )  # fmt: skip
+        matrix = self.rates.matrix
+        if n > 1 and (deviations == deviations[:1]).all():  # the same variants at every pose
+            dev = np.ascontiguousarray(deviations[0], dtype=float)
+            points, ok = kernels.solve_grid(np.arange(n), dev @ matrix.T, at.motion, dev, *common)
+        else:
+            error, ok = self.exact_rows(q, np.repeat(np.arange(n), m), deviations.reshape(n * m, k))
+            return error.reshape(n, m, 3), ok.reshape(n, m)
+        return points - f.points[:, None, :], ok & f.ok[:, None]
+
+    def exact_rows(self, q: np.ndarray, pose: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(R, 3) exact tool-point errors [m] of rows: variant ``deviations[r]`` (R, k) at pose
+        ``q[pose[r]]``, and (R,) solved: as :meth:`exact` without padding every pose to one count."""
+        at = self._at(q)
+        f = at.frames
+        g = self.geometry
+        dev = np.ascontiguousarray(deviations, dtype=float)
+        pose = np.ascontiguousarray(pose, dtype=np.int64)
+        start = np.einsum("rsk,rk->rs", at.motion[pose], dev)
+        points, ok = kernels.solve_rows(
+            pose, dev @ self.rates.matrix.T, start, f.elbow, f.hip, f.frames, f.platform, f.rotation,
+            g.rod_actuator.astype(np.int64), g.n_actuated, g.platform_point, g.length, g.tool,
+            self._polished, self._tilt_cos,
+        )  # fmt: skip
+        return points - f.points[pose], ok & f.ok[pose]
 
 
-def _fold_pose(geoms: rp.RodPlatform, q: np.ndarray) -> rp.RodPlatform:
-    """Geometries (B,) whose zero pose is pose ``q`` (B, A): each elbow moved by its actuator."""
-    actuator = geoms.rod_actuator
-    axes = geoms.axis[actuator]  # (6, 3)
-    values = q[:, actuator]  # (B, 6)
-    elbow = geoms.elbow
-    prismatic = geoms.prismatic[actuator]  # (6,)
-    moved = elbow + values[..., None] * axes[None] * prismatic[None, :, None]
-    turned = _rotate(elbow, axes, np.where(prismatic[None], 0.0, values))
-    return replace(geoms, elbow=np.where(prismatic[None, :, None], moved, turned))
-
-
-def _rotate(points: np.ndarray, axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rodrigues: ``points`` (B, 6, 3) turned about ``axes`` (6, 3) (unit) by ``angles`` (B, 6)."""
-    c, s = np.cos(angles)[..., None], np.sin(angles)[..., None]
-    k = np.broadcast_to(axes, points.shape)
-    return points * c + np.cross(k, points) * s + k * (k * points).sum(axis=-1, keepdims=True) * (1 - c)
+@dataclass(frozen=True)
+class _Poses:
+    frames: rp.PoseFrames
+    motion: np.ndarray  # (N, 6, k) first-order platform motion (dp, theta) per parameter
+    jacobian: np.ndarray  # (N, 6, k) first-order error (tool point, rotation) per parameter

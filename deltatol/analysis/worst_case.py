@@ -110,10 +110,9 @@ def _bounded(
     rho = model.remainder(q, centre, half, rotation=part.start == 3)
     found = corner_search.search(z, g0, 2.0 * rho)
     deviations = centre[None, None, :] + found.signs * half[None, None, :]
-    exact, ok = model.exact(q, deviations)
-    exact = exact[:, :, part]
-    norms = np.linalg.norm(exact, axis=2)
     real = np.arange(found.signs.shape[1])[None, :] < found.count[:, None]
+    exact, ok = _exact_candidates(model, q, deviations, real, part)
+    norms = np.linalg.norm(exact, axis=2)
     usable = real & ok
     scored = np.where(usable, norms, -np.inf)
     best = np.argmax(scored, axis=1)
@@ -133,3 +132,21 @@ def _bounded(
         upper_bound=upper_bound,
         candidates=usable.sum(axis=1),
     )
+
+
+def _exact_candidates(
+    model: ErrorModel, q: np.ndarray, deviations: np.ndarray, real: np.ndarray, part: slice
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact errors (N, C, d) and solved flags (N, C) of the real candidates (padding left
+    unsolved): row by row where the model can (``exact_rows``), else padded per pose."""
+    rows = getattr(model, "exact_rows", None)
+    if rows is None or part.start != 0:
+        exact, ok = model.exact(q, deviations)
+        return exact[:, :, part], ok
+    pose, slot = np.nonzero(real)
+    errors, solved = rows(q, pose, deviations[pose, slot])
+    exact = np.full((*real.shape, 3), np.nan)
+    ok = np.zeros(real.shape, dtype=bool)
+    exact[pose, slot] = errors[:, part]
+    ok[pose, slot] = solved
+    return exact, ok

@@ -1,0 +1,499 @@
+"""Compiled kernels of the rod-platform error model: as-built solves and second derivatives.
+
+At a pose, the nominal platform pose ``(p0, R0)`` meets the six rod constraints
+
+    f_k = 1/2 (|p + R b_k - E_k|^2 - l_k^2) = 0,   R = exp([theta]) R0,
+
+with world elbow points ``E_k`` (the actuator's motion folded in). A variant changes the
+geometry vector by ``g`` (:func:`deltatol.rod_platform.geometry_vector`'s layout: elbows in
+their joint frames, platform points, lengths, base translations, base rotation increments
+(world), tool point); its elbows are ``E_k = t_a + dt_a + exp([dw_a]) (E0_k - t_a + M_k de_k)``
+with ``M_k`` the actuator's frame at the pose. :func:`solve_rows` solves each (pose, variant)
+row by Newton from the first-order prediction; :func:`derivatives` differentiates the
+solution implicitly, to first and second order, in closed form (no finite differences).
+Pure math on arrays, SI units; no I/O.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+N_RODS = 6
+#: Newton stops when every rod length is met to this [m per m of the longest rod]
+POLISHED = 1e-14
+#: ... or to this [m] after a step under STEP_TOL [m or rad]
+RESIDUAL_TOL = 1e-13
+STEP_TOL = 1e-11
+MAX_NEWTON = 30
+#: work space of one row's solve (floats)
+SCRATCH = 129
+#: rows per block of the parallel loops (work space allocated once a block)
+BLOCK = 256
+
+
+@numba.njit(cache=True)
+def _exp3(w: np.ndarray, out: np.ndarray) -> None:
+    """Rotation matrix of the rotation vector ``w`` (3,) into ``out`` (3, 3) (Rodrigues)."""
+    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+    if t2 < 1e-16:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+    else:
+        t = np.sqrt(t2)
+        a = np.sin(t) / t
+        b = (1.0 - np.cos(t)) / t2
+    x, y, z = w[0], w[1], w[2]
+    out[0, 0] = 1.0 - b * (y * y + z * z)
+    out[1, 1] = 1.0 - b * (x * x + z * z)
+    out[2, 2] = 1.0 - b * (x * x + y * y)
+    out[0, 1] = -a * z + b * x * y
+    out[1, 0] = a * z + b * x * y
+    out[0, 2] = a * y + b * x * z
+    out[2, 0] = -a * y + b * x * z
+    out[1, 2] = -a * x + b * y * z
+    out[2, 1] = a * x + b * y * z
+
+
+@numba.njit(cache=True)
+def _solve6(a: np.ndarray, b: np.ndarray) -> bool:
+    """Solve ``a x = b`` in place (``b`` becomes x) by Gaussian elimination with partial pivoting;
+    False when ``a`` is singular to rounding. ``a`` is overwritten."""
+    n = b.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            scale = max(scale, abs(a[i, j]))
+    if not scale > 0.0:
+        return False
+    for c in range(n):
+        piv = c
+        for r in range(c + 1, n):
+            if abs(a[r, c]) > abs(a[piv, c]):
+                piv = r
+        if not abs(a[piv, c]) > 1e-14 * scale:
+            return False
+        if piv != c:
+            for j in range(n):
+                a[c, j], a[piv, j] = a[piv, j], a[c, j]
+            b[c], b[piv] = b[piv], b[c]
+        inv = 1.0 / a[c, c]
+        for r in range(c + 1, n):
+            f = a[r, c] * inv
+            if f != 0.0:
+                for j in range(c, n):
+                    a[r, j] -= f * a[c, j]
+                b[r] -= f * b[c]
+    for c in range(n - 1, -1, -1):
+        s = b[c]
+        for j in range(c + 1, n):
+            s -= a[c, j] * b[j]
+        b[c] = s / a[c, c]
+    return True
+
+
+@numba.njit(cache=True)
+def _solve_one(
+    i: int,
+    g: np.ndarray,
+    start: np.ndarray,
+    elbow0: np.ndarray,
+    hip: np.ndarray,
+    frames: np.ndarray,
+    p0: np.ndarray,
+    r0: np.ndarray,
+    rod_actuator: np.ndarray,
+    n_act: int,
+    platform: np.ndarray,
+    length: np.ndarray,
+    tool: np.ndarray,
+    polished: float,
+    max_tilt_cos: float,
+    out: np.ndarray,
+    scratch: np.ndarray,
+) -> bool:
+    """Solve the variant with geometry change ``g`` (m,) at pose ``i``; its tool point into
+    ``out`` (3,). ``start`` (6,) is the first-order platform motion (dp, theta); ``scratch``
+    (SCRATCH,) is work space (no allocation per row)."""
+    e = scratch[0:18].reshape((N_RODS, 3))
+    b = scratch[18:36].reshape((N_RODS, 3))
+    lens = scratch[36:42]
+    rot_a = scratch[42:51].reshape((3, 3))
+    w = scratch[51:54]
+    arm = scratch[54:57]
+    t = scratch[57:60]
+    p = scratch[60:63]
+    rot = scratch[63:72].reshape((3, 3))
+    turn = scratch[72:81].reshape((3, 3))
+    jac = scratch[81:117].reshape((6, 6))
+    rhs = scratch[117:123]
+    rb = scratch[123:126]
+    d = scratch[126:129]
+    o_len = 36
+    o_bt = 42
+    o_bw = 42 + 3 * n_act
+    o_tool = 42 + 6 * n_act
+    for k in range(N_RODS):
+        a = rod_actuator[k]
+        for r in range(3):
+            s = elbow0[i, k, r] - hip[k, r]
+            for c in range(3):
+                s += frames[i, k, r, c] * g[3 * k + c]
+            arm[r] = s
+        for r in range(3):
+            w[r] = g[o_bw + 3 * a + r]
+        _exp3(w, rot_a)
+        for r in range(3):
+            turned = rot_a[r, 0] * arm[0] + rot_a[r, 1] * arm[1] + rot_a[r, 2] * arm[2]
+            e[k, r] = hip[k, r] + g[o_bt + 3 * a + r] + turned
+            b[k, r] = platform[k, r] + g[18 + 3 * k + r]
+        lens[k] = length[k] + g[o_len + k]
+    for r in range(3):
+        t[r] = tool[r] + g[o_tool + r]
+    for r in range(3):
+        p[r] = p0[i, r] + start[r]
+        w[r] = start[3 + r]
+    _exp3(w, turn)
+    for r in range(3):
+        for c in range(3):
+            rot[r, c] = turn[r, 0] * r0[i, 0, c] + turn[r, 1] * r0[i, 1, c] + turn[r, 2] * r0[i, 2, c]
+    last = np.inf
+    converged = False
+    for _ in range(MAX_NEWTON + 1):
+        res = 0.0
+        for k in range(N_RODS):
+            for r in range(3):
+                rb[r] = rot[r, 0] * b[k, 0] + rot[r, 1] * b[k, 1] + rot[r, 2] * b[k, 2]
+                d[r] = p[r] + rb[r] - e[k, r]
+            sq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            res = max(res, abs(np.sqrt(sq) - lens[k]))
+            rhs[k] = -0.5 * (sq - lens[k] * lens[k])
+            jac[k, 0], jac[k, 1], jac[k, 2] = d[0], d[1], d[2]
+            jac[k, 3] = rb[1] * d[2] - rb[2] * d[1]
+            jac[k, 4] = rb[2] * d[0] - rb[0] * d[2]
+            jac[k, 5] = rb[0] * d[1] - rb[1] * d[0]
+        if not np.isfinite(res):
+            return False
+        if res < polished or (res < RESIDUAL_TOL and last < STEP_TOL):
+            converged = True
+            break
+        if not _solve6(jac, rhs):
+            return False
+        last = 0.0
+        for r in range(6):
+            last = max(last, abs(rhs[r]))
+        for r in range(3):
+            p[r] += rhs[r]
+            w[r] = rhs[3 + r]
+        _exp3(w, turn)
+        for c in range(3):
+            x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
+            for r in range(3):
+                rot[r, c] = turn[r, 0] * x0 + turn[r, 1] * x1 + turn[r, 2] * x2
+    if not converged:
+        return False
+    # tilt from the nominal platform rotation at this pose: trace(R R0^T) = 1 + 2 cos(angle)
+    tr = 0.0
+    for r in range(3):
+        for c in range(3):
+            tr += rot[r, c] * r0[i, r, c]
+    if 0.5 * (tr - 1.0) < max_tilt_cos:
+        return False
+    for r in range(3):
+        out[r] = p[r] + rot[r, 0] * t[0] + rot[r, 1] * t[1] + rot[r, 2] * t[2]
+    return True
+
+
+@numba.njit(parallel=True, cache=True)
+def solve_rows(
+    pose: np.ndarray,
+    change: np.ndarray,
+    start: np.ndarray,
+    elbow0: np.ndarray,
+    hip: np.ndarray,
+    frames: np.ndarray,
+    p0: np.ndarray,
+    r0: np.ndarray,
+    rod_actuator: np.ndarray,
+    n_act: int,
+    platform: np.ndarray,
+    length: np.ndarray,
+    tool: np.ndarray,
+    polished: float,
+    max_tilt_cos: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Tool points (R, 3) and ok flags (R,) of rows: pose ``pose[r]``, geometry change
+    ``change[r]`` (m,), Newton started at the first-order motion ``start[r]`` (6,)."""
+    n = pose.shape[0]
+    points = np.full((n, 3), np.nan)
+    ok = np.zeros(n, dtype=np.bool_)
+    for blk in numba.prange((n + BLOCK - 1) // BLOCK):
+        scratch = np.empty(SCRATCH)
+        out = np.empty(3)
+        for r in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            if _solve_one(
+                pose[r], change[r], start[r], elbow0, hip, frames, p0, r0, rod_actuator, n_act,
+                platform, length, tool, polished, max_tilt_cos, out, scratch,
+            ):  # fmt: skip
+                points[r] = out
+                ok[r] = True
+    return points, ok
+
+
+@numba.njit(parallel=True, cache=True)
+def solve_grid(
+    poses: np.ndarray,
+    change: np.ndarray,
+    motion: np.ndarray,
+    deviations: np.ndarray,
+    elbow0: np.ndarray,
+    hip: np.ndarray,
+    frames: np.ndarray,
+    p0: np.ndarray,
+    r0: np.ndarray,
+    rod_actuator: np.ndarray,
+    n_act: int,
+    platform: np.ndarray,
+    length: np.ndarray,
+    tool: np.ndarray,
+    polished: float,
+    max_tilt_cos: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every variant (geometry changes ``change`` (M, m), deviations (M, k)) at every pose of
+    ``poses`` (P,): tool points (P, M, 3) and ok (P, M). ``motion`` (N, 6, k) is the first-order
+    platform motion per pose, the Newton start."""
+    n_p = poses.shape[0]
+    n_m = change.shape[0]
+    k = deviations.shape[1]
+    points = np.full((n_p, n_m, 3), np.nan)
+    ok = np.zeros((n_p, n_m), dtype=np.bool_)
+    total = n_p * n_m
+    for blk in numba.prange((total + BLOCK - 1) // BLOCK):
+        scratch = np.empty(SCRATCH)
+        out = np.empty(3)
+        start = np.empty(6)
+        for row in range(blk * BLOCK, min(total, (blk + 1) * BLOCK)):
+            a = row // n_m
+            j = row % n_m
+            i = poses[a]
+            for r in range(6):
+                s = 0.0
+                for c in range(k):
+                    s += motion[i, r, c] * deviations[j, c]
+                start[r] = s
+            if _solve_one(
+                i, change[j], start, elbow0, hip, frames, p0, r0, rod_actuator, n_act,
+                platform, length, tool, polished, max_tilt_cos, out, scratch,
+            ):  # fmt: skip
+                points[a, j] = out
+                ok[a, j] = True
+    return points, ok
+
+
+@numba.njit(cache=True)
+def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@numba.njit(cache=True)
+def _sym_turn(a: np.ndarray, b: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+    """``1/2 (a x (b x v) + b x (a x v))``: the second derivative of ``exp([theta]) v`` at 0."""
+    ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    av = a[0] * v[0] + a[1] * v[1] + a[2] * v[2]
+    bv = b[0] * v[0] + b[1] * v[1] + b[2] * v[2]
+    for r in range(3):
+        # a x (b x v) = b (a.v) - v (a.b); b x (a x v) = a (b.v) - v (a.b)
+        out[r] = 0.5 * (b[r] * av + a[r] * bv) - v[r] * ab
+
+
+@numba.njit(parallel=True, cache=True)
+def derivatives(
+    elbow0: np.ndarray,
+    hip: np.ndarray,
+    frames: np.ndarray,
+    p0: np.ndarray,
+    r0: np.ndarray,
+    ok0: np.ndarray,
+    rod_actuator: np.ndarray,
+    n_act: int,
+    platform: np.ndarray,
+    length: np.ndarray,
+    tool: np.ndarray,
+    rates: np.ndarray,
+    second: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """First and second derivatives of the tool point and platform rotation w.r.t. parameters.
+
+    ``rates`` (m, k) map parameter deviations to geometry-vector changes. Returns the platform
+    motion per parameter (N, 6, k) (dp, theta), the error Jacobian (N, 6, k) (tool point [m],
+    rotation vector [rad] per unit) and, with ``second``, its second derivatives (N, 6, k, k)
+    (else an empty array). NaN where the nominal pose is not solved.
+    """
+    n = elbow0.shape[0]
+    k = rates.shape[1]
+    o_len = 36
+    o_bt = 42
+    o_bw = 42 + 3 * n_act
+    o_tool = 42 + 6 * n_act
+    motion = np.full((n, 6, k), np.nan)
+    jac = np.full((n, 6, k), np.nan)
+    hess = np.full((n, 6, k, k) if second else (0, 6, k, k), np.nan)
+    turns = False  # any base rotation rates (their second-order terms are skipped otherwise)
+    for r in range(o_bw, o_bw + 3 * n_act):
+        for j in range(k):
+            if rates[r, j] != 0.0:
+                turns = True
+    for i in numba.prange(n):
+        if not ok0[i]:
+            continue
+        rb = np.empty((N_RODS, 3))
+        d = np.empty((N_RODS, 3))
+        a_mat = np.empty((6, 6))
+        for kk in range(N_RODS):
+            for r in range(3):
+                rb[kk, r] = (
+                    r0[i, r, 0] * platform[kk, 0] + r0[i, r, 1] * platform[kk, 1] + r0[i, r, 2] * platform[kk, 2]
+                )
+            for r in range(3):
+                d[kk, r] = p0[i, r] + rb[kk, r] - elbow0[i, kk, r]
+            a_mat[kk, 0], a_mat[kk, 1], a_mat[kk, 2] = d[kk, 0], d[kk, 1], d[kk, 2]
+            a_mat[kk, 3] = rb[kk, 1] * d[kk, 2] - rb[kk, 2] * d[kk, 1]
+            a_mat[kk, 4] = rb[kk, 2] * d[kk, 0] - rb[kk, 0] * d[kk, 2]
+            a_mat[kk, 5] = rb[kk, 0] * d[kk, 1] - rb[kk, 1] * d[kk, 0]
+        rt = np.empty(3)
+        for r in range(3):
+            rt[r] = r0[i, r, 0] * tool[0] + r0[i, r, 1] * tool[1] + r0[i, r, 2] * tool[2]
+        # per parameter: the world change of each rod's elbow, platform point (R0 db), length, base turn
+        de = np.zeros((k, N_RODS, 3))  # d E_k / d delta_j
+        me = np.zeros((k, N_RODS, 3))  # M_k de_k (the elbow's own change, world)
+        db = np.zeros((k, N_RODS, 3))  # R0 d b_k
+        dl = np.zeros((k, N_RODS))
+        dw = np.zeros((k, N_RODS, 3))  # base rotation rate of rod k's actuator (world)
+        dt = np.zeros((k, 3))  # R0 d tool
+        arm = np.empty(3)
+        turn = np.empty(3)
+        for j in range(k):
+            for kk in range(N_RODS):
+                a = rod_actuator[kk]
+                for r in range(3):
+                    s = 0.0
+                    for c in range(3):
+                        s += frames[i, kk, r, c] * rates[3 * kk + c, j]
+                    me[j, kk, r] = s
+                    dw[j, kk, r] = rates[o_bw + 3 * a + r, j]
+                for r in range(3):
+                    arm[r] = elbow0[i, kk, r] - hip[kk, r]
+                _cross_into(dw[j, kk], arm, turn)
+                for r in range(3):
+                    de[j, kk, r] = me[j, kk, r] + rates[o_bt + 3 * a + r, j] + turn[r]
+                    s = 0.0
+                    for c in range(3):
+                        s += r0[i, r, c] * rates[18 + 3 * kk + c, j]
+                    db[j, kk, r] = s
+                dl[j, kk] = rates[o_len + kk, j]
+            for r in range(3):
+                s = 0.0
+                for c in range(3):
+                    s += r0[i, r, c] * rates[o_tool + c, j]
+                dt[j, r] = s
+        # the constraint Jacobian's inverse, once a pose (every right-hand side below shares it)
+        inv = np.empty((6, 6))
+        lu = np.empty((6, 6))
+        rhs = np.empty(6)
+        singular = False
+        for c in range(6):
+            lu[:, :] = a_mat
+            rhs[:] = 0.0
+            rhs[c] = 1.0
+            if not _solve6(lu, rhs):
+                singular = True
+                break
+            inv[:, c] = rhs
+        if singular:
+            continue
+        # first order: A x_j = -(d_k . (R0 db_k - dE_k) - l_k dl_k)
+        x = np.empty((k, 6))
+        for j in range(k):
+            for kk in range(N_RODS):
+                s = 0.0
+                for r in range(3):
+                    s += d[kk, r] * (db[j, kk, r] - de[j, kk, r])
+                rhs[kk] = -(s - length[kk] * dl[j, kk])
+            for r in range(6):
+                acc = 0.0
+                for c in range(6):
+                    acc += inv[r, c] * rhs[c]
+                x[j, r] = acc
+        # total rod-vector rates rho_kj = dp_j + theta_j x R0 b_k + R0 db_kj - dE_kj, and the tool's
+        rho = np.empty((k, N_RODS, 3))
+        tmp = np.empty(3)
+        for j in range(k):
+            th = x[j, 3:]
+            for kk in range(N_RODS):
+                _cross_into(th, rb[kk], tmp)
+                for r in range(3):
+                    rho[j, kk, r] = x[j, r] + tmp[r] + db[j, kk, r] - de[j, kk, r]
+            _cross_into(th, rt, tmp)
+            for r in range(3):
+                motion[i, r, j] = x[j, r]
+                motion[i, 3 + r, j] = x[j, 3 + r]
+                jac[i, r, j] = x[j, r] + tmp[r] + dt[j, r]
+                jac[i, 3 + r, j] = x[j, 3 + r]
+        if not second:
+            continue
+        s1 = np.empty(3)
+        s2 = np.empty(3)
+        sol = np.empty(6)
+        for a1 in range(k):
+            for a2 in range(a1, k):
+                t1, t2 = x[a1, 3:], x[a2, 3:]
+                for kk in range(N_RODS):
+                    # d2 d_k (without the unknown second motion): S(t1, t2) R0 b + t1 x R0 db_2 + t2 x R0 db_1 - d2 E
+                    _sym_turn(t1, t2, rb[kk], s1)
+                    _cross_into(t1, db[a2, kk], tmp)
+                    for r in range(3):
+                        s1[r] += tmp[r]
+                    _cross_into(t2, db[a1, kk], tmp)
+                    for r in range(3):
+                        s1[r] += tmp[r]
+                    if turns:  # d2 E_k = S(w1, w2) arm + w1 x M de_2 + w2 x M de_1 (base rotation increments)
+                        for r in range(3):
+                            arm[r] = elbow0[i, kk, r] - hip[kk, r]
+                        _sym_turn(dw[a1, kk], dw[a2, kk], arm, s2)
+                        for r in range(3):
+                            s1[r] -= s2[r]
+                        _cross_into(dw[a1, kk], me[a2, kk], tmp)
+                        for r in range(3):
+                            s1[r] -= tmp[r]
+                        _cross_into(dw[a2, kk], me[a1, kk], tmp)
+                        for r in range(3):
+                            s1[r] -= tmp[r]
+                    g = -dl[a1, kk] * dl[a2, kk]
+                    for r in range(3):
+                        g += rho[a1, kk, r] * rho[a2, kk, r] + d[kk, r] * s1[r]
+                    rhs[kk] = -g
+                for r in range(6):
+                    acc = 0.0
+                    for c in range(6):
+                        acc += inv[r, c] * rhs[c]
+                    sol[r] = acc
+                # tool: dp_12 + theta_12 x R0 t + S(t1, t2) R0 t + t1 x R0 dt_2 + t2 x R0 dt_1
+                th12 = sol[3:]
+                _cross_into(th12, rt, tmp)
+                _sym_turn(t1, t2, rt, s1)
+                for r in range(3):
+                    s1[r] += sol[r] + tmp[r]
+                _cross_into(t1, dt[a2], tmp)
+                for r in range(3):
+                    s1[r] += tmp[r]
+                _cross_into(t2, dt[a1], tmp)
+                for r in range(3):
+                    s1[r] += tmp[r]
+                for r in range(3):
+                    hess[i, r, a1, a2] = s1[r]
+                    hess[i, r, a2, a1] = s1[r]
+                    hess[i, 3 + r, a1, a2] = th12[r]
+                    hess[i, 3 + r, a2, a1] = th12[r]
+    return motion, jac, hess
