@@ -60,8 +60,8 @@ class CornerSearch:
     """Candidates for the worst corner at each pose.
 
     Attributes:
-        signs: (N, C, k) candidate corners (+-1), best linear error first; padded with the best
-            (C is the largest count over the poses).
+        signs: (N, C, k) candidate corners (+-1, int8), best linear error first; padded with
+            the best (C is the largest count over the poses).
         linear: (N, C) their linear error norms [m or rad]; NaN where padded.
         count: (N,) how many candidates are real (within the margin of the linear maximum).
         complete: (N,) True where the candidates are every corner within the margin (the
@@ -108,33 +108,44 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     threshold = np.maximum(lower * (1.0 - 1e-12) - margins, 0.0)  # rounding: the ascent's corner stays in
     gray = method == "gray" or (method == "auto" and k <= BRUTE_FORCE_MAX_PARAMETERS)
     symmetric = bool(np.all(g0 == 0.0)) and gray
-    found: tuple[np.ndarray, ...] | None = None
-    for keep in KEEP:
-        rows = np.arange(n) if found is None else np.flatnonzero(~found[3])
-        if not rows.size:
-            break
+    codes = np.zeros((n, 1), dtype=np.int64)
+    sq = np.full((n, 1), -1.0)
+    count = np.zeros(n, dtype=np.int64)
+    complete = np.zeros(n, dtype=bool)
+    upper = np.zeros(n)
+    rows = np.arange(n)
+    for keep in KEEP:  # poses with more candidates than kept are searched again, keeping more
         if gray:
             part = _gray_search(zs[rows], g0[rows], threshold[rows], margins[rows], keep, symmetric)
         else:
             part = _branch_search(zs[rows], g0[rows], threshold[rows], margins[rows], keep)
-        if found is None:
-            found = part
-        else:
-            codes = np.pad(found[0], ((0, 0), (0, keep - found[0].shape[1])), mode="edge")
-            sq = np.pad(found[1], ((0, 0), (0, keep - found[1].shape[1])), mode="edge")
-            count, complete, upper = found[2].copy(), found[3].copy(), found[4].copy()
-            codes[rows], sq[rows], count[rows], complete[rows], upper[rows] = part
-            found = (codes, sq, count, complete, upper)
-    assert found is not None
-    codes, sq, count, complete, upper = found
+        width = max(1, int(part[2].max()))  # only the candidates within the margin are kept
+        if width > codes.shape[1]:
+            codes = np.pad(codes, ((0, 0), (0, width - codes.shape[1])), mode="edge")
+            sq = np.pad(sq, ((0, 0), (0, width - sq.shape[1])), mode="edge")
+        part_codes, part_sq = part[0][:, : codes.shape[1]], part[1][:, : codes.shape[1]]
+        if part_codes.shape[1] < codes.shape[1]:
+            fill = codes.shape[1] - part_codes.shape[1]
+            part_codes = np.pad(part_codes, ((0, 0), (0, fill)), mode="edge")
+            part_sq = np.pad(part_sq, ((0, 0), (0, fill)), mode="edge")
+        codes[rows], sq[rows], count[rows], complete[rows], upper[rows] = part_codes, part_sq, *part[2:]
+        rows = rows[~part[3]]
+        if not rows.size:
+            break
     width = max(1, int(count.max()))
     codes, sq = codes[:, :width], sq[:, :width]
-    permuted = ((codes[:, :, None] >> np.arange(k)) & 1) * 2.0 - 1.0
-    signs = np.empty_like(permuted)
-    np.put_along_axis(signs, np.broadcast_to(order[:, None, :], permuted.shape), permuted, axis=2)
+    original = np.zeros_like(codes)
+    for i in range(k):  # bit i of a code is generator order[:, i]
+        original |= ((codes >> i) & 1) << order[:, i, None]
+    copies = 2 if symmetric else 1  # with symmetric bounds each kept corner stands for its mirror too
+    signs = np.empty((n, width, copies, k), dtype=np.int8)
+    for i in range(k):
+        signs[:, :, 0, i] = ((original >> i) & 1) * 2 - 1
+    if symmetric:
+        signs[:, :, 1] = -signs[:, :, 0]
+    signs = signs.reshape(n, copies * width, k)
     linear = np.sqrt(np.maximum(sq, 0.0))
-    if symmetric:  # each kept corner stands for its mirror too: same linear error, own exact one
-        signs = np.stack([signs, -signs], axis=2).reshape(n, 2 * width, k)
+    if symmetric:  # the mirror has the same linear error, and its own exact one
         linear = np.repeat(linear, 2, axis=1)
         count = 2 * count
     linear[np.arange(linear.shape[1])[None, :] >= count[:, None]] = np.nan
@@ -142,24 +153,49 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
 
 
 def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
-    """(N,) the linear error of a corner reached by fixed-point ascent from several directions:
-    a lower bound of the largest ``|g0 + z s|`` (usually equal to it)."""
-    n = z.shape[0]
-    norms = np.linalg.norm(z, axis=1)
-    starts = [z[np.arange(n), :, np.argmax(norms, axis=1)], g0 + z.sum(axis=2)]
-    starts += [np.broadcast_to(e, (n, 3)) for e in np.eye(3)]
+    """(N,) the linear error of a corner reached by fixed-point ascent (``s <- sign(z^T u)``,
+    ``u <- e(s) / |e(s)|``) from the largest generator and from ``g0 + sum z_i``: a lower bound
+    of the largest ``|g0 + z s|`` (usually equal to it)."""
+    return _ascent_kernel(np.ascontiguousarray(z, dtype=float), np.ascontiguousarray(g0, dtype=float))
+
+
+@numba.njit(parallel=True, cache=True)
+def _ascent_kernel(z: np.ndarray, g0: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    n, _, k = z.shape
     best = np.zeros(n)
-    for u in starts:
-        u = np.array(u, dtype=float)
-        for _ in range(ASCENT_ITERATIONS):
-            s = np.where(np.einsum("ndk,nd->nk", z, u) >= 0.0, 1.0, -1.0)
-            e = g0 + np.einsum("ndk,nk->nd", z, s)
-            size = np.linalg.norm(e, axis=1)
-            best = np.maximum(best, size)
-            new = e / np.where(size > 0, size, 1.0)[:, None]
-            if np.array_equal(new, u):
-                break
-            u = new
+    for p in numba.prange(n):
+        u = np.zeros(3)
+        e = np.zeros(3)
+        for start in range(2):
+            if start == 0:
+                big = 0
+                size = -1.0
+                for i in range(k):
+                    norm = z[p, 0, i] ** 2 + z[p, 1, i] ** 2 + z[p, 2, i] ** 2
+                    if norm > size:
+                        size, big = norm, i
+                u[0], u[1], u[2] = z[p, 0, big], z[p, 1, big], z[p, 2, big]
+            else:
+                u[0], u[1], u[2] = g0[p, 0], g0[p, 1], g0[p, 2]
+                for i in range(k):
+                    u[0] += z[p, 0, i]
+                    u[1] += z[p, 1, i]
+                    u[2] += z[p, 2, i]
+            last = -1.0
+            for _ in range(ASCENT_ITERATIONS):
+                e[0], e[1], e[2] = g0[p, 0], g0[p, 1], g0[p, 2]
+                for i in range(k):
+                    dot = u[0] * z[p, 0, i] + u[1] * z[p, 1, i] + u[2] * z[p, 2, i]
+                    sgn = 1.0 if dot >= 0.0 else -1.0
+                    e[0] += sgn * z[p, 0, i]
+                    e[1] += sgn * z[p, 1, i]
+                    e[2] += sgn * z[p, 2, i]
+                size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+                best[p] = max(best[p], size)
+                if size <= last or size == 0.0:
+                    break
+                last = size
+                u[0], u[1], u[2] = e[0] / size, e[1] / size, e[2] / size
     return best
 
 
@@ -175,7 +211,8 @@ def _vertex_search(z: np.ndarray, g0: np.ndarray) -> CornerSearch:
         top = np.argmax(norms, axis=1)
         best[rows, 0] = np.take_along_axis(cands, top[:, None, None], axis=1)[:, 0]
         linear[rows, 0] = np.take_along_axis(norms, top[:, None], axis=1)[:, 0]
-    return CornerSearch(best, linear, np.ones(n, dtype=np.int64), np.zeros(n, dtype=bool), linear[:, 0].copy())
+    signs = best.astype(np.int8)
+    return CornerSearch(signs, linear, np.ones(n, dtype=np.int64), np.zeros(n, dtype=bool), linear[:, 0].copy())
 
 
 def support_bound(z: np.ndarray, g0: np.ndarray, directions: int = 4000) -> np.ndarray:

@@ -323,13 +323,16 @@ def derivatives(
     tool: np.ndarray,
     rates: np.ndarray,
     second: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    weights: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """First and second derivatives of the tool point and platform rotation w.r.t. parameters.
 
     ``rates`` (m, k) map parameter deviations to geometry-vector changes. Returns the platform
     motion per parameter (N, 6, k) (dp, theta), the error Jacobian (N, 6, k) (tool point [m],
-    rotation vector [rad] per unit) and, with ``second``, its second derivatives (N, 6, k, k)
-    (else an empty array). NaN where the nominal pose is not solved.
+    rotation vector [rad] per unit), with ``second`` its second derivatives (N, 6, k, k) (else
+    an empty array), and with ``weights`` a (k,) (else empty) the weighted sums
+    ``sum_ij |H_cij| a_i a_j`` per component (N, 6), without holding the Hessian. NaN where
+    the nominal pose is not solved.
     """
     n = elbow0.shape[0]
     k = rates.shape[1]
@@ -340,6 +343,8 @@ def derivatives(
     motion = np.full((n, 6, k), np.nan)
     jac = np.full((n, 6, k), np.nan)
     hess = np.full((n, 6, k, k) if second else (0, 6, k, k), np.nan)
+    weighted = weights.shape[0] == k
+    sums = np.full((n, 6) if weighted else (0, 6), np.nan)
     turns = False  # any base rotation rates (their second-order terms are skipped otherwise)
     for r in range(o_bw, o_bw + 3 * n_act):
         for j in range(k):
@@ -441,38 +446,53 @@ def derivatives(
                 motion[i, 3 + r, j] = x[j, 3 + r]
                 jac[i, r, j] = x[j, r] + tmp[r] + dt[j, r]
                 jac[i, 3 + r, j] = x[j, 3 + r]
-        if not second:
+        if not second and not weighted:
             continue
+        if weighted:
+            sums[i] = 0.0
         s1 = np.empty(3)
         s2 = np.empty(3)
         sol = np.empty(6)
+        # scalars shared by every pair (the second-order terms as dot products):
+        # d.S(t1, t2) rb = 1/2 ((d.t2)(t1.rb) + (d.t1)(t2.rb)) - (d.rb)(t1.t2),  d.(t1 x db2) = t1.(db2 x d)
+        d_th = np.empty((k, N_RODS))
+        th_rb = np.empty((k, N_RODS))
+        db_d = np.empty((k, N_RODS, 3))
+        d_rb = np.empty(N_RODS)
+        th_rt = np.empty(k)
+        for kk in range(N_RODS):
+            d_rb[kk] = d[kk, 0] * rb[kk, 0] + d[kk, 1] * rb[kk, 1] + d[kk, 2] * rb[kk, 2]
+        for j in range(k):
+            th = x[j, 3:]
+            th_rt[j] = th[0] * rt[0] + th[1] * rt[1] + th[2] * rt[2]
+            for kk in range(N_RODS):
+                d_th[j, kk] = d[kk, 0] * th[0] + d[kk, 1] * th[1] + d[kk, 2] * th[2]
+                th_rb[j, kk] = th[0] * rb[kk, 0] + th[1] * rb[kk, 1] + th[2] * rb[kk, 2]
+                _cross_into(db[j, kk], d[kk], tmp)
+                db_d[j, kk, 0], db_d[j, kk, 1], db_d[j, kk, 2] = tmp[0], tmp[1], tmp[2]
         for a1 in range(k):
+            t1 = x[a1, 3:]
             for a2 in range(a1, k):
-                t1, t2 = x[a1, 3:], x[a2, 3:]
+                t2 = x[a2, 3:]
+                t12 = t1[0] * t2[0] + t1[1] * t2[1] + t1[2] * t2[2]
                 for kk in range(N_RODS):
-                    # d2 d_k (without the unknown second motion): S(t1, t2) R0 b + t1 x R0 db_2 + t2 x R0 db_1 - d2 E
-                    _sym_turn(t1, t2, rb[kk], s1)
-                    _cross_into(t1, db[a2, kk], tmp)
-                    for r in range(3):
-                        s1[r] += tmp[r]
-                    _cross_into(t2, db[a1, kk], tmp)
-                    for r in range(3):
-                        s1[r] += tmp[r]
+                    g = -dl[a1, kk] * dl[a2, kk]
+                    g += rho[a1, kk, 0] * rho[a2, kk, 0] + rho[a1, kk, 1] * rho[a2, kk, 1]
+                    g += rho[a1, kk, 2] * rho[a2, kk, 2]
+                    g += 0.5 * (d_th[a2, kk] * th_rb[a1, kk] + d_th[a1, kk] * th_rb[a2, kk]) - d_rb[kk] * t12
+                    g += t1[0] * db_d[a2, kk, 0] + t1[1] * db_d[a2, kk, 1] + t1[2] * db_d[a2, kk, 2]
+                    g += t2[0] * db_d[a1, kk, 0] + t2[1] * db_d[a1, kk, 1] + t2[2] * db_d[a1, kk, 2]
                     if turns:  # d2 E_k = S(w1, w2) arm + w1 x M de_2 + w2 x M de_1 (base rotation increments)
                         for r in range(3):
                             arm[r] = elbow0[i, kk, r] - hip[kk, r]
                         _sym_turn(dw[a1, kk], dw[a2, kk], arm, s2)
-                        for r in range(3):
-                            s1[r] -= s2[r]
                         _cross_into(dw[a1, kk], me[a2, kk], tmp)
                         for r in range(3):
-                            s1[r] -= tmp[r]
+                            s2[r] += tmp[r]
                         _cross_into(dw[a2, kk], me[a1, kk], tmp)
                         for r in range(3):
-                            s1[r] -= tmp[r]
-                    g = -dl[a1, kk] * dl[a2, kk]
-                    for r in range(3):
-                        g += rho[a1, kk, r] * rho[a2, kk, r] + d[kk, r] * s1[r]
+                            s2[r] += tmp[r]
+                        g -= d[kk, 0] * s2[0] + d[kk, 1] * s2[1] + d[kk, 2] * s2[2]
                     rhs[kk] = -g
                 for r in range(6):
                     acc = 0.0
@@ -482,18 +502,23 @@ def derivatives(
                 # tool: dp_12 + theta_12 x R0 t + S(t1, t2) R0 t + t1 x R0 dt_2 + t2 x R0 dt_1
                 th12 = sol[3:]
                 _cross_into(th12, rt, tmp)
-                _sym_turn(t1, t2, rt, s1)
                 for r in range(3):
-                    s1[r] += sol[r] + tmp[r]
+                    s1[r] = sol[r] + tmp[r] + 0.5 * (t2[r] * th_rt[a1] + t1[r] * th_rt[a2]) - rt[r] * t12
                 _cross_into(t1, dt[a2], tmp)
                 for r in range(3):
                     s1[r] += tmp[r]
                 _cross_into(t2, dt[a1], tmp)
                 for r in range(3):
                     s1[r] += tmp[r]
-                for r in range(3):
-                    hess[i, r, a1, a2] = s1[r]
-                    hess[i, r, a2, a1] = s1[r]
-                    hess[i, 3 + r, a1, a2] = th12[r]
-                    hess[i, 3 + r, a2, a1] = th12[r]
-    return motion, jac, hess
+                if second:
+                    for r in range(3):
+                        hess[i, r, a1, a2] = s1[r]
+                        hess[i, r, a2, a1] = s1[r]
+                        hess[i, 3 + r, a1, a2] = th12[r]
+                        hess[i, 3 + r, a2, a1] = th12[r]
+                if weighted:
+                    ww = weights[a1] * weights[a2] * (1.0 if a1 == a2 else 2.0)
+                    for r in range(3):
+                        sums[i, r] += abs(s1[r]) * ww
+                        sums[i, 3 + r] += abs(th12[r]) * ww
+    return motion, jac, hess, sums

@@ -17,7 +17,7 @@ import numpy as np
 from .. import rod_platform as rp
 from ..robot import Robot
 from . import rod_platform_kernels as kernels
-from .error_model import hessian_remainder
+from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
 
 #: poses whose second derivatives are held at once (k = 15: 44 MB)
 HESSIAN_CHUNK = 4096
@@ -31,6 +31,10 @@ class RodPlatformErrorModel:
         names: the toleranced parameters.
         geometry: the extracted geometry; rates: its parameter rates.
     """
+
+    #: poses the worst-case search takes at once (memory per pose is O(k): 29,791 poses of
+    #: 15 parameters in one chunk keep the cached pose solutions in use)
+    chunk = 1 << 16
 
     def __init__(self, robot: Robot, names: list[str], geometry: rp.RodPlatform, rates: rp.ParameterRates) -> None:
         self.robot = robot
@@ -62,16 +66,19 @@ class RodPlatformErrorModel:
         key = q.tobytes()
         if self._last is None or self._last[0] != key:
             frames = rp.pose_frames(self.geometry, q)
-            motion, jac, _ = self._derivatives(frames, second=False)
+            motion, jac, _, _ = self._derivatives(frames, second=False)
             self._last = (key, _Poses(frames, motion, jac))
         return self._last[1]
 
-    def _derivatives(self, frames: rp.PoseFrames, second: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _derivatives(
+        self, frames: rp.PoseFrames, second: bool, weights: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         g = self.geometry
         return kernels.derivatives(
             frames.elbow, frames.hip, frames.frames, frames.platform, frames.rotation, frames.ok,
             g.rod_actuator.astype(np.int64), g.n_actuated, g.platform_point, g.length, g.tool,
             np.ascontiguousarray(self.rates.matrix), second,
+            np.zeros(0) if weights is None else np.ascontiguousarray(weights, dtype=float),
         )  # fmt: skip
 
     def tool_points(self, q: np.ndarray) -> np.ndarray:
@@ -97,14 +104,12 @@ class RodPlatformErrorModel:
         self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
     ) -> np.ndarray:
         """(N,) bound of ``|exact - linear|`` [m or rad] over the box: the second-order term of
-        the closed-form Hessian, with the safety factor (:func:`hessian_remainder`)."""
+        the closed-form Hessian, with the safety factor (as :func:`hessian_remainder`, summed in
+        the kernel without holding the Hessian)."""
         part = slice(3, 6) if rotation else slice(0, 3)
-        q = np.ascontiguousarray(q, dtype=float)
-        out = np.empty(len(q))
-        for lo in range(0, len(q), HESSIAN_CHUNK):
-            rows = slice(lo, lo + HESSIAN_CHUNK)
-            out[rows] = hessian_remainder(self.hessian(q[rows])[:, part], centre, half_width)
-        return out
+        a = np.abs(np.asarray(centre, dtype=float)) + np.asarray(half_width, dtype=float)
+        sums = self._derivatives(self._at(q).frames, second=False, weights=a)[3]
+        return REMAINDER_SAFETY * np.linalg.norm(0.5 * sums[:, part], axis=1) + REMAINDER_FLOOR
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses

@@ -47,7 +47,8 @@ class WorstCase:
 
 #: up to this many corners, every corner is solved exactly (cheaper than the bounds)
 EXACT_CORNERS = 128
-#: poses per chunk: memory stays bounded whatever the workspace
+#: poses per chunk: memory stays bounded whatever the workspace (a model may set its own
+#: ``chunk`` when its memory per pose is small)
 CHUNK = 4096
 
 
@@ -70,7 +71,8 @@ def worst_case(
     part = slice(3, 6) if rotation else slice(0, 3)
     g = (model.linear(q) if g is None else g)[:, part]
     solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
-    parts = [solve(model, q[i : i + CHUNK], g[i : i + CHUNK], lower, upper, part) for i in range(0, len(q), CHUNK)]
+    chunk = int(getattr(model, "chunk", CHUNK))
+    parts = [solve(model, q[i : i + chunk], g[i : i + chunk], lower, upper, part) for i in range(0, len(q), chunk)]
     return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
 
 
@@ -109,9 +111,8 @@ def _bounded(
     g0 = g @ centre
     rho = model.remainder(q, centre, half, rotation=part.start == 3)
     found = corner_search.search(z, g0, 2.0 * rho)
-    deviations = centre[None, None, :] + found.signs * half[None, None, :]
     real = np.arange(found.signs.shape[1])[None, :] < found.count[:, None]
-    exact, ok = _exact_candidates(model, q, deviations, real, part)
+    exact, ok = _exact_candidates(model, q, found.signs, centre, half, real, part)
     norms = np.linalg.norm(exact, axis=2)
     usable = real & ok
     scored = np.where(usable, norms, -np.inf)
@@ -125,7 +126,7 @@ def _bounded(
     return WorstCase(
         error=error,
         vector=np.where(solved[:, None], exact[rows, best], np.nan),
-        signs=found.signs[rows, best],
+        signs=found.signs[rows, best].astype(float),
         linear=found.linear[rows, best],
         remainder=rho,
         proven=proven,
@@ -135,16 +136,23 @@ def _bounded(
 
 
 def _exact_candidates(
-    model: ErrorModel, q: np.ndarray, deviations: np.ndarray, real: np.ndarray, part: slice
+    model: ErrorModel,
+    q: np.ndarray,
+    signs: np.ndarray,
+    centre: np.ndarray,
+    half: np.ndarray,
+    real: np.ndarray,
+    part: slice,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Exact errors (N, C, d) and solved flags (N, C) of the real candidates (padding left
-    unsolved): row by row where the model can (``exact_rows``), else padded per pose."""
+    """Exact errors (N, C, d) and solved flags (N, C) of the candidate corners ``signs`` (N, C, k)
+    of the box ``centre +- half``: only the real ones (padding left unsolved) where the model
+    solves rows (``exact_rows``), else every slot per pose."""
     rows = getattr(model, "exact_rows", None)
     if rows is None or part.start != 0:
-        exact, ok = model.exact(q, deviations)
+        exact, ok = model.exact(q, centre + signs * half)
         return exact[:, :, part], ok
     pose, slot = np.nonzero(real)
-    errors, solved = rows(q, pose, deviations[pose, slot])
+    errors, solved = rows(q, pose, centre + signs[pose, slot] * half)
     exact = np.full((*real.shape, 3), np.nan)
     ok = np.zeros(real.shape, dtype=bool)
     exact[pose, slot] = errors[:, part]
