@@ -138,12 +138,12 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     for i in range(k):  # bit i of a code is generator order[:, i]
         original |= ((codes >> i) & 1) << order[:, i, None]
     copies = 2 if symmetric else 1  # with symmetric bounds each kept corner stands for its mirror too
-    signs = np.empty((n, width, copies, k), dtype=np.int8)
+    paired = np.empty((n, width, copies, k), dtype=np.int8)
     for i in range(k):
-        signs[:, :, 0, i] = ((original >> i) & 1) * 2 - 1
+        paired[:, :, 0, i] = ((original >> i) & 1) * 2 - 1
     if symmetric:
-        signs[:, :, 1] = -signs[:, :, 0]
-    signs = signs.reshape(n, copies * width, k)
+        paired[:, :, 1] = -paired[:, :, 0]
+    signs = paired.reshape(n, copies * width, k)
     linear = np.sqrt(np.maximum(sq, 0.0))
     if symmetric:  # the mirror has the same linear error, and its own exact one
         linear = np.repeat(linear, 2, axis=1)
