@@ -187,3 +187,41 @@ def test_remainder_bounds_the_exact_minus_linear_error() -> None:
     assert ok.mean() > 0.9
     assert np.all(gap[ok] <= np.broadcast_to(rho[:, None], gap.shape)[ok])
     assert np.nanmax(gap / rho[:, None]) > 0.05  # and the bound is not vacuous
+
+
+class _SolveEverySample:
+    """The same model without second derivatives: Monte Carlo then solves every sample."""
+
+    def __init__(self, model: RodPlatformErrorModel) -> None:
+        self._model = model
+        self.names = model.names
+
+    def linear(self, q: np.ndarray) -> np.ndarray:
+        return self._model.linear(q)
+
+    def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self._model.exact(q, deviations)
+
+
+def test_monte_carlo_decided_by_the_bound_equals_solving_every_sample() -> None:
+    """15 lengths (uniform, normal and truncated normal), a requirement near the median error so
+    that many samples sit close to it: the same verdict for every (pose, sample) as the exact
+    solve of each, with far fewer solves."""
+    from deltatol.analysis.statistics import probability
+
+    robot = deltatol.load("delta_revolute")
+    names = [n for n in robot.parameters if n[-1].isdigit() or n[-1] in "ab"]
+    names = [n for n in names if not (n.startswith("lower_arm_") and n[-1].isdigit())][:15]
+    items = [f"{n}=30um" for n in names[:5]] + [f"{n}=30um@normal(10um)" for n in names[5:10]]
+    items += [f"{n}=30um@truncnormal(15um)" for n in names[10:]]
+    spec = ToleranceSpec.parse(items, robot.description)
+    model = RodPlatformErrorModel.for_robot(robot, spec.names)
+    assert model is not None
+    q = workspace.joint_grid(robot, counts=6).q
+    fast = probability(model, q, spec, requirement=60e-6, samples=400, seed=3)
+    slow = probability(_SolveEverySample(model), q, spec, requirement=60e-6, samples=400, seed=3)  # type: ignore[arg-type]
+    assert np.array_equal(fast.p_within, slow.p_within)
+    assert np.array_equal(fast.samples, slow.samples)
+    assert 0.2 < np.median(fast.p_within) < 0.95  # the requirement is where verdicts are close
+    assert np.allclose(fast.rms, slow.rms, rtol=1e-3)
+    assert fast.solved.sum() < 0.05 * slow.solved.sum()

@@ -1,6 +1,12 @@
 """Statistics of the tool error: first-order (RSS) moments and Monte Carlo on the exact model.
 
-Pure math, no I/O.
+Monte Carlo decides each (pose, sample) on the exact model. Where the model gives its second
+derivatives (``hessian``) and solves rows (``exact_rows``), a sample's exact error is known
+to within ``rho(d) = SAFETY * 1/2 |H~|_2 |d~|^2`` of its first-order one (``d~`` the deviation
+over each parameter's standard deviation, ``|H~|_2`` the spectral norms of the scaled
+Hessian's components): a sample whose first-order error is farther than that from the
+requirement is decided by it (compiled, no solve), the others are solved exactly. Otherwise
+every sample is solved. Pure math, no I/O.
 """
 
 from __future__ import annotations
@@ -8,12 +14,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import stats
 
 from ..tolerance import Tolerance, ToleranceSpec
 from ..variants import monte_carlo
-from .error_model import ErrorModel
+from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY, ErrorModel
 
 #: z value of a two-sided 95 % interval
 Z95 = float(stats.norm.ppf(0.975))
@@ -64,9 +71,11 @@ class Probability:
     Attributes:
         p_within: (N,) fraction of samples within the requirement.
         p_low, p_high: (N,) Wilson score interval at 95 %.
-        samples: (N,) samples solved per pose (failed solves are not counted, and reported).
-        failed: (N,) samples that could not be solved.
-        rms: (N,) root mean square error of the samples [m].
+        samples: (N,) samples decided per pose (failed solves are not counted, and reported).
+        failed: (N,) samples whose exact solve failed.
+        rms: (N,) root mean square error of the samples [m] (a sample decided by the bound
+            enters with its first-order error, within its remainder bound of the exact one).
+        solved: (N,) samples solved exactly (the others were decided by the bound).
     """
 
     p_within: np.ndarray
@@ -75,6 +84,7 @@ class Probability:
     samples: np.ndarray
     failed: np.ndarray
     rms: np.ndarray
+    solved: np.ndarray
 
 
 def wilson(successes: np.ndarray, n: np.ndarray, z: float = Z95) -> tuple[np.ndarray, np.ndarray]:
@@ -103,6 +113,8 @@ def probability(
     at most ``chunk`` (pose, sample) cases are in memory at once.
     """
     deviations = monte_carlo(spec, samples, seed)
+    if hasattr(model, "hessian") and hasattr(model, "exact_rows"):
+        return _classified(model, q, spec, requirement, deviations, chunk, progress)
     n = len(q)
     within = np.zeros(n)
     solved = np.zeros(n)
@@ -118,12 +130,113 @@ def probability(
         square[rows] = np.where(ok, norms**2, 0.0).sum(axis=1)
         if progress is not None:
             progress(count)
-    low, high = wilson(within, solved)
+    return _result(within, solved, square, samples, np.full(n, samples))
+
+
+def _result(
+    within: np.ndarray, decided: np.ndarray, square: np.ndarray, samples: int, solved: np.ndarray
+) -> Probability:
+    low, high = wilson(within, decided)
     return Probability(
-        p_within=within / np.maximum(solved, 1),
+        p_within=within / np.maximum(decided, 1),
         p_low=low,
         p_high=high,
-        samples=solved.astype(int),
-        failed=(samples - solved).astype(int),
-        rms=np.sqrt(square / np.maximum(solved, 1)),
+        samples=decided.astype(int),
+        failed=(samples - decided).astype(int),
+        rms=np.sqrt(square / np.maximum(decided, 1)),
+        solved=np.asarray(solved).astype(int),
     )
+
+
+#: poses whose scaled Hessians are held at once
+_HESSIAN_POSES = 2048
+
+
+def _classified(
+    model: ErrorModel,
+    q: np.ndarray,
+    spec: ToleranceSpec,
+    requirement: float,
+    deviations: np.ndarray,
+    chunk: int,
+    progress: Callable[[int], None] | None,
+) -> Probability:
+    """Monte Carlo decided by the remainder bound where it can, solved exactly elsewhere."""
+    n, samples = len(q), len(deviations)
+    scale = np.array([max(np.sqrt(variance(t)), abs(t.centre), 1e-12) for t in spec.tolerances])
+    scaled = deviations / scale
+    radius = np.ascontiguousarray((scaled**2).sum(axis=1))  # |d~|^2 per sample
+    g = np.ascontiguousarray(model.linear(q)[:, :3])
+    curvature = np.empty(n)  # SAFETY * 1/2 * |(|H~_c|_2)_c| per pose
+    for lo in range(0, n, _HESSIAN_POSES):
+        h = model.hessian(q[lo : lo + _HESSIAN_POSES])[:, :3] * scale[:, None] * scale[None, :]  # type: ignore[attr-defined]
+        h = np.nan_to_num(0.5 * (h + np.swapaxes(h, 2, 3)), nan=np.inf)
+        finite = np.isfinite(h).all(axis=(1, 2, 3))
+        norms = np.full(h.shape[:2], np.inf)
+        norms[finite] = np.abs(np.linalg.eigvalsh(h[finite])).max(axis=-1)
+        curvature[lo : lo + len(h)] = REMAINDER_SAFETY * 0.5 * np.linalg.norm(norms, axis=1)
+    dev = np.ascontiguousarray(deviations)
+    within = np.zeros(n)
+    decided = np.zeros(n)
+    square = np.zeros(n)
+    solved = np.zeros(n)
+    step = max(1, chunk // samples)
+    for start in range(0, n, step):
+        rows = np.arange(start, min(n, start + step))
+        sure, sq, unsure = _decide(g[rows], dev, radius, curvature[rows], float(requirement), REMAINDER_FLOOR)
+        pose, sample = np.nonzero(unsure)
+        errors, ok = model.exact_rows(q[rows], pose, dev[sample])  # type: ignore[attr-defined]
+        norms = np.linalg.norm(errors[:, :3], axis=1)
+        within[rows] = sure + np.bincount(pose[ok], weights=norms[ok] <= requirement, minlength=len(rows))
+        decided[rows] = samples - np.bincount(pose[~ok], minlength=len(rows))
+        square[rows] = sq + np.bincount(pose[ok], weights=norms[ok] ** 2, minlength=len(rows))
+        solved[rows] = np.bincount(pose, minlength=len(rows))
+        if progress is not None:
+            progress(len(rows))
+    return _result(within, decided, square, samples, solved)
+
+
+@numba.njit(parallel=True, cache=True, fastmath={"contract", "reassoc", "nsz", "arcp"})  # NaN/inf checks stay
+def _decide(
+    g: np.ndarray,
+    dev: np.ndarray,
+    radius: np.ndarray,
+    curvature: np.ndarray,
+    requirement: float,
+    floor: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per pose: samples surely within the requirement, the sum of squared first-order errors
+    of the decided samples, and which samples the bound cannot decide (P, S)."""
+    p_n, _, k = g.shape
+    s_n = dev.shape[0]
+    dev_t = np.ascontiguousarray(dev.T)  # (k, S): the sample loop runs along memory
+    sure = np.zeros(p_n)
+    square = np.zeros(p_n)
+    unsure = np.zeros((p_n, s_n), dtype=np.bool_)
+    for p in numba.prange(p_n):
+        e0 = np.zeros(s_n)
+        e1 = np.zeros(s_n)
+        e2 = np.zeros(s_n)
+        for i in range(k):
+            a, b, c = g[p, 0, i], g[p, 1, i], g[p, 2, i]
+            row = dev_t[i]
+            for s in range(s_n):
+                d = row[s]
+                e0[s] += a * d
+                e1[s] += b * d
+                e2[s] += c * d
+        count = 0.0
+        total = 0.0
+        for s in range(s_n):
+            sq = e0[s] * e0[s] + e1[s] * e1[s] + e2[s] * e2[s]
+            size = np.sqrt(sq)
+            rho = curvature[p] * radius[s] + floor
+            if abs(size - requirement) <= rho or not (size < np.inf) or not (rho < np.inf):
+                unsure[p, s] = True
+            else:
+                total += sq
+                if size < requirement:
+                    count += 1.0
+        sure[p] = count
+        square[p] = total
+    return sure, square, unsure
