@@ -26,8 +26,10 @@ POLISHED = 1e-14
 RESIDUAL_TOL = 1e-13
 STEP_TOL = 1e-11
 MAX_NEWTON = 30
+#: first steps of a row's solve on the nominal pose's inverse constraint Jacobian
+CHORD_STEPS = 4
 #: work space of one row's solve (floats)
-SCRATCH = 129
+SCRATCH = 135
 #: rows per block of the parallel loops (work space allocated once a block)
 BLOCK = 256
 
@@ -36,7 +38,7 @@ BLOCK = 256
 def _exp3(w: np.ndarray, out: np.ndarray) -> None:
     """Rotation matrix of the rotation vector ``w`` (3,) into ``out`` (3, 3) (Rodrigues)."""
     t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    if t2 < 1e-16:
+    if t2 < 1e-10:  # the series' next terms are below 1e-21
         a = 1.0 - t2 / 6.0
         b = 0.5 - t2 / 24.0
     else:
@@ -109,11 +111,14 @@ def _solve_one(
     tool: np.ndarray,
     polished: float,
     max_tilt_cos: float,
+    inv: np.ndarray,
     out: np.ndarray,
     scratch: np.ndarray,
 ) -> bool:
     """Solve the variant with geometry change ``g`` (m,) at pose ``i``; its tool point into
-    ``out`` (3,). ``start`` (6,) is the first-order platform motion (dp, theta); ``scratch``
+    ``out`` (3,). ``start`` (6,) is the first-order platform motion (dp, theta); the first
+    ``CHORD_STEPS`` steps use the nominal pose's inverse constraint Jacobian ``inv[i]`` (a
+    chord method: tolerances move it by parts per thousand), then Newton; ``scratch``
     (SCRATCH,) is work space (no allocation per row)."""
     e = scratch[0:18].reshape((N_RODS, 3))
     b = scratch[18:36].reshape((N_RODS, 3))
@@ -159,7 +164,9 @@ def _solve_one(
             rot[r, c] = turn[r, 0] * r0[i, 0, c] + turn[r, 1] * r0[i, 1, c] + turn[r, 2] * r0[i, 2, c]
     last = np.inf
     converged = False
-    for _ in range(MAX_NEWTON + 1):
+    step = scratch[129:135]
+    for it in range(CHORD_STEPS + MAX_NEWTON + 1):
+        chord = it < CHORD_STEPS
         res = 0.0
         for k in range(N_RODS):
             for r in range(3):
@@ -168,16 +175,25 @@ def _solve_one(
             sq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
             res = max(res, abs(np.sqrt(sq) - lens[k]))
             rhs[k] = -0.5 * (sq - lens[k] * lens[k])
-            jac[k, 0], jac[k, 1], jac[k, 2] = d[0], d[1], d[2]
-            jac[k, 3] = rb[1] * d[2] - rb[2] * d[1]
-            jac[k, 4] = rb[2] * d[0] - rb[0] * d[2]
-            jac[k, 5] = rb[0] * d[1] - rb[1] * d[0]
+            if not chord:
+                jac[k, 0], jac[k, 1], jac[k, 2] = d[0], d[1], d[2]
+                jac[k, 3] = rb[1] * d[2] - rb[2] * d[1]
+                jac[k, 4] = rb[2] * d[0] - rb[0] * d[2]
+                jac[k, 5] = rb[0] * d[1] - rb[1] * d[0]
         if not np.isfinite(res):
             return False
         if res < polished or (res < RESIDUAL_TOL and last < STEP_TOL):
             converged = True
             break
-        if not _solve6(jac, rhs):
+        if chord:
+            for r in range(6):
+                acc = 0.0
+                for c in range(6):
+                    acc += inv[i, r, c] * rhs[c]
+                step[r] = acc
+            for r in range(6):
+                rhs[r] = step[r]
+        elif not _solve6(jac, rhs):
             return False
         last = 0.0
         for r in range(6):
@@ -221,6 +237,7 @@ def solve_rows(
     tool: np.ndarray,
     polished: float,
     max_tilt_cos: float,
+    inv: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Tool points (R, 3) and ok flags (R,) of rows: pose ``pose[r]``, geometry change
     ``change[r]`` (m,), Newton started at the first-order motion ``start[r]`` (6,)."""
@@ -233,7 +250,7 @@ def solve_rows(
         for r in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
             if _solve_one(
                 pose[r], change[r], start[r], elbow0, hip, frames, p0, r0, rod_actuator, n_act,
-                platform, length, tool, polished, max_tilt_cos, out, scratch,
+                platform, length, tool, polished, max_tilt_cos, inv, out, scratch,
             ):  # fmt: skip
                 points[r] = out
                 ok[r] = True
@@ -258,6 +275,7 @@ def solve_grid(
     tool: np.ndarray,
     polished: float,
     max_tilt_cos: float,
+    inv: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Every variant (geometry changes ``change`` (M, m), deviations (M, k)) at every pose of
     ``poses`` (P,): tool points (P, M, 3) and ok (P, M). ``motion`` (N, 6, k) is the first-order
@@ -283,7 +301,7 @@ def solve_grid(
                 start[r] = s
             if _solve_one(
                 i, change[j], start, elbow0, hip, frames, p0, r0, rod_actuator, n_act,
-                platform, length, tool, polished, max_tilt_cos, out, scratch,
+                platform, length, tool, polished, max_tilt_cos, inv, out, scratch,
             ):  # fmt: skip
                 points[a, j] = out
                 ok[a, j] = True
@@ -324,15 +342,16 @@ def derivatives(
     rates: np.ndarray,
     second: bool,
     weights: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """First and second derivatives of the tool point and platform rotation w.r.t. parameters.
 
     ``rates`` (m, k) map parameter deviations to geometry-vector changes. Returns the platform
     motion per parameter (N, 6, k) (dp, theta), the error Jacobian (N, 6, k) (tool point [m],
     rotation vector [rad] per unit), with ``second`` its second derivatives (N, 6, k, k) (else
     an empty array), and with ``weights`` a (k,) (else empty) the weighted sums
-    ``sum_ij |H_cij| a_i a_j`` per component (N, 6), without holding the Hessian. NaN where
-    the nominal pose is not solved.
+    ``sum_ij |H_cij| a_i a_j`` per component (N, 6), without holding the Hessian, and the
+    inverse constraint Jacobians (N, 6, 6) (the chord steps of the row solves). NaN where the
+    nominal pose is not solved.
     """
     n = elbow0.shape[0]
     k = rates.shape[1]
@@ -345,6 +364,7 @@ def derivatives(
     hess = np.full((n, 6, k, k) if second else (0, 6, k, k), np.nan)
     weighted = weights.shape[0] == k
     sums = np.full((n, 6) if weighted else (0, 6), np.nan)
+    inverse = np.full((n, 6, 6), np.nan)
     turns = False  # any base rotation rates (their second-order terms are skipped otherwise)
     for r in range(o_bw, o_bw + 3 * n_act):
         for j in range(k):
@@ -418,6 +438,7 @@ def derivatives(
             inv[:, c] = rhs
         if singular:
             continue
+        inverse[i] = inv
         # first order: A x_j = -(d_k . (R0 db_k - dE_k) - l_k dl_k)
         x = np.empty((k, 6))
         for j in range(k):
@@ -521,4 +542,4 @@ def derivatives(
                     for r in range(3):
                         sums[i, r] += abs(s1[r]) * ww
                         sums[i, 3 + r] += abs(th12[r]) * ww
-    return motion, jac, hess, sums
+    return motion, jac, hess, sums, inverse

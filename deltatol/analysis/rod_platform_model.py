@@ -66,13 +66,13 @@ class RodPlatformErrorModel:
         key = q.tobytes()
         if self._last is None or self._last[0] != key:
             frames = rp.pose_frames(self.geometry, q)
-            motion, jac, _, _ = self._derivatives(frames, second=False)
-            self._last = (key, _Poses(frames, motion, jac))
+            motion, jac, _, _, inverse = self._derivatives(frames, second=False)
+            self._last = (key, _Poses(frames, motion, jac, inverse))
         return self._last[1]
 
     def _derivatives(
         self, frames: rp.PoseFrames, second: bool, weights: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         g = self.geometry
         return kernels.derivatives(
             frames.elbow, frames.hip, frames.frames, frames.platform, frames.rotation, frames.ok,
@@ -121,7 +121,7 @@ class RodPlatformErrorModel:
         g = self.geometry
         common = (
             f.elbow, f.hip, f.frames, f.platform, f.rotation, g.rod_actuator.astype(np.int64), g.n_actuated,
-            g.platform_point, g.length, g.tool, self._polished, self._tilt_cos,
+            g.platform_point, g.length, g.tool, self._polished, self._tilt_cos, at.inverse,
         )  # fmt: skip
         matrix = self.rates.matrix
         if n > 1 and (deviations == deviations[:1]).all():  # the same variants at every pose
@@ -144,7 +144,7 @@ class RodPlatformErrorModel:
         points, ok = kernels.solve_rows(
             pose, dev @ self.rates.matrix.T, start, f.elbow, f.hip, f.frames, f.platform, f.rotation,
             g.rod_actuator.astype(np.int64), g.n_actuated, g.platform_point, g.length, g.tool,
-            self._polished, self._tilt_cos,
+            self._polished, self._tilt_cos, at.inverse,
         )  # fmt: skip
         return points - f.points[pose], ok & f.ok[pose]
 
@@ -154,3 +154,4 @@ class _Poses:
     frames: rp.PoseFrames
     motion: np.ndarray  # (N, 6, k) first-order platform motion (dp, theta) per parameter
     jacobian: np.ndarray  # (N, 6, k) first-order error (tool point, rotation) per parameter
+    inverse: np.ndarray  # (N, 6, 6) inverse constraint Jacobian of the nominal pose

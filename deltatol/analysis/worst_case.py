@@ -45,8 +45,9 @@ class WorstCase:
     candidates: np.ndarray
 
 
-#: up to this many corners, every corner is solved exactly (cheaper than the bounds)
-EXACT_CORNERS = 128
+#: up to this many corners, every corner is solved exactly (beyond, the bounds cost less:
+#: six parameters, 64 corners, take 5 times longer solved one by one than bounded)
+EXACT_CORNERS = 16
 #: poses per chunk: memory stays bounded whatever the workspace (a model may set its own
 #: ``chunk`` when its memory per pose is small)
 CHUNK = 4096
