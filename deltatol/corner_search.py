@@ -50,7 +50,7 @@ INNER = 7
 ENUMERATE_MAX = 4
 MAX_DEPTH = 18  # triangles of about 4e-6 rad
 #: most triangles visited per pose before the search gives up (labelled unproven)
-MAX_TRIANGLES = 200_000
+MAX_TRIANGLES = 3_000
 #: fixed-point ascent: starting directions and iterations
 ASCENT_ITERATIONS = 30
 
@@ -367,7 +367,9 @@ def _finish(
     within = (sq >= 0.0) & (linear >= linear[:, :1] - margin[:, None])
     count = within.sum(axis=1)
     keep = codes.shape[1]
-    complete = (seen <= keep) & ~unresolved
+    # the list keeps the largest corners: with one of them outside the margin, it holds every
+    # corner within it, however many were seen
+    complete = ((seen <= keep) | (count < keep)) & ~unresolved
     pad = ~within
     codes[pad] = np.broadcast_to(codes[:, :1], codes.shape)[pad]
     sq[pad] = np.broadcast_to(sq[:, :1], sq.shape)[pad]
