@@ -3,8 +3,9 @@
     python benchmarks/bench_tolerance.py
 
 1. Delta study: 29,791 poses x 10 tolerance levels x all 64 corners of the six arm lengths,
-   zonotope worst corner + exact closed-form re-solve. Baseline: the Pinocchio closed-loop
-   solver on every (variant, pose) of a subset, against this method on the same subset.
+   each level one run of the general engine (every corner solved exactly on the rod-platform
+   solver). Baseline: the Pinocchio closed-loop solver on every (variant, pose) of a subset,
+   against this method on the same subset.
 2. Serial survey: the 720,072 rows of one arm, from one parameter Jacobian per survey point.
    Baseline: one Pinocchio forward kinematics call per row (placement changed in place).
 """
@@ -21,15 +22,13 @@ from deltatol import worst_case
 from deltatol.parameter_jacobian import ParameterJacobian
 from deltatol.studies import delta_tolerance as dt
 from deltatol.studies import serial_links as sl
-from deltatol.tolerance import ToleranceSpec
 
 
 def bench_delta(subset_poses: int = 40) -> None:
     robot = deltatol.load("delta_revolute")
-    geom = robot.closed_form()
     q = dt.motor_grid(robot)
     start = time.perf_counter()
-    study = dt.worst_over_workspace(geom, q)
+    study = dt.worst_over_workspace(robot, q)
     full = time.perf_counter() - start
     cases = len(q) * len(study.levels) * 64
     print(
@@ -49,7 +48,7 @@ def bench_delta(subset_poses: int = 40) -> None:
         worst_pin = np.maximum(worst_pin, np.linalg.norm(v.fk(sub) - nominal, axis=1))
     t_pin = time.perf_counter() - start
     start = time.perf_counter()
-    ours = dt.worst_over_workspace(geom, sub, tolerances=[100e-6]).levels[0]
+    ours = dt.worst_over_workspace(robot, sub, tolerances=[100e-6]).levels[0]
     t_ours = time.perf_counter() - start
     per_pin = t_pin / (len(sub) * 64)
     per_ours = t_ours / (len(sub) * 64)
@@ -64,7 +63,7 @@ def bench_delta(subset_poses: int = 40) -> None:
 
 def bench_serial(name: str, baseline_rows: int = 20000) -> None:
     robot = deltatol.load(name)
-    spec = ToleranceSpec.proportional(robot.parameters, "d1", sl.REFERENCE_TOLERANCE[name], sl.LINKS)
+    spec = sl.PRESETS[name].spec(robot)
     q = sl.survey_points(robot)
     start = time.perf_counter()
     result = sl.sweep(robot, q, spec)

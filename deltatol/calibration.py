@@ -104,3 +104,15 @@ def identify(
     std = np.where(identifiable, np.sqrt(np.clip(np.diag(cov), 0, None)), np.nan)
     rms = lambda r: float(np.sqrt(np.mean(r.reshape(-1, 3) ** 2) * 3))  # noqa: E731
     return Identification(names, nominal, theta, std, identifiable, s, null, rms(residual0), rms(residual), done)
+
+
+def default_parameters(robot: Robot) -> list[str]:
+    """What ``calibrate`` identifies unless told: a Delta's (by structure) per-leg lengths, else every
+    length and offset parameter that does not just follow another (angles and joint-range limits
+    are left out)."""
+    if robot.rod_platform is not None:  # a Delta-type model, by its structure
+        return [n for n in robot.parameters if n[-2:] in ("_1", "_2", "_3")]
+    desc = robot.description
+    return [
+        n for n in robot.parameters if n not in desc.derived and desc.kind(n) != "angle" and desc.role(n) != "limit"
+    ]

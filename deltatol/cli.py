@@ -325,54 +325,70 @@ def _compensate(args: argparse.Namespace) -> None:
 
 
 def _study(args: argparse.Namespace) -> None:
-    from . import study_io
+    from dataclasses import replace
 
+    from . import study_files
+    from .study_files import progress_bar
+
+    bar = progress_bar(not args.quiet)
     if args.name == "sensitivity":
-        if args.robot not in ("delta_revolute", "delta_prismatic"):
-            raise InvalidParameterError("--robot", args.robot, "sensitivity needs delta_revolute or delta_prismatic")
-        sen = study_io.sensitivity(args.out, args.robot, grid=args.grid_plane, progress=not args.quiet)
-        print(f"sensitivity {args.robot}: {sen['usable_points']} usable points; files in {args.out}")
+        from .robot import load
+        from .studies import sensitivity as ss
+
+        if args.robot is None:
+            raise InvalidParameterError("--robot", None, "sensitivity needs delta_revolute or delta_prismatic")
+        preset = ss.PRESETS.get(args.robot) or ss.preset_for(load(args.robot))  # refuses a non-Delta
+        sen = ss.run(replace(preset, grid=args.grid_plane), bar)
+        study_files.write_sensitivity(sen, args.out)
+        hold = sen.claims
+        combos = [f"{d} z={z * 1e3:g} mm" for d in hold.directions for z in hold.heights if hold.all_hold(d, float(z))]
+        print(
+            f"sensitivity {args.robot}: {int(sen.map.ok.sum())} usable points; every paper claim holds for "
+            f"{', '.join(combos) or 'no direction and height'}; files in {args.out}"
+        )
         return
     if args.name == "calibration":
-        cal = study_io.calibration_study(args.out, progress=not args.quiet)
-        print(f"calibration: error before {cal['max_error_before_um']:.1f} um; see {args.out}/calibration.csv")
+        from .studies import calibration
+
+        cal = calibration.run(calibration.PRESET, bar)
+        study_files.write_calibration(cal, args.out)
+        print(f"calibration: error before {cal.before.max() * 1e6:.1f} um; see {args.out}/calibration.csv")
         return
     if args.name == "delta-tolerance":
-        summary = study_io.delta_tolerance(args.out, grid=args.grid, progress=not args.quiet)
+        from .studies import delta_tolerance as dt
+
+        result = dt.run(replace(dt.PRESET, grid=args.grid), bar)
+        study_files.write_delta_tolerance(result, args.out)
+        table = max(r.difference_mm for r in result.table1)
         print(
-            f"delta-tolerance: {summary['poses']} poses; max error at 100 um: "
-            f"{summary['max_error_um'][-1]:.1f} um; Table 1 reproduced within "  # type: ignore[index]
-            f"{summary['table1_max_difference_mm']:.4f} mm; files in {args.out}"
+            f"delta-tolerance: {len(result.study.q)} poses; max error at "
+            f"{result.tolerances_um[-1]:g} um: {result.study.levels[-1].max_error * 1e6:.1f} um; Table 1 "
+            f"reproduced within {table:.4f} mm; files in {args.out}"
         )
-    else:
-        if args.robot is None:
-            raise InvalidParameterError("--robot", None, "serial-links needs --robot abb_irb2600 or kuka_kr6")
-        summary = study_io.serial_links(
-            args.out,
-            args.robot,
-            points=args.points,
-            samples=args.samples,
-            seed=args.seed,
-            xlsx=not args.no_xlsx,
-            progress=not args.quiet,
-        )
-        ranking = ", ".join(str(n) for n in summary["ranking"])  # type: ignore[attr-defined]
-        paper = ", ".join(str(n) for n in summary["paper_ranking"])  # type: ignore[attr-defined]
-        print(
-            f"serial-links {args.robot}: {summary['rows']} rows; ranking {ranking} (paper: {paper}); "
-            f"files in {args.out}"
-        )
+        return
+    from .studies import serial_links as sl
+
+    if args.robot not in sl.PRESETS:
+        raise InvalidParameterError("--robot", args.robot, "serial-links needs --robot abb_irb2600 or kuka_kr6")
+    arm = replace(sl.PRESETS[args.robot], points=args.points, samples=args.samples, seed=args.seed)
+    serial = sl.run(arm, bar)
+    study_files.write_serial_links(serial, args.out, xlsx=not args.no_xlsx, progress=not args.quiet)
+    ranking = ", ".join(n for n, *_ in serial.ranking)
+    paper = ", ".join(arm.paper_ranking)
+    print(
+        f"serial-links {args.robot}: {serial.sweep.n_rows} rows; ranking {ranking} (paper: {paper}); "
+        f"files in {args.out}"
+    )
 
 
 def _calibrate(args: argparse.Namespace) -> None:
-    from . import study_io
+    from .study_files import calibrate
 
     names = [n.strip() for n in args.parameters.split(",")] if args.parameters else None
-    summary = study_io.calibrate(_load_robot(args), args.measurements, args.out, names)
+    ident, poses = calibrate(_load_robot(args), args.measurements, args.out, names)
     print(
-        f"{args.robot}: {summary['poses']} poses, rank {summary['rank']} of {len(summary['parameters'])} "  # type: ignore[arg-type]
-        f"parameters; RMS residual {summary['rms_before_um']:.2f} -> {summary['rms_after_um']:.2f} um; "
-        f"files in {args.out}"
+        f"{args.robot}: {poses} poses, rank {ident.rank} of {len(ident.names)} parameters; RMS residual "
+        f"{ident.rms_before * 1e6:.2f} -> {ident.rms_after * 1e6:.2f} um; files in {args.out}"
     )
 
 

@@ -167,6 +167,21 @@ def jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) ->
     return np.linalg.solve(a, diag[..., None] * np.eye(3)[None])
 
 
+def inverse_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """d(actuated joints)/d(platform centre) (N, 3, 3) at poses ``q`` (N, 3): ``D^-1 A``, the
+    inverse of :func:`jacobian` without a matrix inversion (row ``i`` is ``(B_i - C_i)^T`` over
+    ``(B_i - C_i) . dB_i/dq_i``); [rad/m] for revolute input, [m/m] for prismatic. Infinite where
+    a leg's actuator cannot move the platform (a singular pose)."""
+    q = np.atleast_2d(q)
+    if p is None:
+        p, _ = forward(geom, q)
+    b, db = elbows(geom, q)
+    a = b - (p[:, None, :] + geom.platform_radius[..., None] * geom.directions[None])
+    diag = np.einsum("nij,nij->ni", a, db)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return a / diag[..., None]
+
+
 #: per-leg parameters of the closed form, in the column order of :func:`parameter_jacobian`
 LEG_PARAMETERS = ("base_radius", "platform_radius", "upper_arm", "lower_arm")
 

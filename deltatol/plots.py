@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -10,6 +11,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from .studies.sensitivity import ClaimTable, SensitivityMap
 
 MM = 1e3
 UM = 1e6
@@ -234,4 +238,118 @@ def parameter_rate_maps(points: np.ndarray, n: int, rates: dict[str, np.ndarray]
         ax.set_ylabel("y [mm]")
         ax.set_aspect("equal")
     fig.tight_layout()
+    return fig
+
+
+def claims_matrix(claims: ClaimTable, robot: str, main: tuple[str, float] | None = None) -> Figure:
+    """Each paper claim (rows) for each Jacobian direction and plane height (columns): green where it
+    holds, red where it fails, grey where it cannot be evaluated, with its value (the Spearman
+    correlation of a trend, the relative change of a design claim); ``main`` (direction, z [m])
+    framed."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Rectangle
+
+    n_claims, n_dir, n_h = claims.values.shape
+    fig = Figure(figsize=(1.05 * n_dir * n_h + 4.2, 0.62 * n_claims + 2.4), layout="constrained")
+    ax = fig.add_subplot()
+    state = np.where(np.isfinite(claims.values), claims.holds.astype(float), 0.5).reshape(n_claims, n_dir * n_h)
+    ax.imshow(state, cmap=ListedColormap(["#f4b6b6", "#e5e7eb", "#b7e4c0"]), vmin=0, vmax=1, aspect="auto")
+    for c in range(n_claims):
+        for d in range(n_dir):
+            for h in range(n_h):
+                value = claims.values[c, d, h]
+                if not np.isfinite(value):
+                    text = "n/a"
+                elif claims.kinds[c] == "design":
+                    text = f"{value * 100:+.1f} %"
+                else:
+                    text = f"{value:+.2f}"
+                ax.text(d * n_h + h, c, text, ha="center", va="center", fontsize=9)
+    ax.set_yticks(range(n_claims), [f"{t} ({k})" for t, k in zip(claims.claims, claims.kinds, strict=True)], fontsize=9)
+    labels = [f"{z * MM:g} mm\n{u:.0%} usable" for z, u in zip(claims.heights, claims.usable, strict=True)]
+    ax.set_xticks(range(n_dir * n_h), labels * n_dir, fontsize=8)
+    for d in range(1, n_dir):
+        ax.axvline(d * n_h - 0.5, color="k", lw=2)
+    top = ax.secondary_xaxis("top")
+    top.set_xticks(
+        [(d + 0.5) * n_h - 0.5 for d in range(n_dir)],
+        [f"{d}{' (the paper' + chr(39) + 's J)' if d == claims.paper_direction else ''}" for d in claims.directions],
+        fontsize=10,
+        weight="bold",
+    )
+    top.tick_params(length=0)
+    if main is not None:
+        d, h = claims.directions.index(main[0]), int(np.argmin(np.abs(claims.heights - main[1])))
+        ax.add_patch(Rectangle((d * n_h + h - 0.5, -0.5), 1, n_claims, fill=False, lw=2.5, ec="#1d4ed8"))
+    ax.set_xlabel(
+        "plane height z. Green: the claim holds; red: it fails; grey: no usable point. Trend: Spearman rho of "
+        "the index with the distance from the centre; design: change of the plane's mean kinematic sensitivity "
+        "from -10 % to +10 % of the link" + ("; framed: the study's main plane" if main is not None else ""),
+        fontsize=8,
+    )
+    ax.set_title(f"{robot}: the paper's claims by Jacobian direction (forward: dp/dq, inverse: dq/dp) and plane height")
+    return fig
+
+
+def direction_height_maps(
+    planes: Mapping[tuple[str, float], SensitivityMap],
+    claims: ClaimTable,
+    index: str,
+    n: int,
+    robot: str,
+    units: Mapping[str, str] | None = None,
+) -> Figure:
+    """One index over every plane: a row per Jacobian direction, a column per height. Each panel's
+    colours span its own range (given in its title, in ``units[direction]``), as the paper
+    normalises each map; the title says whether the paper's trend claim holds there."""
+    from scipy.stats import spearmanr
+
+    directions = list(claims.directions)
+    heights = list(claims.heights)
+    fig = Figure(figsize=(3.0 * len(heights), 3.25 * len(directions) + 0.9), layout="constrained")
+    axes = fig.subplots(len(directions), len(heights), squeeze=False)
+    row_claim = [c for c, s in enumerate(claims.subjects) if s == index and claims.kinds[c] == "trend"]
+    for d, direction in enumerate(directions):
+        unit = (units or {}).get(direction, "")
+        for h, z in enumerate(heights):
+            m = planes[direction, float(z)]
+            ax = axes[d, h]
+            x = m.points[:, 0].reshape(n, n) * MM
+            y = m.points[:, 1].reshape(n, n) * MM
+            v = m.values[index].reshape(n, n)
+            finite = np.isfinite(v)
+            title = f"z = {z * MM:g} mm"
+            held = True
+            if finite.sum() > 2:
+                lo, hi = float(np.nanmin(v)), float(np.nanmax(v))
+                if hi > lo:
+                    ax.contourf(x, y, v, levels=np.linspace(lo, hi, 21), cmap="viridis")
+                else:
+                    ax.contourf(x, y, np.where(finite, 0.0, np.nan), levels=[-1, 1], cmap="viridis")
+                title += f": {lo:.3g} .. {hi:.3g} {unit}".rstrip()
+                if row_claim:
+                    c = row_claim[0]
+                    held = bool(claims.holds[c, d, h])
+                    title += f"\nrho {claims.values[c, d, h]:+.2f}, the claim {'holds' if held else 'fails'}"
+                else:
+                    r = np.hypot(m.points[:, 0], m.points[:, 1])
+                    ok = np.isfinite(m.values[index])
+                    title += f"\nrho {float(spearmanr(r[ok], m.values[index][ok]).statistic):+.2f} (no claim)"
+            else:
+                title += "\nno usable point"
+            ax.set_title(title, fontsize=8.5, color="k" if held else "#b91c1c")
+            ax.set_xlim(float(x.min()), float(x.max()))
+            ax.set_ylim(float(y.min()), float(y.max()))
+            ax.set_aspect("equal")
+            ax.tick_params(labelsize=7)
+            if h == 0:
+                ax.set_ylabel(f"{direction}\ny [mm]", fontsize=9, weight="bold")
+            if d == len(directions) - 1:
+                ax.set_xlabel("x [mm]", fontsize=8)
+    claim = f"; the paper: {claims.claims[row_claim[0]]}" if row_claim else ""
+    fig.suptitle(
+        f"{robot}: {index.replace('_', ' ')} by Jacobian direction (forward: dp/dq, inverse: dq/dp) and plane "
+        f"height{claim}\neach panel coloured over its own range (dark: low, yellow: high); blank: not usable",
+        fontsize=11,
+    )
     return fig

@@ -1,59 +1,47 @@
-"""``deltatol reproduce``: the three papers' studies, their meshcat scenes, and one report."""
+"""``deltatol reproduce``: the three papers' studies, their meshcat scenes, and one report.
+
+Every study runs from its preset (:mod:`deltatol.studies`) and is written by
+:mod:`deltatol.study_files`; the report reads the results (not the CSVs just written) and puts
+each table beside its figure, numbers with their units, in ``index.html`` and ``report.md``.
+"""
 
 from __future__ import annotations
 
-import csv
 import html
 import json
 import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from . import study_io
+from . import study_files
+from ._format import fixed, length, seconds
 from .output import FIGURE_DPI, figure_dpi, prepare_dir, write_text
 from .robot import load
+from .studies import calibration, papers
+from .studies import delta_tolerance as dt
+from .studies import sensitivity as ss
+from .studies import serial_links as sl
 
-TABLE3_MM = [  # the serial-robot paper's Table 3: d1, Pz, Deviation (Px = -11.504, Py = 159.7782)
-    (444.75, 635.3439, 0.25),
-    (444.7501, 635.344, 0.24995),
-    (444.7501, 635.344, 0.2499),
-    (444.7502, 635.3441, 0.24985),
-    (444.7502, 635.3441, 0.2498),
-    (444.7503, 635.3442, 0.24975),
-    (444.7503, 635.3442, 0.2497),
-    (444.7504, 635.3443, 0.24965),
-    (444.7504, 635.3443, 0.2496),
-    (444.7505, 635.3444, 0.24955),
-]
-
-
-def _csv(path: Path) -> list[dict[str, str]]:
-    with open(path) as handle:
-        return list(csv.DictReader(handle))
-
-
-def _table(header: list[str], rows: list[list[object]]) -> tuple[str, str]:
-    """The same table as HTML and as markdown."""
-
-    def fmt(v: object) -> str:
-        return f"{v:.10g}" if isinstance(v, float) else str(v)
-
-    h = "<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in header) + "</tr>"
-    h += "".join("<tr>" + "".join(f"<td>{html.escape(fmt(v))}</td>" for v in r) + "</tr>" for r in rows) + "</table>"
-    m = "| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
-    m += "".join("| " + " | ".join(fmt(v) for v in r) + " |\n" for r in rows)
-    return h, m
+UM, MM = 1e6, 1e3
 
 
 def table3_rows() -> list[list[object]]:
+    """The serial-robot paper's Table 3, first ten rows, recomputed: No., paper d1, d1, paper Pz,
+    Pz, paper deviation, deviation [mm] and the Pz difference [mm]."""
     robot = load("abb_irb2600")
-    q = [1.57, 1.34, 1.75, 0.87, 0.18, 2.15]
+    d1_nominal = papers.SERIAL_TABLE1_MM["abb_irb2600"]["d1"] * 1e-3
+    first = papers.TABLE3_ROWS_MM[0][0] * 1e-3
+    tolerance = d1_nominal - first  # the sweep starts at the lower end, in 10,000 steps of its range
+    step = 2 * tolerance / (papers.SERIAL_SAMPLES - 1)
     rows: list[list[object]] = []
-    for k, (d1_paper, pz_paper, dev_paper) in enumerate(TABLE3_MM):
-        d1 = 0.44475 + k * 0.5e-3 / 10000  # the sweep's step: 0.5 mm in 10,000 segments
-        p = robot.variant(d1=d1).fk(q, check_limits=False) * 1e3
-        dev = abs(d1 - 0.445) * 1e3
+    for k, (d1_paper, pz_paper, dev_paper) in enumerate(papers.TABLE3_ROWS_MM):
+        d1 = first + k * step
+        p = robot.variant(d1=d1).fk(list(papers.TABLE3_Q_RAD), check_limits=False) * 1e3
+        dev = abs(d1 - d1_nominal) * 1e3
         rows.append(
             [
                 k + 1,
@@ -70,7 +58,7 @@ def table3_rows() -> list[list[object]]:
 
 
 #: ``reproduce --quick``: every study small (a smoke run of the whole pipeline, not the papers' numbers)
-QUICK: dict[str, dict[str, object]] = {
+QUICK: dict[str, dict[str, Any]] = {
     "delta": {"grid": 5, "all_parameters_grid": 2, "reliability_samples": 100, "pinocchio_checks": 2},
     "serial": {"points": 2, "samples": 11, "checks_per_link": 1},
     "sensitivity": {
@@ -83,6 +71,8 @@ QUICK: dict[str, dict[str, object]] = {
     "calibration": {"counts": (10,), "noise_um": (5.0,), "repeats": 1, "test_poses": 50},
 }
 QUICK_DPI = 60  # the figures of a quick report [dots per inch]
+SERIAL = ("abb_irb2600", "kuka_kr6")
+DELTAS = ("delta_revolute", "delta_prismatic")
 
 
 def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool = True, quick: bool = False) -> Path:
@@ -92,15 +82,27 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
     saves the figures at a coarser resolution.
     """
     with figure_dpi(QUICK_DPI if quick else FIGURE_DPI):
-        return _reproduce(out_dir, xlsx, progress, quick)
+        return _reproduce(Path(out_dir), xlsx, progress, quick)
 
 
-def _reproduce(out_dir: str | Path, xlsx: bool, progress: bool, quick: bool) -> Path:
-    out = prepare_dir(out_dir)
-    small: dict[str, dict[str, object]] = QUICK if quick else {k: {} for k in QUICK}
+@dataclass(frozen=True)
+class Section:
+    """One part of the report: a title, a paragraph, tables, and figures shown beside them."""
+
+    title: str
+    text: str
+    header: Sequence[str]
+    rows: Sequence[Sequence[object]]
+    figures: Sequence[tuple[str, str]] = ()  # (path relative to the report, caption)
+
+
+def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
+    prepare_dir(out)
+    small: dict[str, dict[str, Any]] = QUICK if quick else {k: {} for k in QUICK}
     timings: dict[str, float] = {}
+    bar = study_files.progress_bar(progress)
 
-    def run(name: str, fn, *args, **kwargs):  # type: ignore[no-untyped-def]
+    def run(name: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         start = time.perf_counter()
         if progress:
             print(f"[deltatol reproduce] {name} ...", flush=True)
@@ -108,33 +110,30 @@ def _reproduce(out_dir: str | Path, xlsx: bool, progress: bool, quick: bool) -> 
         timings[name] = time.perf_counter() - start
         return result
 
-    delta = run(
-        "delta-tolerance", study_io.delta_tolerance, out / "delta_tolerance", progress=progress, **small["delta"]
-    )
-    serial = {
-        r: run(
-            f"serial-links {r}",
-            study_io.serial_links,
-            out / f"serial_{r}",
-            r,
-            xlsx=xlsx,
-            progress=progress,
-            **small["serial"],
-        )
-        for r in ("abb_irb2600", "kuka_kr6")
-    }
-    sens = {
-        r: run(
-            f"sensitivity {r}",
-            study_io.sensitivity,
-            out / f"sensitivity_{r}",
-            r,
-            progress=progress,
-            **small["sensitivity"],
-        )
-        for r in ("delta_revolute", "delta_prismatic")
-    }
-    run("calibration", study_io.calibration_study, out / "calibration", progress=progress, **small["calibration"])
+    def delta_study() -> dt.DeltaToleranceResult:
+        result = dt.run(replace(dt.PRESET, **small["delta"]), bar)
+        study_files.write_delta_tolerance(result, out / "delta_tolerance")
+        return result
+
+    def serial_study(name: str) -> sl.SerialLinksResult:
+        result = sl.run(replace(sl.PRESETS[name], **small["serial"]), bar)
+        study_files.write_serial_links(result, out / f"serial_{name}", xlsx=xlsx, progress=progress)
+        return result
+
+    def sensitivity_study(name: str) -> ss.SensitivityResult:
+        result = ss.run(replace(ss.PRESETS[name], **small["sensitivity"]), bar)
+        study_files.write_sensitivity(result, out / f"sensitivity_{name}")
+        return result
+
+    def calibration_study() -> calibration.CalibrationResult:
+        result = calibration.run(replace(calibration.PRESET, **small["calibration"]), bar)
+        study_files.write_calibration(result, out / "calibration")
+        return result
+
+    delta = run("delta-tolerance", delta_study)
+    serial = {r: run(f"serial-links {r}", serial_study, r) for r in SERIAL}
+    sens = {r: run(f"sensitivity {r}", sensitivity_study, r) for r in DELTAS}
+    cal = run("calibration", calibration_study)
     scenes_ok = True
     try:
         from . import scenes
@@ -157,184 +156,424 @@ def _reproduce(out_dir: str | Path, xlsx: bool, progress: bool, quick: bool) -> 
         timings["scenes failed"] = 0.0
         print(f"[deltatol reproduce] scenes skipped: {exc}")
 
-    sections: list[tuple[str, str, str]] = []  # (title, html, markdown)
-
-    t1 = _csv(out / "delta_tolerance" / "table1_check.csv")
-    h, m = _table(
-        ["t [um]", "paper x, y, z [mm]", "deltatol x, y, z [mm]", "max |difference| [mm]", "tied corners"],
-        [
-            [
-                r["tolerance_um"],
-                f"{r['paper_x_mm']}, {r['paper_y_mm']}, {r['paper_z_mm']}",
-                ", ".join(f"{float(r[k]):.4f}" for k in ("x_tol_mm", "y_tol_mm", "z_tol_mm")),
-                float(r["max_abs_difference_mm"]),
-                r["tied_corners"],
-            ]
-            for r in t1
-        ],
-    )
-    sections.append(("Delta robot: Table 1, position under tolerance at 80, 80, 80 deg", h, m))
-    comp = _csv(out / "delta_tolerance" / "compensation_table.csv")
-    h, m = _table(
-        [
-            "t [um]",
-            "paper compensation [deg]",
-            "deltatol theta_equiv - theta [deg]",
-            "deltatol correction theta_comp - theta [deg]",
-            "residual [um]",
-        ],
-        [
-            [
-                r["tolerance_um"],
-                ", ".join(r[f"paper_dtheta{i}_deg"] for i in (1, 2, 3)),
-                ", ".join(f"{float(r[f'theta{i}_equiv_deg']) - 80:.4f}" for i in (1, 2, 3)),
-                ", ".join(f"{float(r[f'dtheta{i}_deg']):.4f}" for i in (1, 2, 3)),
-                float(r["residual_um"]),
-            ]
-            for r in comp
-        ],
-    )
-    sections.append(("Delta robot: Table 1, compensation (the paper's column is theta_equiv - theta)", h, m))
-    mx = _csv(out / "delta_tolerance" / "max_error_vs_tolerance.csv")
-    h, m = _table(
-        ["t [um]", "max error [um]", "at theta [deg]"],
-        [
-            [
-                r["tolerance_um"],
-                float(r["max_error_um"]),
-                ", ".join(f"{float(r[f'theta{i}_deg']):.1f}" for i in (1, 2, 3)),
-            ]
-            for r in mx
-        ],
-    )
-    sections.append((f"Delta robot: maximum error over the {delta['poses']:,}-pose workspace", h, m))
-    rows = []
-    for robot, summ in serial.items():
-        from .studies.serial_links import PAPER_TABLE2_MM
-
-        for link, tol in summ["tolerances_mm"].items():  # type: ignore[attr-defined]
-            rows.append(
-                [robot, link, PAPER_TABLE2_MM[robot][link], round(tol, 5), round(tol - PAPER_TABLE2_MM[robot][link], 5)]
-            )
-    h, m = _table(["robot", "link", "paper Table 2 [mm]", "eq. (4) [mm]", "difference [mm]"], rows)
-    sections.append(("Serial arms: Table 2 tolerances", h, m))
-    h, m = _table(
-        ["robot", "paper ranking", "deltatol ranking", "agrees"],
-        [
-            [
-                r,
-                ", ".join(s["paper_ranking"]),
-                ", ".join(s["ranking"]),  # type: ignore[arg-type]
-                s["paper_ranking"] == s["ranking"],
-            ]
-            for r, s in serial.items()
-        ],
-    )
-    sections.append(("Serial arms: ranking of links (d6 above a1 on the KUKA: its tolerance is larger)", h, m))
-    h, m = _table(
-        [
-            "No.",
-            "paper d1 [mm]",
-            "d1 [mm]",
-            "paper Pz [mm]",
-            "Pz [mm]",
-            "paper deviation [mm]",
-            "deviation [mm]",
-            "Pz difference [mm]",
-        ],
-        table3_rows(),
-    )
-    sections.append(("ABB IRB 2600: Table 3, first ten rows", h, m))
-    claims = []
-    for robot in sens:
-        for r in _csv(out / f"sensitivity_{robot}" / "paper_claims.csv"):
-            if r["paper_claim"] != "-":
-                claims.append(
-                    [robot, r["index"], r["paper_claim"], float(r["centre_to_edge_trend_spearman"]), r["agrees"]]
-                )
-        for link, d in sens[robot]["design_claims"].items():  # type: ignore[attr-defined]
-            claims.append(
-                [
-                    robot,
-                    f"design: {link} longer",
-                    "sensitivity " + ("grows" if d["paper"] > 0 else "falls"),
-                    float(d["mean_sensitivity_slope_sign"]),
-                    d["agrees"],
-                ]
-            )
-    h, m = _table(["robot", "index", "paper's claim", "deltatol (trend / slope sign)", "agrees"], claims)
-    sections.append(("Deltas: kinematic sensitivity claims", h, m))
-    cal = _csv(out / "calibration" / "calibration.csv")
-    h, m = _table(
-        ["measured poses", "noise [um]", "max error before [um]", "max error after [um]"],
-        [
-            [r["measured_poses"], r["noise_um"], float(r["max_error_before_um"]), float(r["max_error_after_um"])]
-            for r in cal
-        ],
-    )
-    sections.append(("Identify, then compensate (simulated laser tracker)", h, m))
-
-    figures = [
-        ("delta_tolerance/workspace.png", "Nominal Delta workspace"),
-        ("delta_tolerance/desired_vs_deviated.png", "Desired vs deviated workspace"),
-        ("delta_tolerance/tolerance_position_error_3d.png", "Tolerance vs position vs maximum error"),
-        ("delta_tolerance/max_error_vs_tolerance.png", "Maximum error vs tolerance"),
-        ("delta_tolerance/compensation.png", "Compensation over the workspace"),
-        ("delta_tolerance/all_parameters.png", "All 15 parameters at once"),
-        ("delta_tolerance/reliability.png", "Kinematic reliability"),
-        ("serial_abb_irb2600/link_deviations.png", "ABB: deviation per link"),
-        ("serial_kuka_kr6/link_deviations.png", "KUKA: deviation per link"),
-        ("sensitivity_delta_prismatic/index_maps.png", "Prismatic Delta: indices"),
-        ("sensitivity_delta_revolute/index_maps.png", "Revolute Delta: indices"),
-        ("sensitivity_delta_prismatic/design_sweep.png", "Prismatic Delta: design"),
-        ("sensitivity_delta_revolute/design_sweep.png", "Revolute Delta: design"),
-        ("sensitivity_delta_revolute/tolerance_maps.png", "Where each tolerance matters"),
-        ("calibration/calibration.png", "Calibration"),
+    sections = [
+        *delta_sections(delta),
+        *serial_sections(serial),
+        *sensitivity_sections(sens),
+        calibration_section(cal),
     ]
-    n_delta = int(delta["grid_per_motor"])  # type: ignore[call-overload]
-    first = next(iter(serial.values()))
-    n_plane = int(next(iter(sens.values()))["grid"])  # type: ignore[call-overload]
+    n_delta = delta.preset.grid
+    first = next(iter(serial.values())).preset
+    n_plane = next(iter(sens.values())).preset.grid
     settings = {
         "mode": "quick (small grids: a smoke run, not the papers' numbers)" if quick else "full",
         "delta grid": f"{n_delta}^3 motor angles, -40..80 deg",
-        "tolerances": "10..100 um on the six arm lengths",
-        "serial survey": f"{first['points']} seeded points (seed 0), {first['samples_per_link']:,} samples per link",
-        "xlsx": xlsx,
+        "tolerances": f"{delta.tolerances_um[0]:g}..{delta.tolerances_um[-1]:g} um on the six arm lengths",
+        "serial survey": f"{first.points} seeded points (seed {first.seed}), {first.samples:,} samples per link",
+        "xlsx": "yes" if xlsx else "no",
         "sensitivity grid": f"{n_plane} x {n_plane}",
-        "scenes": scenes_ok,
+        "scenes": "yes" if scenes_ok else "no (meshcat could not start)",
     }
-    body = "".join(f"<h2>{html.escape(t)}</h2>{h}" for t, h, _ in sections)
-    body += "<h2>Figures</h2>" + "".join(
-        f'<figure><img src="{p}" alt="{html.escape(c)}" style="max-width:100%">'
-        f"<figcaption>{html.escape(c)}</figcaption></figure>"
-        for p, c in figures
-        if (out / p).exists()
-    )
-    if scenes_ok:
-        body += (
-            '<h2>meshcat scenes</h2><p><a href="scene_delta_workspace.html">Delta workspace under tolerance</a> '
-            '(error colours, desired vs deviated, animation) - <a href="scene_abb_irb2600.html">ABB IRB 2600</a></p>'
-            '<iframe src="scene_delta_workspace.html" style="width:100%;height:600px;border:0"></iframe>'
-        )
-    body += "<h2>Settings and timings</h2>" + _table(["setting", "value"], [[k, v] for k, v in settings.items()])[0]
-    body += _table(["step", "seconds"], [[k, round(v, 2)] for k, v in timings.items()])[0]
-    page = (
-        "<!doctype html><html><head><meta charset='utf-8'><title>deltatol: the three papers reproduced</title>"
-        "<style>body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}table{border-collapse:collapse;"
-        "margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}</style></head><body>"
-        "<h1>deltatol: the three papers reproduced</h1>" + body + "</body></html>"
-    )
+    page = _html(sections, settings, timings, scenes_ok, out)
     write_text(out / "index.html", page)
-    md = "# deltatol: the three papers reproduced\n\n" + "".join(f"## {t}\n\n{m}\n" for t, _, m in sections)
-    md += "## Figures\n\n" + "".join(f"![{c}]({p})\n\n" for p, c in figures if (out / p).exists())
-    md += "## Timings [s]\n\n" + "".join(f"- {k}: {v:.1f}\n" for k, v in timings.items())
-    write_text(out / "report.md", md)
+    write_text(out / "report.md", _markdown(sections, settings, timings, out))
     write_text(
         out / "timings.json",
         json.dumps(
-            {"timings_s": timings, "settings": settings, "delta_max_error_um": delta["max_error_um"]},
+            {
+                "timings_s": timings,
+                "settings": settings,
+                "delta_max_error_um": [lv.max_error * UM for lv in delta.study.levels],
+            },
             indent=2,
-            default=str,
         ),
     )
     return out / "index.html"
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _xyz_mm(p: Sequence[float] | np.ndarray, decimals: int = 2) -> str:
+    return ", ".join(fixed(float(v), decimals) for v in p)
+
+
+def _deg3(values: Sequence[float] | np.ndarray, decimals: int = 4) -> str:
+    return ", ".join(fixed(float(v), decimals) for v in values)
+
+
+def delta_sections(result: dt.DeltaToleranceResult) -> list[Section]:
+    study, q = result.study, result.study.q
+    table1 = result.table1
+    worst_difference = max(r.difference_mm for r in table1) * 1e-3
+    s1 = Section(
+        "Delta robot (paper 000): Table 1, position under tolerance at 80, 80, 80 deg",
+        f"The worst of the 64 corners of +-t on the six arm lengths, solved exactly, against the paper's "
+        f"printed position: within {length(worst_difference)} in every row. The paper prints the worst corner cut "
+        "to two decimals; three mirror-image corners tie at each level.",
+        ["t", "paper x, y, z [mm]", "deltatol x, y, z [mm]", "max |difference|", "tied corners"],
+        [
+            [
+                f"{r.tolerance_um} um",
+                _xyz_mm(r.paper_mm),
+                _xyz_mm(r.position * MM, 4),
+                length(r.difference_mm * 1e-3),
+                r.ties,
+            ]
+            for r in table1
+        ],
+    )
+    comp = result.compensation
+    s2 = Section(
+        "Delta robot: Table 1, compensation (the paper's column is theta_equiv - theta)",
+        "The command that puts the as-built tool back (constrained IK on the as-built Pinocchio model), and "
+        "the nominal model's IK of the point under tolerance, which is what the paper's column prints.",
+        [
+            "t",
+            "paper compensation [deg]",
+            "theta_equiv - theta [deg]",
+            "correction theta_comp - theta [deg]",
+            "residual",
+        ],
+        [
+            [
+                f"{r.tolerance_um} um",
+                _deg3(papers.TABLE1_COMPENSATION_DEG[r.tolerance_um], 2),
+                _deg3(np.degrees(r.q_equivalent - r.q)),
+                _deg3(np.degrees(r.compensation)),
+                length(r.residual),
+            ]
+            for r in comp.table1
+        ],
+    )
+    lvls = study.levels
+    proven = all(bool(lv.proven.all()) for lv in lvls)
+    s3 = Section(
+        f"Delta robot: maximum error over the {len(q):,}-pose workspace",
+        f"The exact worst corner at every pose ({'proven at every pose' if proven else 'not proven everywhere'}), "
+        f"checked against the brute force over all corners on {result.verification.poses_checked:,} poses "
+        f"(largest miss {length(result.verification.missed_worst)}).",
+        ["t", "max error", "first-order estimate", "at theta [deg]"],
+        [
+            [
+                f"{round(lv.tolerance * UM)} um",
+                fixed(lv.max_error * UM, 2, "um"),
+                fixed(float(lv.linear[lv.worst_pose]) * UM, 2, "um"),
+                _deg3(np.degrees(q[lv.worst_pose]), 1),
+            ]
+            for lv in lvls
+        ],
+        [
+            ("delta_tolerance/max_error_vs_tolerance.png", "Maximum error vs tolerance"),
+            ("delta_tolerance/tolerance_position_error_3d.png", "Tolerance vs platform height vs maximum error"),
+            ("delta_tolerance/workspace.png", "Nominal Delta workspace"),
+            ("delta_tolerance/desired_vs_deviated.png", "Desired vs deviated workspace"),
+        ],
+    )
+    rows = study_files.compensation_rows(result)
+    s4 = Section(
+        "Delta robot: compensation over the workspace",
+        f"Closed-form compensation of every pose's worst corner; impossible where the command would leave the "
+        f"motor range (largest correction {fixed(np.degrees(comp.levels[-1].largest_correction), 4, 'deg')} at "
+        f"{round(comp.levels[-1].tolerance * UM)} um).",
+        ["t", "max error before", "max error after", "impossible poses"],
+        [[f"{r[0]} um", fixed(float(r[1]), 2, "um"), length(float(r[6]) * 1e-6), f"{r[-1]:,}"] for r in rows],  # type: ignore[arg-type]
+        [("delta_tolerance/compensation.png", "Compensation over the workspace")],
+    )
+    c = result.all_parameters
+    order = np.argsort(-np.abs(c.contribution))
+    s5 = Section(
+        f"Delta robot: all {len(c.names)} geometric parameters at once, "
+        f"+-{result.preset.all_parameters_tolerance * UM:g} um",
+        f"Worst case {fixed(c.exact_error * UM, 1, 'um')} at ({_deg3(np.degrees(c.pose), 1)}) deg "
+        f"(Pinocchio's closed loop: {fixed(c.pinocchio_error * UM, 1, 'um')}; first order "
+        f"{fixed(c.linear_error * UM, 1, 'um')}); platform tilt {fixed(c.tilt * 1e3, 2, 'mrad')}.",
+        ["parameter", "corner", "part of the worst case"],
+        [[c.names[i], "+" if c.signs[i] > 0 else "-", fixed(c.contribution[i] * UM, 1, "um")] for i in order[:8]],
+        [("delta_tolerance/all_parameters.png", "All parameters at once")],
+    )
+    rel = result.reliability
+    worst = int(np.argmin(rel.probability))
+    s6 = Section(
+        "Delta robot: kinematic reliability",
+        f"P(|error| <= {length(rel.epsilon)}) with the six arm lengths uniform in +-{length(rel.tolerance)}, "
+        f"{rel.samples:,} samples per pose (first order; its largest gap to the exact error "
+        f"{length(rel.linear_vs_exact)}).",
+        ["", "P(|error| <= epsilon)", "95 % interval"],
+        [
+            ["mean over the workspace", fixed(float(rel.probability.mean()), 3), ""],
+            [
+                "worst pose",
+                fixed(float(rel.probability[worst]), 3),
+                f"{fixed(float(rel.low[worst]), 3)} - {fixed(float(rel.high[worst]), 3)}",
+            ],
+        ],
+        [("delta_tolerance/reliability.png", "Kinematic reliability")],
+    )
+    return [s1, s2, s3, s4, s5, s6]
+
+
+def serial_sections(serial: dict[str, sl.SerialLinksResult]) -> list[Section]:
+    rows: list[list[object]] = []
+    for robot, res in serial.items():
+        table2 = res.preset.paper_table2_mm
+        for t in res.spec.tolerances:
+            ours = t.half_width * MM
+            rows.append(
+                [
+                    robot,
+                    t.name,
+                    fixed(table2[t.name], 3, "mm"),
+                    fixed(ours, 4, "mm"),
+                    fixed(ours - table2[t.name], 4, "mm"),
+                ]
+            )
+    s1 = Section(
+        "Serial arms (paper 001): Table 2 tolerances",
+        "Eq. (4) from the paper's delta d1; the paper prints three decimals.",
+        ["robot", "link", "paper Table 2", "eq. (4)", "difference"],
+        rows,
+    )
+    s2 = Section(
+        "Serial arms: ranking of links (d6 above a1 on the KUKA: its tolerance is larger)",
+        "A single link's error moves the tool by exactly its size at every pose, so the ranking is that of the "
+        "tolerances.",
+        ["robot", "paper ranking", "deltatol ranking", "agrees", "largest deviation"],
+        [
+            [
+                r,
+                ", ".join(res.preset.paper_ranking),
+                ", ".join(n for n, *_ in res.ranking),
+                "yes" if res.preset.paper_ranking == [n for n, *_ in res.ranking] else "no",
+                fixed(res.ranking[0][2] * MM, 3, "mm"),
+            ]
+            for r, res in serial.items()
+        ],
+        [(f"serial_{r}/link_deviations.png", f"{r}: deviation per link") for r in serial],
+    )
+    s3 = Section(
+        "ABB IRB 2600: Table 3, first ten rows",
+        "d1 swept from 444.75 mm in 10,000 steps of its +-0.25 mm range, at the table's joint values.",
+        ["No.", "paper d1", "d1", "paper Pz", "Pz", "paper deviation", "deviation", "Pz difference"],
+        [
+            [
+                r[0],
+                fixed(r[1], 4, "mm"),  # type: ignore[arg-type]
+                fixed(r[2], 5, "mm"),  # type: ignore[arg-type]
+                fixed(r[3], 4, "mm"),  # type: ignore[arg-type]
+                fixed(r[4], 4, "mm"),  # type: ignore[arg-type]
+                fixed(r[5], 5, "mm"),  # type: ignore[arg-type]
+                fixed(r[6], 5, "mm"),  # type: ignore[arg-type]
+                length(float(r[7]) * 1e-3),  # type: ignore[arg-type]
+            ]
+            for r in table3_rows()
+        ],
+    )
+    beyond = Section(
+        "Serial arms: every link at once, and compensation",
+        "The worst corner of the six lengths at once (the general engine, exact), with twist and joint-offset "
+        "errors of +-0.01 deg added (18 parameters), and the 6-D compensation of each point's worst length corner.",
+        ["robot", "six lengths", "with angles", "orientation with angles", "after 6-D compensation"],
+        [
+            [
+                r,
+                fixed(float(res.lengths.exact_position.max()) * MM, 3, "mm"),
+                fixed(float(res.with_angles.exact_position.max()) * MM, 3, "mm"),
+                fixed(float(np.degrees(res.with_angles.exact_orientation.max())), 3, "deg"),
+                length(float(np.nanmax(res.compensation.after_position))),
+            ]
+            for r, res in serial.items()
+        ],
+    )
+    return [s1, s2, s3, beyond]
+
+
+def _holds_text(claims: ss.ClaimTable, c: int) -> str:
+    """Where claim ``c`` holds: ``forward z -800..-1000 mm; inverse none``."""
+    parts = []
+    for d, direction in enumerate(claims.directions):
+        zs = [float(z) * MM for h, z in enumerate(claims.heights) if claims.holds[c, d, h]]
+        if not zs:
+            parts.append(f"{direction}: none")
+        elif len(zs) == len(claims.heights):
+            parts.append(f"{direction}: every height")
+        else:
+            parts.append(f"{direction}: z = {', '.join(f'{z:g}' for z in zs)} mm")
+    return "; ".join(parts)
+
+
+def claim_cell(claims: ss.ClaimTable, c: int, d: int, h: int) -> str:
+    """``+0.91 holds``, ``+6.7 % holds`` (a design claim's relative change) or ``n/a`` (no usable point)."""
+    value = float(claims.values[c, d, h])
+    if not np.isfinite(value):
+        return "n/a"
+    shown = f"{value * 100:+.1f} %" if claims.kinds[c] == "design" else f"{value:+.2f}"
+    return f"{shown} {'holds' if claims.holds[c, d, h] else 'fails'}"
+
+
+def sensitivity_sections(sens: dict[str, ss.SensitivityResult]) -> list[Section]:
+    rows: list[list[object]] = []
+    for robot, res in sens.items():
+        trends = papers.TRENDS[res.kind]
+        for index, sign in trends.items():
+            rho = res.trends[index]
+            rows.append(
+                [
+                    robot,
+                    index,
+                    f"{'grows' if sign > 0 else 'falls'} to the edges",
+                    f"rho {rho:+.2f}",
+                    "yes" if np.sign(rho) == sign else "no",
+                ]
+            )
+        for link, (found, sign, agrees) in res.design_claims().items():
+            rows.append(
+                [
+                    robot,
+                    f"design: {link} longer",
+                    "sensitivity " + ("grows" if sign > 0 else "falls"),
+                    "grows" if found > 0 else "falls",
+                    "yes" if agrees else "no",
+                ]
+            )
+    out = [
+        Section(
+            "Deltas (paper 002): kinematic sensitivity claims on the main planes",
+            "The forward Jacobian (joint rates to platform velocity) on each preset's main plane "
+            + "; ".join(f"{r}: z = {res.preset.z * MM:g} mm, +-{res.preset.half * MM:g} mm" for r, res in sens.items())
+            + ". Trend: Spearman correlation of the index with the distance from the centre.",
+            ["robot", "index", "paper's claim", "deltatol", "agrees"],
+            rows,
+            [(f"sensitivity_{r}/index_maps.png", f"{r}: indices") for r in sens]
+            + [(f"sensitivity_{r}/design_sweep.png", f"{r}: design") for r in sens]
+            + [("sensitivity_delta_revolute/tolerance_maps.png", "Where each tolerance matters")],
+        )
+    ]
+    for robot, res in sens.items():
+        claims = res.claims
+        header = ["claim", *(f"{d} {float(z) * MM:g} mm" for d in claims.directions for z in claims.heights)]
+        table: list[list[object]] = []
+        for c, claim in enumerate(claims.claims):
+            cells = [
+                claim_cell(claims, c, d, h) for d in range(len(claims.directions)) for h in range(len(claims.heights))
+            ]
+            table.append([claim, *cells])
+        table.append(["usable points", *(f"{u:.0%}" for _ in claims.directions for u in claims.usable)])
+        every = [
+            f"{d} z = {float(z) * MM:g} mm"
+            for d in claims.directions
+            for z in claims.heights
+            if claims.all_hold(d, float(z))
+        ]
+        where = "; ".join(f"{claim}: {_holds_text(claims, c)}" for c, claim in enumerate(claims.claims))
+        out.append(
+            Section(
+                f"{robot}: the claims by Jacobian direction and plane height",
+                f"The paper's own Jacobian for this robot is the {claims.paper_direction} one. Every claim holds "
+                f"together for: {', '.join(every) or 'no direction and height'}. By claim: {where}. "
+                "Values: Spearman rho (trends) or the relative change of the plane's mean kinematic sensitivity "
+                "from -10 % to +10 % of the link (design); n/a: no usable point on that plane.",
+                header,
+                table,
+                [
+                    (f"sensitivity_{robot}/claims.png", f"{robot}: claims by direction and height"),
+                    *(
+                        (f"sensitivity_{robot}/maps_{idx}.png", f"{robot}: {idx.replace('_', ' ')}")
+                        for idx in ss.MAPPED
+                    ),
+                ],
+            )
+        )
+    return out
+
+
+def calibration_section(result: calibration.CalibrationResult) -> Section:
+    p = result.preset
+    return Section(
+        "Identify, then compensate (simulated laser tracker)",
+        f"A revolute Delta built within +-{length(p.tolerance)} on its {len(p.names)} per-leg lengths; error of the "
+        f"nominal commands up to {fixed(float(result.before.max()) * UM, 1, 'um')}; after identification from the "
+        "measured poses, mean over the repeats of the largest error on the test poses.",
+        ["measured poses", "noise (1 sigma)", "max error after", "rank"],
+        [
+            [m, fixed(sigma, 0, "um"), length(float(result.max_after[a, b])), int(result.rank[a, b])]
+            for a, m in enumerate(p.counts)
+            for b, sigma in enumerate(p.noise_um)
+        ],
+        [("calibration/calibration.png", "Calibration")],
+    )
+
+
+# --------------------------------------------------------------------------- pages
+
+STYLE = (
+    "body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em;color:#222}"
+    "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}"
+    "th{background:#f3f4f6}td{font-variant-numeric:tabular-nums}"
+    "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 480px;min-width:0}"
+    "figure{margin:0 0 1em 0}figure img{max-width:100%}figcaption{font-size:13px;color:#555}p{max-width:70em}"
+    ".no{color:#b91c1c}"
+)
+
+
+def _cell(value: object) -> str:
+    text = html.escape(str(value))
+    return (
+        f"<td class='no'>{text}</td>"
+        if str(value) in ("no", "False") or str(value).endswith(" fails")
+        else (f"<td>{text}</td>")
+    )
+
+
+def _html_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
+    body = "".join("<tr>" + "".join(_cell(v) for v in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    m = "| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
+    return m + "".join("| " + " | ".join(str(v) for v in r) + " |\n" for r in rows)
+
+
+def _html(
+    sections: Sequence[Section], settings: dict[str, str], timings: dict[str, float], scenes_ok: bool, out: Path
+) -> str:
+    body = [
+        "<h1>deltatol: the three papers reproduced</h1>",
+        f"<p>Mode: {html.escape(settings['mode'])}. Each section: what was computed, the table against the "
+        "paper, and the figures beside it; the study folders beside this page hold every CSV and PNG.</p>",
+    ]
+    for s in sections:
+        figures = "".join(
+            f"<figure><img src='{html.escape(p)}' alt='{html.escape(c)}'><figcaption>{html.escape(c)}</figcaption>"
+            "</figure>"
+            for p, c in s.figures
+            if (out / p).exists()
+        )
+        table = _html_table(s.header, s.rows)
+        body.append(f"<h2>{html.escape(s.title)}</h2><p>{html.escape(s.text)}</p>")
+        body.append(f"<div class='pair'><div>{table}</div><div>{figures}</div></div>" if figures else table)
+    if scenes_ok:
+        body.append(
+            "<h2>meshcat scenes</h2><p><a href='scene_delta_workspace.html'>Delta workspace under tolerance</a> "
+            "(error colours, desired vs deviated, animation) - <a href='scene_abb_irb2600.html'>ABB IRB 2600</a></p>"
+            "<iframe src='scene_delta_workspace.html' style='width:100%;height:600px;border:0'></iframe>"
+        )
+    body.append("<h2>Settings and timings</h2>")
+    body.append(_html_table(["setting", "value"], [[k, v] for k, v in settings.items()]))
+    body.append(_html_table(["step", "time"], [[k, seconds(v)] for k, v in timings.items()]))
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>deltatol: the three papers reproduced</title>"
+        f"<style>{STYLE}</style></head><body>" + "".join(body) + "</body></html>\n"
+    )
+
+
+def _markdown(sections: Sequence[Section], settings: dict[str, str], timings: dict[str, float], out: Path) -> str:
+    md = f"# deltatol: the three papers reproduced\n\nMode: {settings['mode']}.\n\n"
+    for s in sections:
+        md += f"## {s.title}\n\n{s.text}\n\n{_md_table(s.header, s.rows)}\n"
+        md += "".join(f"![{c}]({p})\n\n" for p, c in s.figures if (out / p).exists())
+    md += "## Settings\n\n" + "".join(f"- {k}: {v}\n" for k, v in settings.items())
+    md += "\n## Timings\n\n" + "".join(f"- {k}: {seconds(v)}\n" for k, v in timings.items())
+    return md

@@ -19,7 +19,7 @@ class StudyFolderError(DeltatolError):
 
 def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
     """Arrays of a ``deltatol study delta-tolerance`` folder (checked for its format version)."""
-    from .study_io import STUDY_FORMAT_VERSION
+    from .study_files import STUDY_FORMAT_VERSION
 
     path = Path(folder)
     summary = path / "summary.json"

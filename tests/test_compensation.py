@@ -18,8 +18,8 @@ from deltatol.cli import main
 from deltatol.measurements import MeasurementError, read_measurements
 from deltatol.studies import compensation as cp
 from deltatol.studies import delta_tolerance as dt
+from deltatol.studies import papers
 from deltatol.studies import serial_links as sl
-from deltatol.tolerance import ToleranceSpec
 
 
 def trunc2(x: float) -> float:
@@ -41,7 +41,7 @@ def test_table1_compensation_column_convention(table: list[cp.CompensationRow]) 
     """The paper's "Error Compensation" is theta_equiv - theta (the nominal-model IK of the point under
     tolerance, minus the command), cut to two decimals: minus our correction theta_comp - theta."""
     for row in table:
-        paper = cp.PAPER_TABLE1_COMPENSATION_DEG[row.tolerance_um]
+        paper = papers.TABLE1_COMPENSATION_DEG[row.tolerance_um]
         ours = np.degrees(row.compensation)
         equiv = np.degrees(row.q_equivalent - row.q)
         assert np.allclose(equiv, -ours, rtol=1e-2, atol=1e-5)  # first order: same angles, opposite sign
@@ -53,7 +53,7 @@ def test_table1_compensation_column_convention(table: list[cp.CompensationRow]) 
 
 def test_table1_angles_under_tolerance_column(table: list[cp.CompensationRow]) -> None:
     for row in table:
-        paper = cp.PAPER_TABLE1_ANGLES_DEG[row.tolerance_um]
+        paper = papers.TABLE1_ANGLES_UNDER_TOLERANCE_DEG[row.tolerance_um]
         ours = [trunc2(v) for v in np.degrees(row.q_equivalent)]
         if row.tolerance_um == 10:
             # the paper prints 79.92 for theta3; its own compensation column (0.00) and the
@@ -69,7 +69,7 @@ def test_workspace_compensation_or_a_reason() -> None:
     robot = deltatol.load("delta_revolute")
     geom = robot.closed_form()
     q = dt.motor_grid(robot, 9)
-    level = dt.worst_over_workspace(geom, q, tolerances=[100e-6]).levels[0]
+    level = dt.worst_over_workspace(robot, q, tolerances=[100e-6]).levels[0]
     comp = cp.compensate_workspace(geom, q, level, robot.lower, robot.upper)
     ok = ~np.isnan(comp.after)
     assert np.nanmax(comp.after) < 1e-9
@@ -87,11 +87,11 @@ def test_workspace_compensation_or_a_reason() -> None:
 @pytest.mark.parametrize("name", ["abb_irb2600", "kuka_kr6"])
 def test_arm_compensation_6d_and_position_only(name: str) -> None:
     robot = deltatol.load(name)
-    spec = ToleranceSpec.proportional(robot.parameters, "d1", sl.REFERENCE_TOLERANCE[name], sl.LINKS)
+    spec = sl.PRESETS[name].spec(robot)
     q = sl.survey_points(robot, 3, seed=4)
     corners = sl.all_at_once(robot, q, spec).signs
     comp = cp.compensate_arm(robot, q, spec.centre + corners * spec.half_width, spec.names)
-    assert np.all(comp.before_position > sl.REFERENCE_TOLERANCE[name])
+    assert np.all(comp.before_position > sl.PRESETS[name].reference_tolerance)
     assert np.nanmax(comp.after_position) < 1e-9 and np.nanmax(comp.after_orientation) < 1e-9
     assert np.nanmax(comp.after_position_only) < 1e-9
     assert comp.reasons == ["", "", ""]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +13,10 @@ import pytest
 from openpyxl import load_workbook
 
 import deltatol
-from deltatol import closed_form, study_io, worst_case
+from deltatol import closed_form, study_files, worst_case
 from deltatol.studies import delta_tolerance as dt
+from deltatol.studies import papers
 from deltatol.studies import serial_links as sl
-from deltatol.tolerance import ToleranceSpec
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +34,7 @@ def test_table1_positions_under_tolerance(geom: closed_form.DeltaGeometry) -> No
 def test_worst_case_equals_brute_force_on_a_grid(geom: closed_form.DeltaGeometry) -> None:
     robot = deltatol.load("delta_revolute")
     q = dt.motor_grid(robot, 7)
-    study = dt.worst_over_workspace(geom, q, tolerances=[30e-6, 100e-6])
+    study = dt.worst_over_workspace(robot, q, tolerances=[30e-6, 100e-6])
     for level in study.levels:
         brute = dt.exact_all_corners(geom, q, dt.ARM_LENGTHS, level.tolerance)
         assert np.allclose(level.error, brute, rtol=0, atol=1e-15)
@@ -44,7 +45,7 @@ def test_worst_corner_matches_pinocchio_as_built(geom: closed_form.DeltaGeometry
     """Independent of the closed form: the as-built Pinocchio model at the reported corner."""
     robot = deltatol.load("delta_revolute")
     q = np.radians([[60.0, 10.0, -20.0]])
-    level = dt.worst_over_workspace(geom, q, tolerances=[100e-6]).levels[0]
+    level = dt.worst_over_workspace(robot, q, tolerances=[100e-6]).levels[0]
     dev = dict(zip(dt.ARM_LENGTHS, 100e-6 * level.signs[0], strict=True))
     built = robot.variant(**{n: robot.parameters[n] + d for n, d in dev.items()})
     exact = np.linalg.norm(built.fk(q[0]) - robot.fk(q[0]))
@@ -69,7 +70,8 @@ def test_reliability_against_exact_monte_carlo(geom: closed_form.DeltaGeometry) 
 
 
 def test_delta_study_files(tmp_path: Path) -> None:
-    summary = study_io.delta_tolerance(tmp_path, grid=5, all_parameters_grid=3, reliability_samples=200, progress=False)
+    result = dt.run(replace(dt.PRESET, grid=5, all_parameters_grid=3, reliability_samples=200))
+    study_files.write_delta_tolerance(result, tmp_path)
     with open(tmp_path / "max_error_vs_tolerance.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert [int(r["tolerance_um"]) for r in rows] == list(range(10, 101, 10))
@@ -87,20 +89,20 @@ def test_delta_study_files(tmp_path: Path) -> None:
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     saved = json.loads((tmp_path / "summary.json").read_text())
     assert saved["verification"]["missed_worst_m"] <= 1e-15
-    assert summary["table1_max_difference_mm"] < 0.01  # type: ignore[operator]
+    assert max(r.difference_mm for r in result.table1) < 0.01 and saved["table1_max_difference_mm"] < 0.01
     assert not list(tmp_path.glob(".*.tmp"))  # no half-written files left behind
 
 
 @pytest.fixture(scope="module", params=["abb_irb2600", "kuka_kr6"])
 def survey(request: pytest.FixtureRequest) -> tuple[deltatol.Robot, sl.Sweep]:
     robot = deltatol.load(request.param)
-    spec = ToleranceSpec.proportional(robot.parameters, "d1", sl.REFERENCE_TOLERANCE[request.param], sl.LINKS)
+    spec = sl.PRESETS[request.param].spec(robot)
     return robot, sl.sweep(robot, sl.survey_points(robot), spec)
 
 
 def test_sweep_has_the_papers_row_count_and_is_exact(survey: tuple[deltatol.Robot, sl.Sweep]) -> None:
     robot, result = survey
-    assert result.n_rows == 720_072
+    assert result.n_rows == papers.SERIAL_ROWS
     assert sl.verify_sweep(robot, result) < 1e-12
     # one link's deviation is exactly its length error, at every pose
     assert np.allclose(result.deviation_norms(), np.abs(result.deviations()), atol=1e-12)
@@ -109,7 +111,7 @@ def test_sweep_has_the_papers_row_count_and_is_exact(survey: tuple[deltatol.Robo
 def test_ranking_against_the_paper(survey: tuple[deltatol.Robot, sl.Sweep]) -> None:
     robot, result = survey
     ours = [name for name, *_ in sl.ranking(result)]
-    paper = sl.PAPER_RANKING[robot.name]
+    paper = list(papers.SERIAL_RANKING[robot.name])
     if robot.name == "abb_irb2600":
         assert ours == paper
     else:
@@ -132,7 +134,8 @@ def test_all_links_at_once_is_the_brute_force_worst_corner(survey: tuple[deltato
 
 
 def test_serial_study_files(tmp_path: Path) -> None:
-    summary = study_io.serial_links(tmp_path, "kuka_kr6", points=2, samples=11, progress=False)
+    result = sl.run(replace(sl.PRESETS["kuka_kr6"], points=2, samples=11))
+    study_files.write_serial_links(result, tmp_path)
     with open(tmp_path / "deviations.csv") as handle:
         reader = csv.reader(handle)
         header = next(reader)
@@ -152,11 +155,12 @@ def test_serial_study_files(tmp_path: Path) -> None:
         "Deviation_mm",
     ]
     assert len(rows) == 2 * 6 * 11
-    assert float(rows[0][1]) == pytest.approx(335.0 - 0.167) and float(rows[0][-1]) == pytest.approx(0.167)
+    d1, delta_d1 = papers.SERIAL_TABLE1_MM["kuka_kr6"]["d1"], papers.SERIAL_TABLE2_MM["kuka_kr6"]["d1"]
+    assert float(rows[0][1]) == pytest.approx(d1 - delta_d1) and float(rows[0][-1]) == pytest.approx(delta_d1)
     book = load_workbook(tmp_path / "deviations.xlsx", read_only=True)
     sheet_rows = list(book["deviations"].iter_rows(values_only=True))
     assert len(sheet_rows) == 1 + 2 * 6 * 11 and sheet_rows[0][0] == "No." and sheet_rows[1][0] == 1
     with open(tmp_path / "link_ranking.csv") as handle:
         ranking = list(csv.DictReader(handle))
     assert [r["link"] for r in ranking][:3] == ["d1", "d4", "a2"]
-    assert summary["all18_corners"] == 2**18
+    assert json.loads((tmp_path / "summary.json").read_text())["all18_corners"] == 2**18

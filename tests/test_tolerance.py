@@ -12,7 +12,8 @@ import deltatol
 from deltatol import variants
 from deltatol.cli import main
 from deltatol.output import OutputError
-from deltatol.studies.serial_links import LINKS, PAPER_TABLE2_MM
+from deltatol.studies.papers import SERIAL_TABLE2_MM as PAPER_TABLE2_MM
+from deltatol.studies.serial_links import LINKS
 from deltatol.tolerance import Tolerance, ToleranceSpec, parse_quantity
 
 

@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 import deltatol
-from deltatol import scenes, study_io
+from deltatol import scenes, study_files
 from deltatol.cli import main
 from deltatol.scenes import StudyFolderError
 
@@ -25,7 +25,13 @@ needs_browser = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("delta_study")
-    study_io.delta_tolerance(out, grid=9, all_parameters_grid=3, reliability_samples=100, progress=False)
+    from dataclasses import replace
+
+    from deltatol.studies import delta_tolerance as dt
+
+    study_files.write_delta_tolerance(
+        dt.run(replace(dt.PRESET, grid=9, all_parameters_grid=3, reliability_samples=100)), out
+    )
     return out
 
 

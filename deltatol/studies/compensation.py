@@ -8,6 +8,7 @@ is also the fast path over a whole workspace). Pure computation.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,34 +18,10 @@ from ..closed_form import DeltaGeometry
 from ..robot import Robot
 from ..rotations import rotation_angle
 from . import delta_tolerance as dt
+from . import papers
 
 #: a compensated command is refused within this condition number of the Jacobian (near-singular)
 MAX_CONDITION = 1e6
-#: the paper's Table 1, "Input Angles (Under Tolerance)" [deg] and "Error Compensation" [deg]
-PAPER_TABLE1_ANGLES_DEG = {
-    10: (80.00, 80.00, 79.92),
-    20: (79.98, 80.01, 80.01),
-    30: (80.02, 79.97, 80.02),
-    40: (80.02, 80.02, 79.97),
-    50: (79.96, 80.03, 80.03),
-    60: (79.95, 80.04, 80.04),
-    70: (80.04, 79.95, 80.04),
-    80: (80.05, 80.05, 79.94),
-    90: (79.93, 80.06, 80.06),
-    100: (80.07, 79.92, 80.07),
-}
-PAPER_TABLE1_COMPENSATION_DEG = {
-    10: (0.00, 0.00, 0.00),
-    20: (-0.01, 0.01, 0.01),
-    30: (0.02, -0.02, 0.02),
-    40: (0.02, 0.02, -0.02),
-    50: (-0.03, 0.03, 0.03),
-    60: (-0.04, 0.04, 0.04),
-    70: (0.04, 0.04, 0.04),
-    80: (0.05, 0.05, -0.05),
-    90: (-0.06, 0.06, 0.06),
-    100: (0.07, -0.07, 0.07),
-}
 
 
 @dataclass(frozen=True)
@@ -70,7 +47,7 @@ class CompensationRow:
 def table1_compensation(robot: Robot) -> list[CompensationRow]:
     """The paper's Table 1 with the worst corner of each level, compensated on Pinocchio."""
     geom = robot.closed_form()
-    q = np.radians([80.0, 80.0, 80.0])
+    q = np.radians(papers.TABLE1_INPUT_DEG)
     desired = robot.fk(q)
     rows = []
     for row in dt.table1(geom):
@@ -91,6 +68,7 @@ class WorkspaceCompensation:
     """Error before and after compensation over a workspace, for one tolerance level."""
 
     tolerance: float  # [m]
+    q: np.ndarray  # (N, 3) nominal commands [rad]
     before: np.ndarray  # (N,) [m]
     after: np.ndarray  # (N,) [m], NaN where compensation is impossible
     q_compensated: np.ndarray  # (N, 3) [rad]
@@ -101,14 +79,25 @@ class WorkspaceCompensation:
     def impossible(self) -> np.ndarray:
         return np.flatnonzero(np.isnan(self.after))
 
+    @property
+    def largest_correction(self) -> float:
+        """The largest |compensated - nominal command| over the workspace [rad]."""
+        return float(np.nanmax(np.abs(self.q_compensated - self.q)))
+
 
 def compensate_workspace(
-    geom: DeltaGeometry, q: np.ndarray, level: dt.LevelResult, lower: np.ndarray, upper: np.ndarray
+    geom: DeltaGeometry,
+    q: np.ndarray,
+    level: dt.LevelResult,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    names: Sequence[str] = dt.ARM_LENGTHS,
 ) -> WorkspaceCompensation:
-    """Closed-form compensation of every pose's worst corner; impossible poses get a reason."""
+    """Closed-form compensation of every pose's worst corner (``level.signs`` on ``names``);
+    impossible poses get a reason."""
     start = time.perf_counter()
     desired, _ = closed_form.forward(geom, q)
-    built = closed_form.perturbed(geom, dt.ARM_LENGTHS, level.tolerance * level.signs)
+    built = closed_form.perturbed(geom, list(names), level.tolerance * level.signs)
     q_comp, ok = closed_form.inverse(built, desired)
     p_after, ok_after = closed_form.forward(built, np.where(ok[:, None], q_comp, q))
     after = np.linalg.norm(p_after - desired, axis=1)
@@ -122,8 +111,52 @@ def compensate_workspace(
     bad = reasons != ""
     after[bad] = np.nan
     return WorkspaceCompensation(
-        level.tolerance, level.error, after, q_comp, reasons.tolist(), time.perf_counter() - start
+        level.tolerance, q, level.error, after, q_comp, reasons.tolist(), time.perf_counter() - start
     )
+
+
+@dataclass(frozen=True)
+class DeltaCompensation:
+    """The Delta study's compensation: the paper's Table 1 and every level over the workspace.
+
+    Attributes:
+        table1: Table 1's rows, compensated on Pinocchio (cross-checked by the closed form).
+        levels: per tolerance level, the closed-form compensation of every pose's worst corner.
+        pinocchio_gap: largest |closed-form - Pinocchio constrained IK| compensated command on
+            ``pinocchio_poses`` poses of the last level [rad].
+        pinocchio_poses: how many poses were re-solved on Pinocchio.
+    """
+
+    table1: tuple[CompensationRow, ...]
+    levels: tuple[WorkspaceCompensation, ...]
+    pinocchio_gap: float
+    pinocchio_poses: int
+
+    @property
+    def worst_after(self) -> float:
+        """The largest error after compensation over every level and pose [m]."""
+        return max(float(np.nanmax(c.after)) for c in self.levels)
+
+
+def delta_compensation(robot: Robot, study: dt.WorkspaceStudy, pinocchio_checks: int = 12) -> DeltaCompensation:
+    """Table 1's compensation and the whole-workspace compensation of every level of ``study``;
+    the last level re-solved on the as-built Pinocchio model at ``pinocchio_checks`` poses."""
+    geom = robot.closed_form()
+    rows = tuple(table1_compensation(robot))
+    q = study.q
+    levels = tuple(
+        compensate_workspace(geom, q, level, robot.lower, robot.upper, study.names) for level in study.levels
+    )
+    level, comp = study.levels[-1], levels[-1]
+    picks = [i for i in np.linspace(0, len(q) - 1, pinocchio_checks).astype(int) if not np.isnan(comp.after[i])]
+    gap = 0.0
+    for i in picks:
+        dev = level.tolerance * level.signs[i]
+        built = robot.variant(**{n: robot.parameters[n] + d for n, d in zip(study.names, dev, strict=True)})
+        sol = built.solve_ik(study.nominal[i], q0=q[i])
+        if sol.ok[0]:
+            gap = max(gap, float(np.abs(sol.value[0] - comp.q_compensated[i]).max()))
+    return DeltaCompensation(rows, levels, gap, len(picks))
 
 
 @dataclass(frozen=True)

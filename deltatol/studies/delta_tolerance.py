@@ -1,9 +1,15 @@
-"""Study 1, the Delta-tolerance paper: worst-case tool-point error over the workspace.
+"""Study 1, the Delta-tolerance paper (000): worst-case tool-point error over the workspace.
 
-Tolerance ``t`` on every arm length; at every pose of the motor grid the worst corner of
-the box ``+-t`` is found on the first-order (parameter-Jacobian) zonotope, then its error and
-that of the runners-up are re-solved exactly with the closed form of the as-built geometry.
-Pure computation: the CLI writes the files and figures.
+The preset: the bundled revolute Delta, tolerance ``t`` on every arm length (the paper's
+10-100 um), the paper's 31^3 motor grid, and the comparison with its Table 1. At every pose the
+exact worst corner of the box ``+-t`` comes from the general engine
+(:func:`deltatol.analysis.engine.analyze`: every one of the 64 corners solved exactly on the
+rod-platform solver); the closed form of the as-built geometry checks it by brute force on a
+subset, and Pinocchio's closed-loop FK checks the closed form. Beyond the paper: all 15
+geometric parameters at once (the engine again, re-solved on Pinocchio), the kinematic
+reliability of the paper's conclusion (first-order Monte Carlo), and the compensation of every
+pose (:mod:`deltatol.studies.compensation`). Pure computation: ``deltatol.study_files`` writes
+the files and figures.
 """
 
 from __future__ import annotations
@@ -11,38 +17,75 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
 
 from .. import closed_form, worst_case
 from ..closed_form import DeltaGeometry
-from ..parameter_jacobian import ParameterJacobian
-from ..robot import Robot
+from ..robot import Robot, load
 from ..rotations import rotation_angle
+from ..tolerance import ToleranceSpec
+from . import papers
+from ._progress import Bar, no_bar
 
-#: the paper's Table 1, "Position (Under Tolerance)" at 80, 80, 80 deg [mm], by tolerance [um]
-PAPER_TABLE1_MM = {
-    10: (-0.05, -0.09, -1368.41),
-    20: (0.22, 0.0, -1368.42),
-    30: (-0.17, 0.29, -1368.42),
-    40: (-0.22, -0.39, -1368.43),
-    50: (0.57, 0.0, -1368.43),
-    60: (0.68, 0.0, -1368.44),
-    70: (-0.39, 0.69, -1368.45),
-    80: (-0.45, -0.79, -1368.45),
-    90: (1.02, 0.0, -1368.46),
-    100: (-0.57, 0.98, -1368.47),
-}
+if TYPE_CHECKING:
+    from .compensation import DeltaCompensation
+
 ARM_LENGTHS = ["upper_arm_1", "upper_arm_2", "upper_arm_3", "lower_arm_1", "lower_arm_2", "lower_arm_3"]
-LEVELS_UM = tuple(range(10, 101, 10))
-DEFAULT_TOLERANCES = tuple(np.array(LEVELS_UM) * 1e-6)  # [m]
-CHUNK = 8192  # poses per chunk: memory stays bounded for grids far larger than 31^3
+#: every geometric parameter of the bundled Delta: hip and platform radii, upper arms, each rod
+ALL_DELTA_PARAMETERS = [
+    *(f"base_radius_{i}" for i in (1, 2, 3)),
+    *(f"platform_radius_{i}" for i in (1, 2, 3)),
+    *(f"upper_arm_{i}" for i in (1, 2, 3)),
+    *(f"lower_arm_{i}{s}" for i in (1, 2, 3) for s in "ab"),
+]
+LEVELS_UM = papers.DELTA_TOLERANCES_UM
+DEFAULT_TOLERANCES = tuple(float(t) * 1e-6 for t in LEVELS_UM)  # [m]
 
 Progress = Callable[[int], None]
 
 
-def motor_grid(robot: Robot, n: int = 31) -> np.ndarray:
+@dataclass(frozen=True)
+class DeltaTolerancePreset:
+    """The paper's study as data: robot, tolerances, workspace, and what else is computed.
+
+    Attributes:
+        robot: bundled name (or path) of the Delta.
+        names: the toleranced parameters (the paper: the six arm lengths).
+        tolerances: the levels t [m]; each level is the box +-t on ``names``.
+        grid: values per motor over the joint limits (the paper's 31).
+        all_parameters: parameters of the beyond-the-paper box, at ``all_parameters_tolerance`` [m]
+            on a ``all_parameters_grid``^3 motor grid.
+        reliability_tolerance: half-width [m] of the uniform arm lengths of the reliability;
+            ``reliability_epsilon`` its threshold [m], ``reliability_samples`` per pose.
+        pinocchio_checks: poses whose workspace compensation is re-solved by constrained IK on
+            the as-built Pinocchio model.
+    """
+
+    robot: str = "delta_revolute"
+    names: tuple[str, ...] = tuple(ARM_LENGTHS)
+    tolerances: tuple[float, ...] = DEFAULT_TOLERANCES
+    grid: int = papers.DELTA_GRID_PER_MOTOR
+    all_parameters: tuple[str, ...] = tuple(ALL_DELTA_PARAMETERS)
+    all_parameters_tolerance: float = 50e-6
+    all_parameters_grid: int = 9
+    reliability_tolerance: float = 50e-6
+    reliability_epsilon: float = 0.2e-3
+    reliability_samples: int = 2000
+    pinocchio_checks: int = 12
+
+    def spec(self, tolerance: float) -> ToleranceSpec:
+        """The box +-``tolerance`` [m] on the preset's parameters."""
+        return ToleranceSpec.symmetric({n: tolerance for n in self.names})
+
+
+#: the paper's study
+PRESET = DeltaTolerancePreset()
+
+
+def motor_grid(robot: Robot, n: int = papers.DELTA_GRID_PER_MOTOR) -> np.ndarray:
     """(n^3, 3) poses: ``n`` values per actuated joint over its limits, first joint slowest."""
     if not isinstance(n, (int, np.integer)) or n < 2:
         from ..errors import InvalidParameterError
@@ -62,6 +105,7 @@ class LevelResult:
         linear: (N,) first-order error of the same corner [m].
         signs: (N, k) the worst corner (+-1 per parameter).
         deviated: (N, 3) as-built tool point at that corner [m].
+        proven: (N,) True where every corner that could be the worst was solved exactly.
     """
 
     tolerance: float
@@ -69,6 +113,7 @@ class LevelResult:
     linear: np.ndarray
     signs: np.ndarray
     deviated: np.ndarray
+    proven: np.ndarray
 
     @property
     def worst_pose(self) -> int:
@@ -85,7 +130,8 @@ class LevelResult:
 
 @dataclass(frozen=True)
 class WorkspaceStudy:
-    """Result of :func:`worst_over_workspace`."""
+    """Result of :func:`worst_over_workspace`: the poses, their nominal tool points [m], and one
+    :class:`LevelResult` per tolerance level; ``seconds`` of computation."""
 
     names: list[str]
     q: np.ndarray
@@ -97,55 +143,32 @@ class WorkspaceStudy:
 
 
 def worst_over_workspace(
-    geom: DeltaGeometry,
+    robot: Robot,
     q: np.ndarray,
     names: Sequence[str] = ARM_LENGTHS,
     tolerances: Sequence[float] = DEFAULT_TOLERANCES,
-    top: int = 4,
     progress: Progress | None = None,
 ) -> WorkspaceStudy:
-    """Exact worst-case error of ``+-t`` on ``names`` at every pose ``q`` (N, 3), every level ``t`` [m]."""
+    """Exact worst-case error of ``+-t`` on ``names`` at every pose ``q`` (N, 3), every level ``t`` [m].
+
+    Each level is one run of the general engine (:func:`deltatol.analysis.engine.analyze`);
+    ``progress`` is called with 1 per level done.
+    """
+    from ..analysis.engine import analyze
+
     start = time.perf_counter()
     names = list(names)
-    n = len(q)
-    nominal = np.full((n, 3), np.nan)
-    nominal_ok = np.zeros(n, dtype=bool)
-    buffers = {key: [np.full((n,), np.nan) for _ in tolerances] for key in ("error", "linear")}
-    signs_all = [np.zeros((n, len(names))) for _ in tolerances]
-    deviated_all = [np.full((n, 3), np.nan) for _ in tolerances]
-    for lo in range(0, n, CHUNK):
-        sl = slice(lo, min(n, lo + CHUNK))
-        qc = q[sl]
-        p, ok = closed_form.forward(geom, qc)
-        nominal[sl], nominal_ok[sl] = p, ok
-        g = closed_form.parameter_columns(geom, names, closed_form.parameter_jacobian(geom, qc, p))
-        g[~ok] = 0.0
-        signs, _ = worst_case.worst_corner(g, np.zeros(len(names)), np.ones(len(names)), top=top)
-        m = len(qc)
-        q_rep = np.repeat(qc, top, axis=0)
-        flat = signs.reshape(-1, len(names))
-        for li, t in enumerate(tolerances):
-            built = closed_form.perturbed(geom, names, t * flat)
-            p_built, ok_built = closed_form.forward(built, q_rep)
-            err = np.linalg.norm(p_built - np.repeat(p, top, axis=0), axis=1).reshape(m, top)
-            err[~ok_built.reshape(m, top)] = np.nan
-            err[~ok] = np.nan
-            best = np.zeros(m, dtype=int)
-            valid = ~np.isnan(err).all(axis=1)
-            best[valid] = np.nanargmax(err[valid], axis=1)
-            rows = np.arange(m)
-            buffers["error"][li][sl] = err[rows, best]
-            chosen = signs[rows, best]
-            signs_all[li][sl] = chosen
-            buffers["linear"][li][sl] = np.linalg.norm(np.einsum("ndk,nk->nd", g, t * chosen), axis=1)
-            deviated_all[li][sl] = p_built.reshape(m, top, 3)[rows, best]
+    levels = []
+    nominal = np.full((len(q), 3), np.nan)
+    for t in tolerances:
+        found = analyze(robot, ToleranceSpec.symmetric({n: t for n in names}), q)
+        nominal = found.points
+        w = found.worst
+        levels.append(LevelResult(t, w.error, w.linear, w.signs, found.points + w.vector, w.proven))
         if progress:
-            progress(len(qc))
-    levels = [
-        LevelResult(t, buffers["error"][i], buffers["linear"][i], signs_all[i], deviated_all[i])
-        for i, t in enumerate(tolerances)
-    ]
-    return WorkspaceStudy(names, q, nominal, nominal_ok, levels, time.perf_counter() - start)
+            progress(1)
+    ok = np.isfinite(nominal).all(axis=1)
+    return WorkspaceStudy(names, q, nominal, ok, levels, time.perf_counter() - start)
 
 
 def exact_all_corners(geom: DeltaGeometry, q: np.ndarray, names: Sequence[str], t: float) -> np.ndarray:
@@ -163,24 +186,59 @@ def exact_all_corners(geom: DeltaGeometry, q: np.ndarray, names: Sequence[str], 
     return out
 
 
-def verify(study: WorkspaceStudy, geom: DeltaGeometry, stride: int = 29) -> dict[str, float]:
-    """Largest gaps on every ``stride``-th pose: reported worst case vs brute force, linear vs exact [m]."""
+@dataclass(frozen=True)
+class Verification:
+    """Independent checks of the workspace study [m].
+
+    Attributes:
+        missed_worst: largest amount by which the brute force over every corner (closed form of
+            each as-built geometry) exceeds the reported worst case, on every ``stride``-th pose.
+        linear_vs_exact: largest gap between the first-order and exact error of the worst corners.
+        poses_checked: poses of the brute force.
+        closed_form_vs_pinocchio: largest gap between the closed form's nominal tool points and
+            Pinocchio's closed-loop FK, on ``pinocchio_poses`` poses.
+    """
+
+    missed_worst: float
+    linear_vs_exact: float
+    poses_checked: int
+    closed_form_vs_pinocchio: float
+    pinocchio_poses: int
+
+
+def verify(study: WorkspaceStudy, robot: Robot, stride: int = 29) -> Verification:
+    """Brute force over every corner on every ``stride``-th pose, first order against exact, and the
+    closed form's nominal points against Pinocchio's closed-loop FK on about 300 poses."""
+    geom = robot.closed_form()
     sub = np.flatnonzero(study.nominal_ok)[::stride]
-    gaps = {"missed_worst_m": 0.0, "linear_vs_exact_m": 0.0, "poses_checked": float(len(sub))}
+    missed, lin = 0.0, 0.0
     for level in study.levels:
         brute = exact_all_corners(geom, study.q[sub], study.names, level.tolerance)
-        gaps["missed_worst_m"] = max(gaps["missed_worst_m"], float(np.nanmax(brute - level.error[sub])))
-        lin = np.nanmax(np.abs(level.linear - level.error))
-        gaps["linear_vs_exact_m"] = max(gaps["linear_vs_exact_m"], float(lin))
-    return gaps
+        missed = max(missed, float(np.nanmax(brute - level.error[sub])))
+        lin = max(lin, float(np.nanmax(np.abs(level.linear - level.error))))
+    picks = np.arange(0, len(study.q), max(1, len(study.q) // 300))
+    cf, _ = closed_form.forward(geom, study.q[picks])
+    pin_gap = float(np.abs(robot.fk(study.q[picks]) - cf).max())
+    return Verification(missed, lin, len(sub), pin_gap, len(picks))
 
 
 @dataclass(frozen=True)
 class Table1Row:
+    """One row of the paper's Table 1 (its "Position (Under Tolerance)" column) recomputed.
+
+    Attributes:
+        tolerance_um: the level [um].
+        worst_error: the largest error over the 64 corners at the table's pose [m].
+        position: (3,) the tied worst corner's tool point nearest the paper's printed one [m].
+        ties: how many corners tie for the worst error (mirror images).
+        paper_mm: the paper's printed position [mm].
+        signs: that corner (+-1 per arm length).
+    """
+
     tolerance_um: int
-    worst_error: float  # [m]
-    position: np.ndarray  # (3,) the tied worst corner nearest the paper's printed position [m]
-    ties: int  # how many corners tie for the worst error (mirror images)
+    worst_error: float
+    position: np.ndarray
+    ties: int
     paper_mm: tuple[float, float, float]
     signs: np.ndarray
 
@@ -190,12 +248,12 @@ class Table1Row:
 
 
 def table1(geom: DeltaGeometry, names: Sequence[str] = ARM_LENGTHS) -> list[Table1Row]:
-    """The paper's Table 1: all corners at 80, 80, 80 deg, exactly, per tolerance level."""
-    q = np.radians([[80.0, 80.0, 80.0]])
+    """The paper's Table 1: all corners at its input angles, exactly, per tolerance level."""
+    q = np.radians([papers.TABLE1_INPUT_DEG])
     corners = worst_case.all_corners(len(names))
     p0, _ = closed_form.forward(geom, q)
     rows = []
-    for t_um, paper in PAPER_TABLE1_MM.items():
+    for t_um, paper in papers.TABLE1_POSITION_MM.items():
         built = closed_form.perturbed(geom, list(names), t_um * 1e-6 * corners)
         p, _ = closed_form.forward(built, np.repeat(q, len(corners), axis=0))
         err = np.linalg.norm(p - p0, axis=1)
@@ -207,48 +265,65 @@ def table1(geom: DeltaGeometry, names: Sequence[str] = ARM_LENGTHS) -> list[Tabl
 
 @dataclass(frozen=True)
 class Contributions:
-    """All parameters at once at one pose: who contributes how much to the worst error."""
+    """All parameters at once: the worst corner over a workspace and who contributes how much.
+
+    Attributes:
+        names: the parameters.
+        pose: actuated joints of the worst pose [rad].
+        linear_error: first-order error of the worst corner there [m].
+        exact_error: its exact error (the engine's proven worst case) [m].
+        pinocchio_error: the same corner's error from Pinocchio's closed-loop FK of the as-built
+            model [m] (an independent solver).
+        signs: the worst corner.
+        contribution: (k,) each parameter's first-order part of the worst error along its
+            direction [m]; they sum to ``linear_error``.
+        tilt: platform rotation of the as-built model at that pose [rad].
+        proven: True where the engine proved the worst corner at every pose.
+    """
 
     names: list[str]
-    pose: np.ndarray  # actuated joints [rad]
-    linear_error: float  # [m]
-    exact_error: float  # [m], Pinocchio re-solve of the worst corner's as-built model
+    pose: np.ndarray
+    linear_error: float
+    exact_error: float
+    pinocchio_error: float
     signs: np.ndarray
-    contribution: np.ndarray  # (k,) [m], projections on the error direction; they sum to linear_error
-    tilt: float  # [rad] platform rotation of the as-built model at that pose
+    contribution: np.ndarray
+    tilt: float
+    proven: bool
 
 
 def all_parameters(
-    robot: Robot, q: np.ndarray, names: Sequence[str], tolerance: float, progress: Progress | None = None
+    robot: Robot, q: np.ndarray, names: Sequence[str], tolerance: float
 ) -> tuple[Contributions, np.ndarray]:
-    """Worst corner of ``+-tolerance`` on every named parameter (rods included), on Pinocchio.
+    """Worst corner of ``+-tolerance`` [m] on every named parameter (rods included) over poses ``q``.
 
-    Parameter Jacobians of the 18-joint model at every pose ``q`` (M, 3); the worst corner
-    by zonotope vertices; the worst pose re-solved exactly on the as-built Pinocchio model.
-    Returns the contributions at the worst pose and the (M,) linear worst error per pose [m].
+    The general engine finds the worst corner per pose (every corner visited, proven); the
+    worst pose's as-built model is re-solved on Pinocchio's closed loop for the platform tilt
+    and as a check. Returns the contributions at the worst pose and the (M,) exact worst error
+    per pose [m].
     """
+    from ..analysis.engine import analyze
+
     names = list(names)
-    pj = ParameterJacobian(robot, names)
-    full = robot.solve_fk(q)
-    jac = np.zeros((len(q), 3, len(names)))
-    for i, conf in enumerate(full.configuration):
-        if full.ok[i]:
-            jac[i] = pj.at(conf)[:3]
-        if progress:
-            progress(1)
-    w = np.full(len(names), tolerance)
-    signs, lin = worst_case.worst_corner(jac, np.zeros(len(names)), w)
-    worst = int(np.argmax(lin[:, 0]))
-    s = signs[worst, 0]
+    found = analyze(robot, ToleranceSpec.symmetric({n: tolerance for n in names}), q)
+    worst = found.worst_pose
+    s = found.worst.signs[worst]
     built = robot.variant(**{n: robot.parameters[n] + tolerance * si for n, si in zip(names, s, strict=True)})
     sol = built.solve_fk(q[worst])
-    exact = float(np.linalg.norm(sol.value[0] - full.value[worst])) if sol.ok[0] else float("nan")
-    e = jac[worst] @ (tolerance * s)
-    direction = e / np.linalg.norm(e)
-    contribution = (direction @ jac[worst]) * tolerance * s
+    pin = float(np.linalg.norm(sol.value[0] - robot.fk(q[worst]))) if sol.ok[0] else float("nan")
     rotation = built.solver.tool_pose(sol.configuration[0]).rotation if sol.ok[0] else np.eye(3)
-    tilt = rotation_angle(rotation)
-    return Contributions(names, q[worst], float(lin[worst, 0]), exact, s, contribution, tilt), lin[:, 0]
+    contributions = Contributions(
+        names,
+        q[worst],
+        float(found.worst.linear[worst]),
+        float(found.worst.error[worst]),
+        pin,
+        s,
+        found.contributions.worst_case,
+        rotation_angle(rotation),
+        bool(found.worst.proven.all()),
+    )
+    return contributions, found.worst.error
 
 
 @dataclass(frozen=True)
@@ -305,3 +380,61 @@ def reliability(
     low = np.where(hits > 0, stats.beta.ppf(0.025, hits, samples - hits + 1), 0.0)
     high = np.where(hits < samples, stats.beta.ppf(0.975, hits + 1, samples - hits), 1.0)
     return Reliability(epsilon, tolerance, samples, prob, low, high, gap)
+
+
+@dataclass(frozen=True)
+class DeltaToleranceResult:
+    """Everything the Delta-tolerance study found (``deltatol.study_files`` writes it).
+
+    Attributes:
+        preset: what was run.
+        robot: the nominal robot.
+        study: worst cases of every level over the workspace.
+        verification: the independent checks of ``study``.
+        table1: the paper's Table 1 recomputed, one row per level.
+        all_parameters: every geometric parameter at once (its own coarser grid).
+        all_parameters_q: that grid's poses [rad].
+        reliability: P(|error| <= epsilon) per pose of the workspace.
+        compensation: Table 1's compensation and the workspace's, per level.
+        seconds: wall time of the whole study [s].
+    """
+
+    preset: DeltaTolerancePreset
+    robot: Robot
+    study: WorkspaceStudy
+    verification: Verification
+    table1: tuple[Table1Row, ...]
+    all_parameters: Contributions
+    all_parameters_q: np.ndarray
+    reliability: Reliability
+    compensation: DeltaCompensation
+    seconds: float
+
+    @property
+    def tolerances_um(self) -> list[float]:
+        return [round(lv.tolerance * 1e6, 6) for lv in self.study.levels]
+
+
+def run(preset: DeltaTolerancePreset = PRESET, bar: Bar = no_bar) -> DeltaToleranceResult:
+    """Run the study of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
+    from .compensation import delta_compensation
+
+    started = time.perf_counter()
+    robot = load(preset.robot)
+    geom = robot.closed_form()
+    q = motor_grid(robot, preset.grid)
+    with bar("worst case over the workspace", len(preset.tolerances), "level") as update:
+        study = worst_over_workspace(robot, q, preset.names, preset.tolerances, progress=update)
+    checks = verify(study, robot)
+    rows = tuple(table1(geom, preset.names))
+    q_coarse = motor_grid(robot, preset.all_parameters_grid)
+    with bar("all parameters at once", 1, "run") as update:
+        contrib, _ = all_parameters(robot, q_coarse, preset.all_parameters, preset.all_parameters_tolerance)
+        update(1)
+    rel = reliability(
+        geom, q, preset.names, preset.reliability_tolerance, preset.reliability_epsilon, preset.reliability_samples
+    )
+    comp = delta_compensation(robot, study, preset.pinocchio_checks)
+    return DeltaToleranceResult(
+        preset, robot, study, checks, rows, contrib, q_coarse, rel, comp, time.perf_counter() - started
+    )

@@ -1,47 +1,143 @@
-"""Study 3, the sensitivity paper: index maps over a plane, Sobol weights, link-length design.
+"""Study 3, the sensitivity paper (002): index maps over a plane, Sobol weights, link-length design.
 
-The plane is parallel to xy; each point's actuated joints come from the closed-form IK
-(standard working mode) and its Jacobian from the closed form (the fast path), cross-checked
-against Pinocchio's closed-loop Jacobian and against the paper's own analytic forms.
-Pure computation.
+A preset: a Delta, the plane (parallel to xy; its height [m] and half-extent [m] are deltatol's
+choice, the paper gives neither), the actuators' uncertainty for the Sobol weights, and the
+paper's claims. Each plane point's actuated joints come from the closed-form IK (standard
+working mode) and its Jacobian from the closed form (the fast path), cross-checked against
+Pinocchio's closed-loop Jacobian and against the paper's own analytic forms.
+
+Two Jacobian directions are mapped (:data:`DIRECTIONS`):
+
+- ``forward``: joint rates to platform velocity, ``p_dot = J q_dot`` ([m/rad] or [m/m]), the
+  Jacobian of deltatol (and of the paper's prismatic robot, ``J = J_x^-1 K`` after its eq. (10));
+- ``inverse``: platform velocity to joint rates, ``q_dot = J^-1 p_dot`` ([rad/m] or [m/m]), the
+  paper's revolute Jacobian ``J = J_q^-1 K`` (the line after its eq. (17)).
+
+The indices of the inverse direction are those of ``J^-1``: its manipulability is the reciprocal
+of the forward one, its dexterity the same, its kinematic sensitivity ``max |J^-1 v|`` over a
+cube of platform displacements; its Sobol weights are those of equal, independent platform
+displacement errors. Every claim of the paper is checked for both directions and several plane
+heights (:class:`ClaimTable`). Pure computation: ``deltatol.study_files`` writes the files.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import optimize
 
 from .. import closed_form, sensitivity
 from ..closed_form import DeltaGeometry
-from ..robot import Robot
+from ..errors import InvalidParameterError
+from ..robot import Robot, load
+from . import papers
+from ._progress import Bar, no_bar
 
-#: the plane of each bundled Delta: height z [m] and half-extent in x and y [m]
-PLANES = {"delta_revolute": (-1.0, 0.35), "delta_prismatic": (0.0, 0.07)}
-#: the two link lengths of the paper's design study (Figs. 5 and 6)
-DESIGN_LINKS = {"delta_revolute": ("upper_arm", "lower_arm"), "delta_prismatic": ("lower_arm", "platform_radius")}
 INDICES = ("manipulability", "manipulability_det", "dexterity", "kinematic_sensitivity", "weighted_sensitivity")
+#: forward: joint rates -> platform velocity (dp/dq); inverse: platform velocity -> joint rates (dq/dp)
+DIRECTIONS = ("forward", "inverse")
+#: the maps shown for every direction and height
+MAPPED = ("manipulability", "kinematic_sensitivity", "weighted_sensitivity")
 
 
-def plane(z: float, half: float, n: int = 40) -> np.ndarray:
+@dataclass(frozen=True)
+class SensitivityPreset:
+    """The paper's sensitivity study of one Delta, as data.
+
+    Attributes:
+        robot: bundled name (or path) of the Delta.
+        z: height of the main plane [m] (the paper does not give it).
+        half: half-extent of the plane in x and y [m].
+        heights: the planes of the direction x height study [m].
+        actuator_uncertainty: half-width of each actuator's uniform error [rad or m], the forward
+            direction's Sobol inputs.
+        platform_uncertainty: half-width of each platform coordinate's uniform error [m], the
+            inverse direction's Sobol inputs.
+        grid: points per side of the plane (the paper's 40).
+        base_samples: Saltelli base samples of the Sobol weights.
+        design_span: each link's relative range in the design study (the paper's +-10 %).
+        design_steps, design_grid: lengths per link and points per side of the design sweep.
+        redesign_span, redesign_grid, redesign_evaluations: the redesign's relative bounds, points
+            per side and largest number of maps.
+    """
+
+    robot: str
+    z: float
+    half: float
+    heights: tuple[float, ...]
+    actuator_uncertainty: float
+    platform_uncertainty: float = 10e-6
+    grid: int = papers.SENSITIVITY_GRID
+    base_samples: int = 1024
+    design_span: float = papers.DESIGN_SPAN
+    design_steps: int = 11
+    design_grid: int = 20
+    redesign_span: float = 0.2
+    redesign_grid: int = 16
+    redesign_evaluations: int = 200
+
+
+#: the bundled Deltas' presets. The revolute plane: z = -1.0 m, +-350 mm; six heights 0.1 m apart
+#: from -0.8 m to -1.3 m (the whole square is usable, the motors within -40..80 deg, from -0.75 to
+#: -1.05 m; at -1.3 m about 30 % of it; tests/test_sensitivity.py checks this). The prismatic
+#: plane: z = 0, +-70 mm (inside the Kossel Mini's 90 mm printable radius); six heights within
+#: its sliders' travel (its maps do not depend on the height: vertical rails). Uncertainty: 0.01
+#: deg per motor, 10 um per slider.
+PRESETS = {
+    "delta_revolute": SensitivityPreset(
+        "delta_revolute",
+        z=-1.0,
+        half=0.35,
+        heights=(-0.8, -0.9, -1.0, -1.1, -1.2, -1.3),
+        actuator_uncertainty=float(np.radians(0.01)),
+    ),
+    "delta_prismatic": SensitivityPreset(
+        "delta_prismatic",
+        z=0.0,
+        half=0.07,
+        heights=(0.15, 0.10, 0.05, 0.0, -0.05, -0.10),
+        actuator_uncertainty=10e-6,
+    ),
+}
+#: the preset of each kind of actuation: a model's plane follows from its structure, not its name
+KIND_PRESETS = {"revolute": PRESETS["delta_revolute"], "prismatic": PRESETS["delta_prismatic"]}
+
+
+def preset_for(robot: Robot) -> SensitivityPreset:
+    """The preset of the robot's kind of Delta (its closed-form structure), for this robot."""
+    from ..errors import ModelError
+
+    try:
+        kind = robot.closed_form().kind
+    except ModelError as exc:
+        raise InvalidParameterError(
+            "robot",
+            robot.name,
+            f"the sensitivity study needs a Delta-type model (delta_revolute or delta_prismatic): {exc}",
+        ) from None
+    return replace(KIND_PRESETS[kind], robot=robot.name)
+
+
+def plane(z: float, half: float, n: int = papers.SENSITIVITY_GRID) -> np.ndarray:
     """(n^2, 3) points of an n x n grid on the plane z, x and y in [-half, half] [m]."""
     xs = np.linspace(-half, half, n)
     x, y = np.meshgrid(xs, xs, indexing="ij")
     return np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
 
 
-def paper_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The paper's analytic Jacobians: eqs. (15)-(17) (revolute) and (8)-(10) (prismatic).
+def paper_matrices(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's two matrices at poses ``q`` (N, 3) and platform points ``p`` (N, 3).
 
-    Revolute: ``J_q theta_dot = K p_dot`` with ``J_q = diag((e_i x a_i) . b_i)``, ``K`` rows
-    ``b_i^T`` (``a_i`` upper arm, ``b_i`` lower arm, ``e_i`` hip axis): ``J = K^-1 J_q``.
-    Prismatic: ``J_x p_dot = K rho_dot`` from ``|L_i|^2 = l_i^2`` with rows ``L_i^T`` of
-    components (x + ..., y + ..., z + rho_i) and ``K = diag(-(z + rho_i))``; with rho the slider
-    height (upward, the paper's points downward) ``L_i`` has z component ``z - rho_i`` and
-    ``K = diag(z - rho_i)``. The extracted text garbles alpha, beta, gamma of eq. (10); the
-    offsets used are those that make (9a) the gradient of (7) for this geometry.
+    Revolute (eqs. (15)-(17)): ``J_q theta_dot = K p_dot`` with ``J_q = diag((e_i x a_i) . b_i)``
+    and ``K`` rows ``b_i^T`` (``a_i`` upper arm, ``b_i`` lower arm, ``e_i`` hip axis); returns
+    ``(J_q, K)``. Prismatic (eqs. (8)-(10)): ``J_x p_dot = K rho_dot`` from ``|L_i|^2 = l_i^2``
+    with rows ``L_i^T`` of components (x + ..., y + ..., z + rho_i) and ``K = diag(-(z +
+    rho_i))``; with rho the slider height (upward, the paper's points downward) ``L_i`` has z
+    component ``z - rho_i`` and ``K = diag(z - rho_i)``; returns ``(J_x, K)``. The extracted text
+    garbles alpha, beta, gamma of eq. (10); the offsets used are those that make (9a) the
+    gradient of (7) for this geometry.
     """
     u = geom.directions[None]
     tangent = np.stack([-np.sin(geom.leg_angle), np.cos(geom.leg_angle), np.zeros(3)], axis=1)[None]
@@ -53,26 +149,65 @@ def paper_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray) -> np.ndar
         b = attach - elbow
         # the hip axis e_i is the leg's tangent: a positive motor angle turns the arm downward
         jq = np.einsum("nij,nij->ni", np.cross(np.broadcast_to(tangent, a.shape), a), b)
-        k = b
-        return np.linalg.solve(k, jq[..., None] * np.eye(3)[None])
+        return jq[..., None] * np.eye(3)[None], b
     legs = attach - elbow  # L_i = p + c_i - a_i - rho_i e_z
-    jx = legs
     kq = p[:, None, 2] - q  # the z component of L_i: z - rho_i
-    return np.linalg.solve(jx, kq[..., None] * np.eye(3)[None])
+    return legs, kq[..., None] * np.eye(3)[None]
+
+
+def paper_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray, direction: str = "forward") -> np.ndarray:
+    """The paper's analytic Jacobian (N, 3, 3) in ``direction`` (:data:`DIRECTIONS`).
+
+    Revolute: ``forward = K^-1 J_q``, ``inverse = J_q^-1 K`` (the paper's own, after eq. (17)).
+    Prismatic: ``forward = J_x^-1 K`` (the paper's own, after eq. (10)), ``inverse = K^-1 J_x``.
+    See :func:`paper_matrices`.
+    """
+    _check_direction(direction)
+    left, right = paper_matrices(geom, q, p)
+    if geom.kind == "revolute":
+        jq, k = left, right
+        return np.linalg.solve(k, jq) if direction == "forward" else np.linalg.solve(jq, k)
+    jx, k = left, right
+    return np.linalg.solve(jx, k) if direction == "forward" else np.linalg.solve(k, jx)
+
+
+def _check_direction(direction: str) -> None:
+    if direction not in DIRECTIONS:
+        raise InvalidParameterError("direction", direction, f"valid directions are {', '.join(DIRECTIONS)}")
 
 
 @dataclass(frozen=True)
 class SensitivityMap:
-    """Index maps on the plane. ``values[name]`` (N,) raw; NaN where the point is not usable."""
+    """Index maps on a plane in one Jacobian direction. ``values[name]`` (N,) raw; NaN where the
+    point is not usable.
+
+    Attributes:
+        points: (N, 3) plane points [m].
+        q: (N, 3) their actuated joints [rad or m] (closed-form IK).
+        ok: (N,) usable (reachable, inside the joint limits, not singular).
+        reasons: why a point is not usable ("" where it is).
+        values: index name -> (N,) values of the direction's Jacobian.
+        weights: (N, 3) Sobol total-effect weights of the direction's inputs, normalised by their
+            largest (the actuators forward, the platform coordinates inverse); NaN without them.
+        parameter_rates: name -> (N,) |d tool / d parameter| [m/m] (the same in both directions).
+        seconds: wall time [s].
+        direction: ``forward`` or ``inverse`` (:data:`DIRECTIONS`).
+    """
 
     points: np.ndarray
     q: np.ndarray
     ok: np.ndarray
     reasons: list[str]
     values: dict[str, np.ndarray]
-    weights: np.ndarray  # (N, 3) Sobol total-effect weights of the actuators
-    parameter_rates: dict[str, np.ndarray]  # name -> (N,) |d tool / d parameter| [m/m]
+    weights: np.ndarray
+    parameter_rates: dict[str, np.ndarray]
     seconds: float
+    direction: str = "forward"
+
+    @property
+    def z(self) -> float:
+        """The plane's height [m]."""
+        return float(self.points[0, 2])
 
     def normalised(self, name: str) -> np.ndarray:
         v = self.values[name]
@@ -107,26 +242,32 @@ def sobol_weights(jac: np.ndarray, uncertainty: np.ndarray, base_samples: int = 
 
 def sensitivity_map(
     robot: Robot,
-    n: int = 40,
+    n: int = papers.SENSITIVITY_GRID,
     z: float | None = None,
     half: float | None = None,
     uncertainty: np.ndarray | None = None,
     base_samples: int = 1024,
     geom: DeltaGeometry | None = None,
+    direction: str = "forward",
+    weighted: bool = True,
 ) -> SensitivityMap:
     """Every index on an n x n plane; unusable points (unreachable, outside limits, singular) marked.
 
-    ``geom`` replaces the robot's closed-form geometry (design studies vary it without
-    rebuilding the Pinocchio model); joint limits and plane stay the robot's.
+    ``z`` and ``half`` [m] default to the preset of the robot's kind of Delta. ``direction``:
+    ``forward`` (dp/dq) or ``inverse`` (dq/dp), see :data:`DIRECTIONS`. ``uncertainty``: the
+    half-widths of the direction's inputs for the Sobol weights [rad or m] (default 0.01 deg per
+    motor or 10 um per slider forward, 10 um per platform coordinate inverse); ``weighted=False``
+    skips the weights (the weighted sensitivity is then NaN). ``geom`` replaces the robot's
+    closed-form geometry (design studies vary it without rebuilding the Pinocchio model); joint
+    limits and plane stay the robot's.
     """
     start = time.perf_counter()
+    _check_direction(direction)
     if n < 1:
-        from ..errors import InvalidParameterError
-
         raise InvalidParameterError("grid", n, "the grid needs at least 1 x 1 points")
-    z0, h0 = PLANES[robot.name]
-    points = plane(z0 if z is None else z, h0 if half is None else half, n)
     geom = geom if geom is not None else robot.closed_form()
+    preset = KIND_PRESETS[geom.kind]
+    points = plane(preset.z if z is None else z, preset.half if half is None else half, n)
     q, ok = closed_form.inverse(geom, points)
     reasons = np.full(len(points), "", dtype=object)
     reasons[~ok] = "not reachable"
@@ -138,28 +279,40 @@ def sensitivity_map(
     sing = sensitivity.singular(jac) & ok
     reasons[sing] = "singular Jacobian"
     good = reasons == ""
+    if direction == "inverse":
+        jac = closed_form.inverse_jacobian(geom, q_safe, p_safe)
     jac_good = np.where(good[:, None, None], jac, np.eye(3)[None])
     if uncertainty is None:
-        uncertainty = np.where(robot.solver.prismatic, 1e-5, np.radians(0.01))  # 10 um or 0.01 deg
-    weights = sobol_weights(jac_good, uncertainty, base_samples)
-    weights = weights / weights.max(axis=1, keepdims=True)
+        if direction == "forward":
+            uncertainty = np.where(robot.solver.prismatic, 1e-5, np.radians(0.01))  # 10 um or 0.01 deg
+        else:
+            uncertainty = np.full(3, preset.platform_uncertainty)
+    if weighted:
+        weights = sobol_weights(jac_good, uncertainty, base_samples)
+        weights = weights / weights.max(axis=1, keepdims=True)
+    else:
+        weights = np.full((len(points), 3), np.nan)
     values = {
         "manipulability": sensitivity.manipulability(jac_good),
         "manipulability_det": sensitivity.manipulability_determinant(jac_good),
         "dexterity": sensitivity.dexterity(jac_good),
         "kinematic_sensitivity": sensitivity.box_sensitivity(jac_good),
-        "weighted_sensitivity": sensitivity.box_sensitivity(jac_good, weights),
+        "weighted_sensitivity": (
+            sensitivity.box_sensitivity(jac_good, weights) if weighted else np.full(len(points), np.nan)
+        ),
     }
     for key in values:
         values[key] = np.where(good, values[key], np.nan)
-    radius = "base_radius" if robot.name == "delta_revolute" else "rail_radius"
-    stems = [radius, "platform_radius", "upper_arm", "lower_arm"]
+    # the leg parameters by the kind of actuation (a revolute Delta's hips, a prismatic one's rails)
+    stems = ["base_radius" if geom.kind == "revolute" else "rail_radius", "platform_radius", "upper_arm", "lower_arm"]
     if geom.kind == "prismatic":
         stems.remove("upper_arm")
     names = [f"{s_}_{i}" for s_ in stems for i in (1, 2, 3)]
     g = closed_form.parameter_columns(geom, names, closed_form.parameter_jacobian(geom, q_safe, p_safe))
     rates = {name: np.where(good, np.linalg.norm(g[:, :, i], axis=1), np.nan) for i, name in enumerate(names)}
-    return SensitivityMap(points, q, good, reasons.tolist(), values, weights, rates, time.perf_counter() - start)
+    return SensitivityMap(
+        points, q, good, reasons.tolist(), values, weights, rates, time.perf_counter() - start, direction
+    )
 
 
 def _scaled(robot: Robot, links: tuple[str, ...], lengths: np.ndarray) -> DeltaGeometry:
@@ -181,25 +334,69 @@ def radial_trend(points: np.ndarray, values: np.ndarray) -> float:
     return float(spearmanr(r[ok], values[ok]).statistic)
 
 
+@dataclass(frozen=True)
+class DesignSweep:
+    """The plane's spread and mean of each index as one link length varies (the paper's Figs. 5, 6).
+
+    Attributes:
+        links: the varied links (shared lengths: all three legs at once).
+        factors: (S,) length / nominal length.
+        std: (L, I, S) standard deviation over the plane of index ``INDICES[i]`` with link ``l``
+            at ``factors[s]`` times its nominal length.
+        mean: (L, I, S) its mean over the plane.
+        z: the plane's height [m]; direction: the Jacobian direction.
+    """
+
+    links: tuple[str, ...]
+    factors: np.ndarray
+    std: np.ndarray
+    mean: np.ndarray
+    z: float
+    direction: str = "forward"
+
+    def curve(self, link: str, index: str, statistic: str = "std") -> np.ndarray:
+        """(S,) the ``std`` or ``mean`` of ``index`` over the plane along the sweep of ``link``."""
+        values = self.std if statistic == "std" else self.mean
+        return values[self.links.index(link), INDICES.index(index)]
+
+    def slope(self, link: str, index: str = "kinematic_sensitivity") -> float:
+        """Relative change of the plane's mean ``index`` from the shortest to the longest ``link``
+        (the design claims' sign), against the nominal design's mean."""
+        curve = self.curve(link, index, "mean")
+        return float((curve[-1] - curve[0]) / curve[len(curve) // 2])
+
+
 def design_sweep(
-    robot: Robot, links: tuple[str, str] | None = None, span: float = 0.1, steps: int = 11, n: int = 20
-) -> dict[str, np.ndarray]:
-    """Standard deviation (``link:index``) and mean (``link:index:mean``) over the plane of each
-    index as one link length varies by +-span (the paper's Figs. 5 and 6)."""
-    links = links or DESIGN_LINKS[robot.name]
+    robot: Robot,
+    links: tuple[str, ...] | None = None,
+    span: float = papers.DESIGN_SPAN,
+    steps: int = 11,
+    n: int = 20,
+    z: float | None = None,
+    half: float | None = None,
+    direction: str = "forward",
+    weighted: bool = True,
+) -> DesignSweep:
+    """Standard deviation and mean over the plane of each index as one link length varies by
+    +-``span`` (the paper's Figs. 5 and 6): the paper's two links of the robot's kind of Delta
+    unless ``links`` are given."""
+    geom0 = robot.closed_form()
+    links = links or papers.DESIGN_LINKS[geom0.kind]
     factors = np.linspace(1 - span, 1 + span, steps)
-    out: dict[str, np.ndarray] = {"factor": factors}
-    for link in links:
-        for idx in INDICES:
-            out[f"{link}:{idx}"] = np.zeros(steps)
-            out[f"{link}:{idx}:mean"] = np.zeros(steps)
+    std = np.zeros((len(links), len(INDICES), steps))
+    mean = np.zeros_like(std)
+    for li, link in enumerate(links):
         for s, f in enumerate(factors):
             geom = _scaled(robot, (link,), np.array([robot.parameters[link] * f]))
-            m = sensitivity_map(robot, n=n, base_samples=256, geom=geom)
-            for idx in INDICES:
-                out[f"{link}:{idx}"][s] = float(np.nanstd(m.values[idx]))
-                out[f"{link}:{idx}:mean"][s] = float(np.nanmean(m.values[idx]))
-    return out
+            m = sensitivity_map(
+                robot, n=n, z=z, half=half, base_samples=256, geom=geom, direction=direction, weighted=weighted
+            )
+            for ii, idx in enumerate(INDICES):
+                values = m.values[idx]
+                std[li, ii, s] = float(np.nanstd(values)) if np.isfinite(values).any() else np.nan
+                mean[li, ii, s] = float(np.nanmean(values)) if np.isfinite(values).any() else np.nan
+    plane_z = KIND_PRESETS[geom0.kind].z if z is None else z
+    return DesignSweep(tuple(links), factors, std, mean, plane_z, direction)
 
 
 @dataclass(frozen=True)
@@ -223,7 +420,7 @@ def redesign(
 ) -> Redesign:
     """Link lengths within +-span minimising the plane's mean ``objective``, keeping it all reachable
     (``n`` x ``n`` plane points, at most ``max_evaluations`` maps in the optimiser)."""
-    links = DESIGN_LINKS[robot.name]
+    links = papers.DESIGN_LINKS[robot.closed_form().kind]
     x0 = np.array([robot.parameters[k] for k in links])
 
     def evaluate(x: np.ndarray) -> tuple[float, float, dict[str, float]]:
@@ -261,4 +458,208 @@ def redesign(
         before,
         after,
         float(check.ok.mean()),
+    )
+
+
+@dataclass(frozen=True)
+class ClaimTable:
+    """Every claim of the paper checked for each Jacobian direction and plane height.
+
+    Attributes:
+        claims: (C,) what the paper says, e.g. ``manipulability grows to the edges``.
+        kinds: (C,) ``trend`` (a map's centre-to-edge trend: the value is the Spearman correlation
+            of the index with the distance from the plane's centre) or ``design`` (a link's effect:
+            the value is the relative change of the plane's mean kinematic sensitivity from the
+            shortest to the longest link of the +-10 % sweep).
+        subjects: (C,) the index or the link.
+        expected: (C,) the sign the paper claims (+1 grows, -1 falls).
+        directions: (D,) the Jacobian directions (:data:`DIRECTIONS`).
+        heights: (H,) the planes' heights [m].
+        values: (C, D, H) the values (see ``kinds``).
+        holds: (C, D, H) True where the value has the claimed sign.
+        usable: (H,) fraction of each plane's points that are usable.
+        paper_direction: the direction of the paper's own Jacobian for this kind of Delta.
+    """
+
+    claims: tuple[str, ...]
+    kinds: tuple[str, ...]
+    subjects: tuple[str, ...]
+    expected: np.ndarray
+    directions: tuple[str, ...]
+    heights: np.ndarray
+    values: np.ndarray
+    holds: np.ndarray
+    usable: np.ndarray
+    paper_direction: str
+
+    def value(self, claim: int, direction: str, z: float) -> float:
+        return float(self.values[claim, self.directions.index(direction), self._height(z)])
+
+    def held(self, claim: int, direction: str, z: float) -> bool:
+        return bool(self.holds[claim, self.directions.index(direction), self._height(z)])
+
+    def _height(self, z: float) -> int:
+        i = int(np.argmin(np.abs(self.heights - z)))
+        if abs(self.heights[i] - z) > 1e-9:
+            raise InvalidParameterError(
+                "z", z, f"the table's heights are {', '.join(f'{h:g}' for h in self.heights)} m"
+            )
+        return i
+
+    def all_hold(self, direction: str, z: float) -> bool:
+        """True where every claim holds for that direction and height."""
+        return bool(self.holds[:, self.directions.index(direction), self._height(z)].all())
+
+
+def claims_of(kind: str) -> list[tuple[str, str, str, int]]:
+    """(claim, kind, subject, expected sign) of the paper for a ``revolute`` or ``prismatic`` Delta."""
+    words = {1: "grows", -1: "falls"}
+    out = [(f"{index} {words[sign]} to the edges", "trend", index, sign) for index, sign in papers.TRENDS[kind].items()]
+    out += [
+        (f"sensitivity {words[sign]} with a longer {link}", "design", link, sign)
+        for link, sign in papers.DESIGN_TRENDS[kind].items()
+    ]
+    return out
+
+
+def claim_table(
+    kind: str, planes: dict[tuple[str, float], SensitivityMap], sweeps: dict[tuple[str, float], DesignSweep]
+) -> ClaimTable:
+    """The claims of a ``kind`` of Delta from the maps and design sweeps keyed by (direction, z)."""
+    claims = claims_of(kind)
+    heights = np.array(sorted({z for _, z in planes}, reverse=True))
+    values = np.full((len(claims), len(DIRECTIONS), len(heights)), np.nan)
+    usable = np.zeros(len(heights))
+    for d, direction in enumerate(DIRECTIONS):
+        for h, z in enumerate(heights):
+            m = planes[direction, z]
+            usable[h] = float(m.ok.mean())
+            for c, (_, what, subject, _) in enumerate(claims):
+                if what == "trend":
+                    values[c, d, h] = radial_trend(m.points, m.values[subject])
+                else:
+                    values[c, d, h] = sweeps[direction, z].slope(subject)
+    expected = np.array([sign for *_, sign in claims])
+    holds = np.sign(values) == expected[:, None, None]
+    return ClaimTable(
+        tuple(c for c, *_ in claims),
+        tuple(w for _, w, *_ in claims),
+        tuple(s for _, _, s, _ in claims),
+        expected,
+        DIRECTIONS,
+        heights,
+        values,
+        holds,
+        usable,
+        papers.JACOBIAN_DIRECTION[kind],
+    )
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    """Everything the sensitivity study found for one Delta (``deltatol.study_files`` writes it).
+
+    Attributes:
+        preset: what was run.
+        robot: the nominal robot.
+        map: the main plane's maps, forward direction (the study's tables and figures).
+        pinocchio_gap: largest |closed-form - Pinocchio closed-loop Jacobian| on about 25 points.
+        paper_gap: largest |paper's analytic - closed-form Jacobian| over the plane, forward.
+        paper_inverse_gap: the same for the inverse direction.
+        trends: index -> Spearman correlation of the main map with the distance from the centre.
+        sweep: the design sweep on the main plane, forward.
+        redesign: the optimised link lengths.
+        planes: (direction, z) -> the maps of every direction and height.
+        claims: the paper's claims for every direction and height.
+        seconds: wall time of the whole study [s].
+    """
+
+    preset: SensitivityPreset
+    robot: Robot
+    map: SensitivityMap
+    pinocchio_gap: float
+    paper_gap: float
+    paper_inverse_gap: float
+    trends: dict[str, float]
+    sweep: DesignSweep
+    redesign: Redesign
+    planes: dict[tuple[str, float], SensitivityMap]
+    claims: ClaimTable
+    seconds: float
+
+    @property
+    def kind(self) -> str:
+        """``revolute`` or ``prismatic``: the Delta's kind of actuation, from its structure."""
+        return self.robot.closed_form().kind
+
+    def design_claims(self) -> dict[str, tuple[int, int, bool]]:
+        """link -> (sign of the mean sensitivity's change on the main plane, forward; the paper's
+        sign; agrees)."""
+        out = {}
+        for link, sign in papers.DESIGN_TRENDS[self.kind].items():
+            curve = self.sweep.curve(link, "kinematic_sensitivity", "mean")
+            found = int(np.sign(curve[-1] - curve[0]))
+            out[link] = (found, sign, found == sign)
+        return out
+
+
+def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
+    """Run the study of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
+    started = time.perf_counter()
+    robot = load(preset.robot)
+    geom = robot.closed_form()
+    sensitivity_map(robot, n=2)  # the first call imports SALib: keep that out of the timed map
+    main = sensitivity_map(robot, n=preset.grid, z=preset.z, half=preset.half, base_samples=preset.base_samples)
+    sub = np.flatnonzero(main.ok)[:: max(1, int(main.ok.sum()) // 25)]
+    pin_gap = (
+        float(np.abs(robot.jacobian(main.q[sub]) - closed_form.jacobian(geom, main.q[sub])).max()) if sub.size else 0.0
+    )
+    paper_gap = paper_inverse_gap = 0.0
+    if main.ok.any():
+        q_ok, p_ok = main.q[main.ok], main.points[main.ok]
+        paper_gap = float(np.abs(paper_jacobian(geom, q_ok, p_ok) - closed_form.jacobian(geom, q_ok)).max())
+        paper_inverse_gap = float(
+            np.abs(paper_jacobian(geom, q_ok, p_ok, "inverse") - closed_form.inverse_jacobian(geom, q_ok)).max()
+        )
+    trends = {idx: radial_trend(main.points, main.values[idx]) for idx in INDICES}
+    with bar("design sweep", 1, "sweep") as update:
+        sweep = design_sweep(robot, span=preset.design_span, steps=preset.design_steps, n=preset.design_grid)
+        update(1)
+    planes: dict[tuple[str, float], SensitivityMap] = {}
+    sweeps: dict[tuple[str, float], DesignSweep] = {}
+    with bar("directions x heights", len(DIRECTIONS) * len(preset.heights), "plane") as update:
+        for direction in DIRECTIONS:
+            for z in preset.heights:
+                if direction == "forward" and abs(z - preset.z) < 1e-12:
+                    planes[direction, z] = main
+                else:
+                    planes[direction, z] = sensitivity_map(
+                        robot, n=preset.grid, z=z, half=preset.half, base_samples=preset.base_samples,
+                        direction=direction,
+                    )  # fmt: skip
+                # the design claims need only the sweep's ends (the same lengths as the full sweep's)
+                sweeps[direction, z] = design_sweep(
+                    robot, span=preset.design_span, steps=2, n=preset.design_grid, z=z, half=preset.half,
+                    direction=direction, weighted=False,
+                )  # fmt: skip
+                update(1)
+    claims = claim_table(geom.kind, planes, sweeps)
+    with bar("redesign", 1, "run") as update:
+        red = redesign(
+            robot, span=preset.redesign_span, n=preset.redesign_grid, max_evaluations=preset.redesign_evaluations
+        )
+        update(1)
+    return SensitivityResult(
+        preset,
+        robot,
+        main,
+        pin_gap,
+        paper_gap,
+        paper_inverse_gap,
+        trends,
+        sweep,
+        red,
+        planes,
+        claims,
+        time.perf_counter() - started,
     )

@@ -4,7 +4,12 @@ A DH length is a translation along a frame axis that only the joint values orien
 tool point is affine in the lengths: ``p(q, l + dl) = p(q, l) + E(q) dl`` with the columns
 of ``E`` unit vectors. Every swept row is therefore exact from one parameter Jacobian per
 survey point (verified against Pinocchio FK of as-built models), and the deviation caused by
-one link is ``|dl|``, whatever the pose. Pure computation: the CLI writes the files.
+one link is ``|dl|``, whatever the pose. A preset: the arm, the tolerances of eq. (4) from the
+paper's delta d1 (Table 2), the 12 seeded survey points and 10,001 samples per link, and the
+comparison with the paper's Table 2 and ranking. Beyond the paper, the worst corner of all six
+lengths at once comes from the general engine (:func:`deltatol.analysis.engine.analyze`), with
+twist and joint-offset errors too from the exact re-solve of the zonotope's worst corner on
+as-built Pinocchio models. Pure computation: ``deltatol.study_files`` writes the files.
 """
 
 from __future__ import annotations
@@ -19,24 +24,16 @@ from ..parameter_jacobian import ParameterJacobian
 from ..robot import Robot
 from ..rotations import rotation_angle
 from ..tolerance import ToleranceSpec
+from . import papers
+from ._progress import Bar, no_bar
+from .compensation import ArmCompensation, compensate_arm
 
-LINKS = ["d1", "a1", "a2", "a3", "d4", "d6"]
-#: the paper's delta_d1 of eq. (4) [m] and its Table 2 [mm], per robot
-REFERENCE_TOLERANCE = {"abb_irb2600": 0.25e-3, "kuka_kr6": 0.167e-3}
-PAPER_TABLE2_MM = {
-    "abb_irb2600": {"d1": 0.25, "a1": 0.084, "a2": 0.393, "a3": 0.065, "d4": 0.447, "d6": 0.048},
-    "kuka_kr6": {"d1": 0.167, "a1": 0.037, "a2": 0.135, "a3": 0.045, "d4": 0.147, "d6": 0.04},
-}
-#: the paper's ranking, most influential first
-PAPER_RANKING = {
-    "abb_irb2600": ["d4", "a2", "d1", "a1", "a3", "d6"],
-    "kuka_kr6": ["d1", "d4", "a2", "a3", "a1", "d6"],
-}
+LINKS = list(papers.SERIAL_LINKS)
 TWISTS = [f"twist_{i}" for i in range(1, 7)]
 OFFSETS = [f"offset_{i}" for i in range(1, 7)]
 
 
-def survey_points(robot: Robot, n: int = 12, seed: int = 0) -> np.ndarray:
+def survey_points(robot: Robot, n: int = papers.SERIAL_POINTS, seed: int = 0) -> np.ndarray:
     """(n, 6) seeded random joint values inside the joint limits [rad]."""
     if not isinstance(n, (int, np.integer)) or n < 1:
         from ..errors import InvalidParameterError
@@ -83,7 +80,7 @@ class Sweep:
         return np.abs(self.deviations()) * np.linalg.norm(self.columns, axis=1)[:, :, None]
 
 
-def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = 10001) -> Sweep:
+def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = papers.SERIAL_SAMPLES) -> Sweep:
     """The swept rows of every link at the survey points ``q`` (exact: the lengths enter affinely)."""
     if not isinstance(samples, (int, np.integer)) or samples < 1:
         from ..errors import InvalidParameterError
@@ -164,3 +161,134 @@ def all_at_once(robot: Robot, q: np.ndarray, spec: ToleranceSpec) -> AllAtOnce:
                 out[j] = rotation_angle(rel)
     cands = worst_case.candidate_signs(jac[:1, :3] * spec.half_width).shape[1]
     return AllAtOnce(names, pos_lin[:, 0], exact_pos, rot_lin[:, 0], exact_rot, pos_signs[:, 0], cands)
+
+
+def worst_lengths(robot: Robot, q: np.ndarray, spec: ToleranceSpec) -> AllAtOnce:
+    """The worst corner of ``spec`` at each survey point ``q`` from the general engine (every
+    corner solved exactly, proven; for lengths, whose edits are exact, the exact worst corner),
+    position and rotation."""
+    from ..analysis.engine import analyze
+
+    found = analyze(robot, spec, q)
+    rot = found.worst_rotation
+    if rot is None:
+        from ..errors import ModelError
+
+        raise ModelError(f"{robot.name}: the engine reports no tool rotation (not a serial chain)")
+    return AllAtOnce(
+        spec.names,
+        found.worst.linear,
+        found.worst.error,
+        rot.linear,
+        rot.error,
+        found.worst.signs,
+        int(found.worst.candidates.max()),
+    )
+
+
+@dataclass(frozen=True)
+class SerialLinksPreset:
+    """The paper's survey of one arm, as data.
+
+    Attributes:
+        robot: bundled name (or path) of the arm.
+        reference_tolerance: the paper's delta d1 [m]; eq. (4) scales it to the other links.
+        points: survey points (seeded, uniform inside the joint limits); ``seed`` their seed.
+        samples: samples per link over its tolerance range.
+        angle_tolerance: +- on each twist and joint offset beyond the paper [rad].
+        checks_per_link: as-built Pinocchio models per link that verify the swept rows (3: both
+            ends and the middle of the range; 1: the lower end).
+    """
+
+    robot: str
+    reference_tolerance: float
+    points: int = papers.SERIAL_POINTS
+    samples: int = papers.SERIAL_SAMPLES
+    seed: int = 0
+    angle_tolerance: float = float(np.radians(0.01))
+    checks_per_link: int = 3
+
+    def spec(self, robot: Robot) -> ToleranceSpec:
+        """The six links' tolerances by the paper's eq. (4)."""
+        return ToleranceSpec.proportional(
+            robot.parameters, papers.SERIAL_REFERENCE_LINK, self.reference_tolerance, LINKS
+        )
+
+    @property
+    def paper_table2_mm(self) -> dict[str, float]:
+        return papers.SERIAL_TABLE2_MM[self.robot]
+
+    @property
+    def paper_ranking(self) -> list[str]:
+        return list(papers.SERIAL_RANKING[self.robot])
+
+
+#: the paper's two arms, delta d1 from its Table 2
+PRESETS = {
+    name: SerialLinksPreset(name, table[papers.SERIAL_REFERENCE_LINK] * 1e-3)
+    for name, table in papers.SERIAL_TABLE2_MM.items()
+}
+
+
+@dataclass(frozen=True)
+class SerialLinksResult:
+    """Everything the serial-links study found for one arm (``deltatol.study_files`` writes it).
+
+    Attributes:
+        preset: what was run; robot: the nominal arm; spec: the six links' tolerances.
+        sweep: the swept rows (exact); rows_seconds: time to compute them [s].
+        sweep_gap: largest gap of the rows against Pinocchio FK of as-built models [m].
+        ranking: (link, tolerance [m], largest deviation [m], rank), by rank.
+        lengths: the worst corner of the six lengths at once per point (the engine).
+        with_angles: the same with twist and joint-offset errors (exact re-solve).
+        compensation: each point's worst length corner compensated in 6-D and in position.
+        seconds: wall time of the whole study [s].
+    """
+
+    preset: SerialLinksPreset
+    robot: Robot
+    spec: ToleranceSpec
+    sweep: Sweep
+    rows_seconds: float
+    sweep_gap: float
+    ranking: tuple[tuple[str, float, float, int], ...]
+    lengths: AllAtOnce
+    with_angles: AllAtOnce
+    compensation: ArmCompensation
+    seconds: float
+
+
+def run(preset: SerialLinksPreset, bar: Bar = no_bar) -> SerialLinksResult:
+    """Run the survey of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
+    from ..robot import load
+
+    started = time.perf_counter()
+    robot = load(preset.robot)
+    spec = preset.spec(robot)
+    q = survey_points(robot, preset.points, preset.seed)
+    result = sweep(robot, q, spec, preset.samples)
+    rows_started = time.perf_counter()
+    result.deviation_norms()  # the rows' cost, as the writers pay it
+    result.positions()
+    rows_seconds = time.perf_counter() - rows_started + result.seconds
+    with bar("verify the rows on Pinocchio", 1, "run") as update:
+        gap = verify_sweep(robot, result, preset.checks_per_link)
+        update(1)
+    ranked = tuple(ranking(result))
+    lengths = worst_lengths(robot, q, spec)
+    comp = compensate_arm(robot, q, spec.centre + lengths.signs * spec.half_width, spec.names)
+    angles = ToleranceSpec.symmetric({n: preset.angle_tolerance for n in TWISTS + OFFSETS})
+    with_angles = all_at_once(robot, q, ToleranceSpec(spec.tolerances + angles.tolerances))
+    return SerialLinksResult(
+        preset,
+        robot,
+        spec,
+        result,
+        rows_seconds,
+        gap,
+        ranked,
+        lengths,
+        with_angles,
+        comp,
+        time.perf_counter() - started,
+    )
