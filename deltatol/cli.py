@@ -105,19 +105,24 @@ def _check(args: argparse.Namespace) -> None:
     import numpy as np
 
     from .robot import load
+    from .studies import papers
 
     delta = load("delta_revolute")
-    p = delta.fk(np.radians([80.0, 80.0, 80.0])) * 1000
+    p = delta.fk(np.radians(papers.TABLE1_INPUT_DEG)) * 1000
+    angles = ", ".join(f"{v:g}" for v in papers.TABLE1_INPUT_DEG)
+    desired = ", ".join(f"{v:g}" if v == 0 else f"{v:.2f}" for v in papers.TABLE1_DESIRED_MM)
     print(
-        "delta_revolute, motors at 80, 80, 80 deg: platform centre "
-        f"({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   [paper Table 1: (0, 0, -1368.40) mm]"
+        f"delta_revolute, motors at {angles} deg: platform centre "
+        f"({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   [paper Table 1: ({desired}) mm]"
     )
-    abb = load("abb_irb2600", d1=0.44475)
-    q = [1.57, 1.34, 1.75, 0.87, 0.18, 2.15]
+    d1_mm, pz_mm, _ = papers.TABLE3_ROWS_MM[0]
+    abb = load("abb_irb2600", d1=d1_mm * 1e-3)
+    q = list(papers.TABLE3_Q_RAD)
     p = abb.fk(q, check_limits=False) * 1000
+    px, py = papers.TABLE3_PX_PY_MM
     print(
-        f"abb_irb2600, d1 = 444.75 mm at Table 3's joints: ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   "
-        "[paper Table 3: (-11.504, 159.7782, 635.3439) mm]"
+        f"abb_irb2600, d1 = {d1_mm} mm at Table 3's joints: ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   "
+        f"[paper Table 3: ({px}, {py}, {pz_mm}) mm]"
     )
     try:
         abb.check_limits(np.atleast_2d(q))
@@ -498,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--grid-plane", type=int, default=40, help="sensitivity: points per side of the plane grid")
     study.add_argument("--grid", type=int, default=31, help="delta-tolerance: values per motor (31 -> 29,791 poses)")
     study.add_argument("--points", type=int, default=12, help="serial-links: survey points")
-    study.add_argument("--samples", type=int, default=10001, help="serial-links: samples per link")
+    study.add_argument("--samples", type=int, default=10_001, help="serial-links: samples per link (the paper's)")
     study.add_argument("--seed", type=int, default=0, help="serial-links: seed of the survey points")
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     study.add_argument("--quiet", action="store_true", help="no progress bars")

@@ -167,7 +167,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     n_plane = next(iter(sens.values())).preset.grid
     settings = {
         "mode": "quick (small grids: a smoke run, not the papers' numbers)" if quick else "full",
-        "delta grid": f"{n_delta}^3 motor angles, -40..80 deg",
+        "delta grid": f"{n_delta}^3 motor angles over the motors' range",
         "tolerances": f"{delta.tolerances_um[0]:g}..{delta.tolerances_um[-1]:g} um on the six arm lengths",
         "serial survey": f"{first.points} seeded points (seed {first.seed}), {first.samples:,} samples per link",
         "xlsx": "yes" if xlsx else "no",
@@ -353,7 +353,8 @@ def serial_sections(serial: dict[str, sl.SerialLinksResult]) -> list[Section]:
     )
     s3 = Section(
         "ABB IRB 2600: Table 3, first ten rows",
-        "d1 swept from 444.75 mm in 10,000 steps of its +-0.25 mm range, at the table's joint values.",
+        f"d1 swept from {papers.TABLE3_ROWS_MM[0][0]} mm in {papers.SERIAL_SAMPLES - 1:,} steps of its "
+        f"+-{papers.SERIAL_TABLE2_MM['abb_irb2600']['d1']} mm range, at the table's joint values.",
         ["No.", "paper d1", "d1", "paper Pz", "Pz", "paper deviation", "deviation", "Pz difference"],
         [
             [

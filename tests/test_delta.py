@@ -9,19 +9,24 @@ from helpers import standard_mode_poses
 
 import deltatol
 from deltatol import closed_form
+from deltatol.studies import papers
+
+TABLE1_Q = np.radians(papers.TABLE1_INPUT_DEG)
 
 N_POSES = 200
 
 
 def test_paper_pose_80_80_80(delta_revolute: deltatol.Robot) -> None:
-    """Table 1 of the Delta-tolerance paper: all motors at 80 deg put the platform at z = -1368.4066 mm."""
-    p = delta_revolute.fk(np.radians([80.0, 80.0, 80.0]))
+    """Table 1 of the Delta-tolerance paper: all motors at 80 deg put the platform at z = -1368.4066 mm
+    (the paper prints -1368.40: cut, not rounded, to its two decimals)."""
+    p = delta_revolute.fk(TABLE1_Q)
     assert np.allclose(p, [0.0, 0.0, -1.3684066], atol=5e-8)
+    assert np.trunc(p * 1e3 * 100) / 100 == pytest.approx(papers.TABLE1_DESIRED_MM)
 
 
 def test_closed_form_paper_pose() -> None:
     geom = deltatol.load("delta_revolute").closed_form()
-    p, ok = closed_form.forward(geom, np.radians([[80.0, 80.0, 80.0]]))
+    p, ok = closed_form.forward(geom, TABLE1_Q[None])
     assert ok.all() and np.allclose(p, [[0.0, 0.0, -1.3684066]], atol=5e-8)
 
 

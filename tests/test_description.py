@@ -13,6 +13,7 @@ from helpers import TWO_LINK_URDF
 import deltatol
 from deltatol.cli import main
 from deltatol.description import XACRO_NAMESPACES
+from deltatol.studies import papers
 
 
 def test_bundled_delta_written_out_keeps_its_motor_origins(tmp_path: Path) -> None:
@@ -22,7 +23,8 @@ def test_bundled_delta_written_out_keeps_its_motor_origins(tmp_path: Path) -> No
     path = tmp_path / "delta.urdf"
     path.write_text(delta.urdf)
     again = deltatol.load(path)
-    assert again.parameters["motor_1.x"] == pytest.approx(0.205, abs=1e-12)
+    base_radius = papers.DELTA_GEOMETRY_MM["base_radius"] * 1e-3
+    assert again.parameters["motor_1.x"] == pytest.approx(base_radius, abs=1e-12)
     assert again.actuated == ["motor_1", "motor_2", "motor_3"]
     q = np.radians([10.0, 30.0, 50.0])
     assert np.allclose(again.fk(q), delta.fk(q), atol=1e-12)

@@ -12,6 +12,7 @@ from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol.description import describe
+from deltatol.studies import papers
 
 BUNDLED = ["abb_irb2600", "delta_prismatic", "delta_revolute", "kuka_kr6"]
 
@@ -102,11 +103,14 @@ def test_declared_closures_are_the_frame_pairs() -> None:
 
 def test_description_defaults_are_the_papers() -> None:
     rev = describe("delta_revolute").defaults
-    assert (rev["base_radius"], rev["platform_radius"], rev["upper_arm"], rev["lower_arm"]) == (0.205, 0.05, 0.4, 1.0)
-    abb = describe("abb_irb2600").defaults
-    assert [abb[k] for k in ("d1", "a1", "a2", "a3", "d4", "d6")] == [0.445, 0.15, 0.7, 0.115, 0.795, 0.085]
-    kuka = describe("kuka_kr6").defaults
-    assert [kuka[k] for k in ("d1", "a1", "a2", "a3", "d4", "d6")] == [0.335, 0.075, 0.27, 0.09, 0.295, 0.08]
+    for name, mm in papers.DELTA_GEOMETRY_MM.items():
+        assert rev[name] == pytest.approx(mm * 1e-3, abs=1e-15)
+    assert np.degrees([rev["motor_lower"], rev["motor_upper"]]) == pytest.approx(papers.DELTA_MOTOR_RANGE_DEG)
+    for arm in ("abb_irb2600", "kuka_kr6"):
+        defaults = describe(arm).defaults
+        assert [defaults[k] for k in papers.SERIAL_LINKS] == pytest.approx(
+            [papers.SERIAL_TABLE1_MM[arm][k] * 1e-3 for k in papers.SERIAL_LINKS], abs=1e-15
+        )
 
 
 def test_user_urdf_file(tmp_path: Path) -> None:

@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 import deltatol
+from deltatol.studies import papers
 
-TABLE3_Q = [1.57, 1.34, 1.75, 0.87, 0.18, 2.15]  # [rad]
-TABLE3_P_MM = [-11.504, 159.7782, 635.3439]  # row 1 of Table 3, d1 = 444.75 mm
+TABLE3_Q = list(papers.TABLE3_Q_RAD)  # [rad]
+TABLE3_P_MM = [*papers.TABLE3_PX_PY_MM, papers.TABLE3_ROWS_MM[0][1]]  # row 1 of Table 3, d1 = 444.75 mm
+TABLE3_D1 = papers.TABLE3_ROWS_MM[0][0] * 1e-3  # [m]
 ALPHA = np.radians([-90.0, 0.0, -90.0, 90.0, -90.0, 0.0])
 LENGTHS = ("d1", "a1", "a2", "a3", "d4", "d6")
 
@@ -33,14 +35,14 @@ def dh_forward(values: dict[str, float], q: np.ndarray) -> np.ndarray:
 
 def test_table3_position() -> None:
     """d1 = 444.75 mm at Table 3's joints gives Table 3's (Px, Py, Pz) to its printed digits."""
-    robot = deltatol.load("abb_irb2600", d1=0.44475)
+    robot = deltatol.load("abb_irb2600", d1=TABLE3_D1)
     p_mm = robot.fk(TABLE3_Q, check_limits=False) * 1000.0
-    assert np.allclose(p_mm, TABLE3_P_MM, atol=1e-4)
+    assert np.allclose(p_mm, TABLE3_P_MM, atol=10.0**-papers.TABLE3_PZ_DECIMALS)
 
 
 def test_table3_joints_are_outside_the_irb2600_limits() -> None:
     """Table 3's q2 = 1.34 rad is 76.8 deg: the DH limit of axis 2 is 5 deg (ABB's +95 deg)."""
-    robot = deltatol.load("abb_irb2600", d1=0.44475)
+    robot = deltatol.load("abb_irb2600", d1=TABLE3_D1)
     with pytest.raises(deltatol.JointLimitError) as info:
         robot.fk(TABLE3_Q)
     assert info.value.joint == "joint_2"
