@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ._format import length
 from .analysis.engine import Analysis
 
 UM = 1e6
@@ -43,6 +44,7 @@ STYLE = (
     "dl.head{display:grid;grid-template-columns:max-content auto;gap:4px 16px;font-size:15px}"
     "dl.head dt{font-weight:bold}dl.head dd{margin:0}figure{margin:1em 0}figcaption{font-size:13px;color:#555}"
     ".bad{color:#b91c1c}.ok{color:#15803d}p.note{font-size:13px;color:#444}"
+    "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 460px;min-width:0}"
 )
 
 
@@ -113,7 +115,7 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
         out.append(
             (
                 "Requirement",
-                f"{analysis.requirement * UM:.2f} um: the worst case meets it at {m:,} of {n:,} poses",
+                f"{length(analysis.requirement)}: the worst case meets it at {m:,} of {n:,} poses",
                 "ok" if m == n else "bad",
             )
         )
@@ -132,13 +134,118 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
     return out
 
 
+def _figure(name: str, pngs: Mapping[str, bytes], robot_actuated: int) -> str:
+    """One figure inlined as a data URI (empty when it was not drawn)."""
+    if name not in pngs:
+        return ""
+    uri = "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii")
+    caption = CAPTIONS.get(name, name)
+    if name == "worst_case.png" and robot_actuated != 3:
+        caption = (
+            "Worst-case position error: histogram over the poses and the worst poses (red: above the requirement)."
+        )
+    return (
+        f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
+        f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
+    )
+
+
+def _pair(left: str, right: str) -> str:
+    """A table (or text) with its figure beside it; the figure goes below on a narrow page."""
+    if not right:
+        return left
+    return f"<div class='pair'><div>{left}</div><div>{right}</div></div>"
+
+
 def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
-    """The page; ``pngs``: figure file name -> PNG bytes, inlined as data URIs; ``scene``: a
-    self-contained meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
+    """The page, read from the top: the headline results beside the worst-case figure, the
+    contributions beside theirs, the probability, the robot at its worst pose, then what was
+    analysed (robot, tolerances, workspace) and how. ``pngs``: figure file name -> PNG bytes,
+    inlined as data URIs (other names are appended at the end); ``scene``: a self-contained
+    meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
     robot = analysis.robot
     w = analysis.worst
     pose = analysis.worst_pose
+    n_act = len(robot.actuated)
+    p = analysis.points * MM
     parts: list[str] = [f"<h1>Tolerance analysis: {_e(robot.name)}</h1>"]
+    parts.append(
+        f"<p class='note'>{len(analysis.spec)} toleranced parameters over {len(analysis.q):,} poses; the "
+        "tables of this page are in worst_case.csv, statistics.csv, contributions.csv and summary.json.</p>"
+    )
+    head = ["<dl class='head'>"]
+    for label, value, css in headline(analysis):
+        head.append(f"<dt>{_e(label)}</dt><dd class='{css}'>{_e(value)}</dd>")
+    head.append("</dl>")
+    q = analysis.q[pose]
+    joints = ", ".join(
+        f"{n} = {v * MM:.2f} mm" if pr else f"{n} = {np.degrees(v):.2f} deg"
+        for n, v, pr in zip(robot.actuated, q, robot.solver.prismatic, strict=True)
+    )
+    corner = ", ".join(f"{n} {'+' if s > 0 else '-'}" for n, s in zip(analysis.spec.names, w.signs[pose], strict=True))
+    head.append(
+        f"<p class='note'>Worst pose {pose}: {_e(joints)}; tool point "
+        f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
+        f"- bound): {_e(corner)}.</p>"
+    )
+    parts.append("<h2>Results</h2>" + _pair("".join(head), _figure("worst_case.png", pngs, n_act)))
+    c = analysis.contributions
+    order = np.argsort(c.rank)
+    contributions = _table(
+        ["rank", "parameter", "part of the worst case", "percent of variance"],
+        [
+            [
+                int(c.rank[k]),
+                analysis.spec.names[k],
+                f"{c.worst_case[k] * UM:.2f} um",
+                f"{c.percent_variance[k]:.1f} %",
+            ]
+            for k in order
+        ],
+        [True, False, True, True],
+    )
+    parts.append(
+        f"<h2>Contributions (at the worst pose {c.pose})</h2>"
+        + _pair(contributions, _figure("contributions.png", pngs, n_act))
+    )
+    prob = analysis.probability
+    if prob is not None and analysis.requirement is not None:
+        low = int(np.argmin(prob.p_within))
+        rows = [
+            [
+                "lowest, at pose " + str(low),
+                f"{prob.p_within[low]:.4f}",
+                f"{prob.p_low[low]:.4f} - {prob.p_high[low]:.4f}",
+            ],
+            ["mean over the poses", f"{prob.p_within.mean():.4f}", ""],
+            ["samples per pose", f"{int(prob.samples.min()):,}", f"{int(prob.failed.sum()):,} not solved"],
+        ]
+        table = _table(["", "P(|error| <= requirement)", "95 % interval"], rows, [False, True, True])
+        parts.append(
+            f"<h2>Probability of meeting {length(analysis.requirement)}</h2>"
+            + _pair(table, _figure("probability.png", pngs, n_act))
+        )
+    if scene is not None:
+        parts.append(
+            f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
+            "scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
+            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
+            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
+        )
+    parts.append(f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>")
+    parts.append(
+        _table(
+            ["parameter", "kind", "lower", "upper", "distribution"],
+            _spec_rows(analysis),
+            [False, False, True, True, False],
+        )
+    )
+    ok = np.isfinite(p).all(axis=1)
+    ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
+    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses; nominal tool points {_e(ext)}.</p>")
+    parts.append(
+        _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
+    )
     parts.append("<h2>Robot</h2>")
     parts.append(
         _table(
@@ -158,78 +265,12 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
         parts.append(
             f"<p class='note'>Geometry edits only first order for: {_e(', '.join(map(str, inexact)))}</p>"  # type: ignore[call-overload]
         )
-    parts.append(f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>")
-    parts.append(
-        _table(
-            ["parameter", "kind", "lower", "upper", "distribution"],
-            _spec_rows(analysis),
-            [False, False, True, True, False],
-        )
-    )
-    p = analysis.points * MM
-    ok = np.isfinite(p).all(axis=1)
-    ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
-    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses; nominal tool points {_e(ext)}.</p>")
-    parts.append(
-        _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
-    )
-    parts.append("<h2>Results</h2><dl class='head'>")
-    for label, value, css in headline(analysis):
-        parts.append(f"<dt>{_e(label)}</dt><dd class='{css}'>{_e(value)}</dd>")
-    parts.append("</dl>")
-    q = analysis.q[pose]
-    joints = ", ".join(
-        f"{n} = {v * MM:.2f} mm" if pr else f"{n} = {np.degrees(v):.2f} deg"
-        for n, v, pr in zip(robot.actuated, q, robot.solver.prismatic, strict=True)
-    )
-    corner = ", ".join(f"{n} {'+' if s > 0 else '-'}" for n, s in zip(analysis.spec.names, w.signs[pose], strict=True))
-    parts.append(
-        f"<p class='note'>Worst pose {pose}: {_e(joints)}; tool point "
-        f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
-        f"- bound): {_e(corner)}.</p>"
-    )
-    for name, data in pngs.items():
-        uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
-        caption = CAPTIONS.get(name, name)
-        if name == "worst_case.png" and len(robot.actuated) != 3:
-            caption = (
-                "Worst-case position error: histogram over the poses and the worst poses (red: above the requirement)."
-            )
-        parts.append(
-            f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
-            f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
-        )
-    if scene is not None:
-        parts.append(
-            f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
-            "scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
-            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
-            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
-        )
-    c = analysis.contributions
-    order = np.argsort(c.rank)
-    parts.append(f"<h2>Contributions (at the worst pose {c.pose})</h2>")
-    parts.append(
-        _table(
-            ["rank", "parameter", "part of the worst case", "percent of variance"],
-            [
-                [
-                    int(c.rank[k]),
-                    analysis.spec.names[k],
-                    f"{c.worst_case[k] * UM:.2f} um",
-                    f"{c.percent_variance[k]:.1f} %",
-                ]
-                for k in order
-            ],
-            [True, False, True, True],
-        )
-    )
+    shown = {"worst_case.png", "contributions.png", "probability.png"}
+    parts += [_figure(name, pngs, n_act) for name in pngs if name not in shown]
     parts.append(f"<h2>Method</h2><p class='note'>{_e(METHOD)}</p>")
     if analysis.timings:
         parts.append(
-            "<p class='note'>Timings: "
-            + _e(", ".join(f"{k} {v:.2f} s" for k, v in analysis.timings.items()))
-            + ". Tables: worst_case.csv, statistics.csv, contributions.csv, summary.json.</p>"
+            "<p class='note'>Timings: " + _e(", ".join(f"{k} {v:.2f} s" for k, v in analysis.timings.items())) + ".</p>"
         )
     title = f"deltatol: tolerance analysis of {robot.name}"
     return (

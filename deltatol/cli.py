@@ -300,6 +300,7 @@ def _compensate(args: argparse.Namespace) -> None:
     import numpy as np
 
     from . import analysis_files
+    from ._format import length
     from .analysis.compensation import compensate
 
     nominal = _load_robot(args)
@@ -321,11 +322,10 @@ def _compensate(args: argparse.Namespace) -> None:
     q = _workspace(args, nominal)
     result = compensate(nominal, as_built, q)
     out = analysis_files.write_compensation(result, nominal, args.out, as_built.overrides)
+    residual = float(np.nanmax(np.where(result.ok, result.residual, np.nan))) if result.ok.any() else float("nan")
     print(
         f"{nominal.name}: {int(result.ok.sum())} of {len(q)} poses compensated; error before up to "
-        f"{np.nanmax(result.error_before) * 1e6:.2f} um, residual after up to "
-        f"{np.nanmax(np.where(result.ok, result.residual, np.nan)) * 1e6 if result.ok.any() else float('nan'):.2g} um; "
-        f"files in {out}"
+        f"{length(float(np.nanmax(result.error_before)))}, residual after up to {length(residual)}; files in {out}"
     )
 
 
