@@ -94,6 +94,7 @@ class Section:
     header: Sequence[str]
     rows: Sequence[Sequence[object]]
     figures: Sequence[tuple[str, str]] = ()  # (path relative to the report, caption)
+    wide: bool = False  # the figures below the table, full width (wide figures)
 
 
 def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
@@ -452,14 +453,20 @@ def sensitivity_sections(sens: dict[str, ss.SensitivityResult]) -> list[Section]
     ]
     for robot, res in sens.items():
         claims = res.claims
-        header = ["claim", *(f"{d} {float(z) * MM:g} mm" for d in claims.directions for z in claims.heights)]
+        header = ["direction", "plane z", "usable points", *claims.claims]
         table: list[list[object]] = []
-        for c, claim in enumerate(claims.claims):
-            cells = [
-                claim_cell(claims, c, d, h) for d in range(len(claims.directions)) for h in range(len(claims.heights))
-            ]
-            table.append([claim, *cells])
-        table.append(["usable points", *(f"{u:.0%}" for _ in claims.directions for u in claims.usable)])
+        for d, direction in enumerate(claims.directions):
+            own = " (the paper's)" if direction == claims.paper_direction else ""
+            for h, z in enumerate(claims.heights):
+                main = " (main)" if direction == "forward" and abs(float(z) - res.preset.z) < 1e-12 else ""
+                table.append(
+                    [
+                        direction + own,
+                        f"{float(z) * MM:g} mm{main}",
+                        f"{claims.usable[h]:.0%}",
+                        *(claim_cell(claims, c, d, h) for c in range(len(claims.claims))),
+                    ]
+                )
         every = [
             f"{d} z = {float(z) * MM:g} mm"
             for d in claims.directions
@@ -470,7 +477,8 @@ def sensitivity_sections(sens: dict[str, ss.SensitivityResult]) -> list[Section]
         out.append(
             Section(
                 f"{robot}: the claims by Jacobian direction and plane height",
-                f"The paper's own Jacobian for this robot is the {claims.paper_direction} one. Every claim holds "
+                f"forward: dp/dq (deltatol's Jacobian), inverse: dq/dp. The paper's own Jacobian for this robot is "
+                f"the {claims.paper_direction} one, and it does not give the plane's height. Every claim holds "
                 f"together for: {', '.join(every) or 'no direction and height'}. By claim: {where}. "
                 "Values: Spearman rho (trends) or the relative change of the plane's mean kinematic sensitivity "
                 "from -10 % to +10 % of the link (design); n/a: no usable point on that plane.",
@@ -483,6 +491,7 @@ def sensitivity_sections(sens: dict[str, ss.SensitivityResult]) -> list[Section]
                         for idx in ss.MAPPED
                     ),
                 ],
+                wide=True,
             )
         )
     return out
@@ -512,6 +521,7 @@ STYLE = (
     "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}"
     "th{background:#f3f4f6}td{font-variant-numeric:tabular-nums}"
     "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 480px;min-width:0}"
+    "div.pair>div:last-child figure{max-width:720px}"
     "figure{margin:0 0 1em 0}figure img{max-width:100%}figcaption{font-size:13px;color:#555}p{max-width:70em}"
     ".no{color:#b91c1c}"
 )
@@ -554,7 +564,10 @@ def _html(
         )
         table = _html_table(s.header, s.rows)
         body.append(f"<h2>{html.escape(s.title)}</h2><p>{html.escape(s.text)}</p>")
-        body.append(f"<div class='pair'><div>{table}</div><div>{figures}</div></div>" if figures else table)
+        if s.wide or not figures:
+            body.append(table + figures)
+        else:
+            body.append(f"<div class='pair'><div>{table}</div><div>{figures}</div></div>")
     if scenes_ok:
         body.append(
             "<h2>meshcat scenes</h2><p><a href='scene_delta_workspace.html'>Delta workspace under tolerance</a> "
