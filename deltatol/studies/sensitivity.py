@@ -106,7 +106,9 @@ KIND_PRESETS = {"revolute": PRESETS["delta_revolute"], "prismatic": PRESETS["del
 
 
 def preset_for(robot: Robot) -> SensitivityPreset:
-    """The preset of the robot's kind of Delta (its closed-form structure), for this robot."""
+    """The preset of the robot's kind of Delta (its closed-form structure), for this robot's
+    description (its bundled name, else its file)."""
+    from .._bundled import bundled_robots
     from ..errors import ModelError
 
     try:
@@ -117,7 +119,8 @@ def preset_for(robot: Robot) -> SensitivityPreset:
             robot.name,
             f"the sensitivity study needs a Delta-type model (delta_revolute or delta_prismatic): {exc}",
         ) from None
-    return replace(KIND_PRESETS[kind], robot=robot.name)
+    name = robot.name if robot.name in bundled_robots() else str(robot.description.path)
+    return replace(KIND_PRESETS[kind], robot=name)
 
 
 def plane(z: float, half: float, n: int = papers.SENSITIVITY_GRID) -> np.ndarray:
@@ -609,7 +612,18 @@ def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
     robot = load(preset.robot)
     geom = robot.closed_form()
     sensitivity_map(robot, n=2)  # the first call imports SALib: keep that out of the timed map
-    main = sensitivity_map(robot, n=preset.grid, z=preset.z, half=preset.half, base_samples=preset.base_samples)
+    uncertainty = {
+        "forward": np.full(3, preset.actuator_uncertainty),
+        "inverse": np.full(3, preset.platform_uncertainty),
+    }
+    main = sensitivity_map(
+        robot,
+        n=preset.grid,
+        z=preset.z,
+        half=preset.half,
+        uncertainty=uncertainty["forward"],
+        base_samples=preset.base_samples,
+    )
     sub = np.flatnonzero(main.ok)[:: max(1, int(main.ok.sum()) // 25)]
     pin_gap = (
         float(np.abs(robot.jacobian(main.q[sub]) - closed_form.jacobian(geom, main.q[sub])).max()) if sub.size else 0.0
@@ -634,8 +648,8 @@ def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
                     planes[direction, z] = main
                 else:
                     planes[direction, z] = sensitivity_map(
-                        robot, n=preset.grid, z=z, half=preset.half, base_samples=preset.base_samples,
-                        direction=direction,
+                        robot, n=preset.grid, z=z, half=preset.half, uncertainty=uncertainty[direction],
+                        base_samples=preset.base_samples, direction=direction,
                     )  # fmt: skip
                 # the design claims need only the sweep's ends (the same lengths as the full sweep's)
                 sweeps[direction, z] = design_sweep(
