@@ -63,6 +63,7 @@ QUICK: dict[str, dict[str, Any]] = {
     "serial": {"points": 2, "samples": 11, "checks_per_link": 1},
     "sensitivity": {
         "grid": 8,
+        "base_samples": 256,
         "design_steps": 2,
         "design_grid": 6,
         "redesign_grid": 6,

@@ -99,10 +99,19 @@ def test_tolerance_rate_maps_match_finite_differences() -> None:
     assert m.parameter_rates["upper_arm_2"][i] == pytest.approx(rate, rel=1e-5)
 
 
-def test_sensitivity_study_files(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def revolute_study() -> ss.SensitivityResult:
+    """The revolute preset on small grids (a 10 x 10 plane, short design sweep and redesign)."""
+    preset = replace(
+        ss.PRESETS["delta_revolute"], grid=10, design_steps=3, design_grid=6, redesign_grid=5, redesign_evaluations=5
+    )
+    return ss.run(preset)
+
+
+def test_sensitivity_study_files(tmp_path: Path, revolute_study: ss.SensitivityResult) -> None:
     from deltatol import study_files
 
-    result = ss.run(replace(ss.PRESETS["delta_revolute"], grid=10))
+    result = revolute_study
     study_files.write_sensitivity(result, tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     header = (tmp_path / "sensitivity_map.csv").read_text().splitlines()[0].split(",")
@@ -259,11 +268,9 @@ def test_revolute_preset_heights_and_their_usable_planes() -> None:
     assert preset.z in preset.heights
 
 
-def test_claim_table_by_direction_and_height(tmp_path: Path) -> None:
-    preset = replace(
-        ss.PRESETS["delta_revolute"], grid=9, design_steps=3, design_grid=6, redesign_grid=5, redesign_evaluations=5
-    )
-    result = ss.run(preset)
+def test_claim_table_by_direction_and_height(tmp_path: Path, revolute_study: ss.SensitivityResult) -> None:
+    result = revolute_study
+    preset = result.preset
     claims = result.claims
     assert claims.values.shape == (4, 2, len(preset.heights)) and claims.paper_direction == "inverse"
     # on the main plane, forward: the same numbers as the study's trends and design claims
