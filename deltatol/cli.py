@@ -105,19 +105,24 @@ def _check(args: argparse.Namespace) -> None:
     import numpy as np
 
     from .robot import load
+    from .studies import papers
 
     delta = load("delta_revolute")
-    p = delta.fk(np.radians([80.0, 80.0, 80.0])) * 1000
+    p = delta.fk(np.radians(papers.TABLE1_INPUT_DEG)) * 1000
+    angles = ", ".join(f"{v:g}" for v in papers.TABLE1_INPUT_DEG)
+    desired = ", ".join(f"{v:g}" if v == 0 else f"{v:.2f}" for v in papers.TABLE1_DESIRED_MM)
     print(
-        "delta_revolute, motors at 80, 80, 80 deg: platform centre "
-        f"({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   [paper Table 1: (0, 0, -1368.40) mm]"
+        f"delta_revolute, motors at {angles} deg: platform centre "
+        f"({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   [paper Table 1: ({desired}) mm]"
     )
-    abb = load("abb_irb2600", d1=0.44475)
-    q = [1.57, 1.34, 1.75, 0.87, 0.18, 2.15]
+    d1_mm, pz_mm, _ = papers.TABLE3_ROWS_MM[0]
+    abb = load("abb_irb2600", d1=d1_mm * 1e-3)
+    q = list(papers.TABLE3_Q_RAD)
     p = abb.fk(q, check_limits=False) * 1000
+    px, py = papers.TABLE3_PX_PY_MM
     print(
-        f"abb_irb2600, d1 = 444.75 mm at Table 3's joints: ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   "
-        "[paper Table 3: (-11.504, 159.7782, 635.3439) mm]"
+        f"abb_irb2600, d1 = {d1_mm} mm at Table 3's joints: ({p[0]:.4f}, {p[1]:.4f}, {p[2]:.4f}) mm   "
+        f"[paper Table 3: ({px}, {py}, {pz_mm}) mm]"
     )
     try:
         abb.check_limits(np.atleast_2d(q))
@@ -295,6 +300,7 @@ def _compensate(args: argparse.Namespace) -> None:
     import numpy as np
 
     from . import analysis_files
+    from ._format import length
     from .analysis.compensation import compensate
 
     nominal = _load_robot(args)
@@ -316,63 +322,78 @@ def _compensate(args: argparse.Namespace) -> None:
     q = _workspace(args, nominal)
     result = compensate(nominal, as_built, q)
     out = analysis_files.write_compensation(result, nominal, args.out, as_built.overrides)
+    residual = float(np.nanmax(np.where(result.ok, result.residual, np.nan))) if result.ok.any() else float("nan")
     print(
         f"{nominal.name}: {int(result.ok.sum())} of {len(q)} poses compensated; error before up to "
-        f"{np.nanmax(result.error_before) * 1e6:.2f} um, residual after up to "
-        f"{np.nanmax(np.where(result.ok, result.residual, np.nan)) * 1e6 if result.ok.any() else float('nan'):.2g} um; "
-        f"files in {out}"
+        f"{length(float(np.nanmax(result.error_before)))}, residual after up to {length(residual)}; files in {out}"
     )
 
 
 def _study(args: argparse.Namespace) -> None:
-    from . import study_io
+    from dataclasses import replace
 
+    from . import study_files
+    from .study_files import progress_bar
+
+    bar = progress_bar(not args.quiet)
     if args.name == "sensitivity":
-        if args.robot not in ("delta_revolute", "delta_prismatic"):
-            raise InvalidParameterError("--robot", args.robot, "sensitivity needs delta_revolute or delta_prismatic")
-        sen = study_io.sensitivity(args.out, args.robot, grid=args.grid_plane, progress=not args.quiet)
-        print(f"sensitivity {args.robot}: {sen['usable_points']} usable points; files in {args.out}")
+        from .robot import load
+        from .studies import sensitivity as ss
+
+        if args.robot is None:
+            raise InvalidParameterError("--robot", None, "sensitivity needs delta_revolute or delta_prismatic")
+        preset = ss.PRESETS.get(args.robot) or ss.preset_for(load(args.robot))  # refuses a non-Delta
+        sen = ss.run(replace(preset, grid=args.grid_plane), bar)
+        study_files.write_sensitivity(sen, args.out)
+        hold = sen.claims
+        combos = [f"{d} z={z * 1e3:g} mm" for d in hold.directions for z in hold.heights if hold.all_hold(d, float(z))]
+        print(
+            f"sensitivity {args.robot}: {int(sen.map.ok.sum())} usable points; every paper claim holds for "
+            f"{', '.join(combos) or 'no direction and height'}; files in {args.out}"
+        )
         return
     if args.name == "calibration":
-        cal = study_io.calibration_study(args.out, progress=not args.quiet)
-        print(f"calibration: error before {cal['max_error_before_um']:.1f} um; see {args.out}/calibration.csv")
+        from .studies import calibration
+
+        cal = calibration.run(calibration.PRESET, bar)
+        study_files.write_calibration(cal, args.out)
+        print(f"calibration: error before {cal.before.max() * 1e6:.1f} um; see {args.out}/calibration.csv")
         return
     if args.name == "delta-tolerance":
-        summary = study_io.delta_tolerance(args.out, grid=args.grid, progress=not args.quiet)
+        from .studies import delta_tolerance as dt
+
+        result = dt.run(replace(dt.PRESET, grid=args.grid), bar)
+        study_files.write_delta_tolerance(result, args.out)
+        table = max(r.difference_mm for r in result.table1)
         print(
-            f"delta-tolerance: {summary['poses']} poses; max error at 100 um: "
-            f"{summary['max_error_um'][-1]:.1f} um; Table 1 reproduced within "  # type: ignore[index]
-            f"{summary['table1_max_difference_mm']:.4f} mm; files in {args.out}"
+            f"delta-tolerance: {len(result.study.q)} poses; max error at "
+            f"{result.tolerances_um[-1]:g} um: {result.study.levels[-1].max_error * 1e6:.1f} um; Table 1 "
+            f"reproduced within {table:.4f} mm; files in {args.out}"
         )
-    else:
-        if args.robot is None:
-            raise InvalidParameterError("--robot", None, "serial-links needs --robot abb_irb2600 or kuka_kr6")
-        summary = study_io.serial_links(
-            args.out,
-            args.robot,
-            points=args.points,
-            samples=args.samples,
-            seed=args.seed,
-            xlsx=not args.no_xlsx,
-            progress=not args.quiet,
-        )
-        ranking = ", ".join(str(n) for n in summary["ranking"])  # type: ignore[attr-defined]
-        paper = ", ".join(str(n) for n in summary["paper_ranking"])  # type: ignore[attr-defined]
-        print(
-            f"serial-links {args.robot}: {summary['rows']} rows; ranking {ranking} (paper: {paper}); "
-            f"files in {args.out}"
-        )
+        return
+    from .studies import serial_links as sl
+
+    if args.robot not in sl.PRESETS:
+        raise InvalidParameterError("--robot", args.robot, "serial-links needs --robot abb_irb2600 or kuka_kr6")
+    arm = replace(sl.PRESETS[args.robot], points=args.points, samples=args.samples, seed=args.seed)
+    serial = sl.run(arm, bar)
+    study_files.write_serial_links(serial, args.out, xlsx=not args.no_xlsx, progress=not args.quiet)
+    ranking = ", ".join(n for n, *_ in serial.ranking)
+    paper = ", ".join(arm.paper_ranking)
+    print(
+        f"serial-links {args.robot}: {serial.sweep.n_rows} rows; ranking {ranking} (paper: {paper}); "
+        f"files in {args.out}"
+    )
 
 
 def _calibrate(args: argparse.Namespace) -> None:
-    from . import study_io
+    from .study_files import calibrate
 
     names = [n.strip() for n in args.parameters.split(",")] if args.parameters else None
-    summary = study_io.calibrate(_load_robot(args), args.measurements, args.out, names)
+    ident, poses = calibrate(_load_robot(args), args.measurements, args.out, names)
     print(
-        f"{args.robot}: {summary['poses']} poses, rank {summary['rank']} of {len(summary['parameters'])} "  # type: ignore[arg-type]
-        f"parameters; RMS residual {summary['rms_before_um']:.2f} -> {summary['rms_after_um']:.2f} um; "
-        f"files in {args.out}"
+        f"{args.robot}: {poses} poses, rank {ident.rank} of {len(ident.names)} parameters; RMS residual "
+        f"{ident.rms_before * 1e6:.2f} -> {ident.rms_after * 1e6:.2f} um; files in {args.out}"
     )
 
 
@@ -482,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--grid-plane", type=int, default=40, help="sensitivity: points per side of the plane grid")
     study.add_argument("--grid", type=int, default=31, help="delta-tolerance: values per motor (31 -> 29,791 poses)")
     study.add_argument("--points", type=int, default=12, help="serial-links: survey points")
-    study.add_argument("--samples", type=int, default=10001, help="serial-links: samples per link")
+    study.add_argument("--samples", type=int, default=10_001, help="serial-links: samples per link (the paper's)")
     study.add_argument("--seed", type=int, default=0, help="serial-links: seed of the survey points")
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     study.add_argument("--quiet", action="store_true", help="no progress bars")
