@@ -37,7 +37,8 @@ def test_worst_case_equals_brute_force_on_a_grid(geom: closed_form.DeltaGeometry
     study = dt.worst_over_workspace(robot, q, tolerances=[30e-6, 100e-6])
     for level in study.levels:
         brute = dt.exact_all_corners(geom, q, dt.ARM_LENGTHS, level.tolerance)
-        assert np.allclose(level.error, brute, rtol=0, atol=1e-15)
+        # two independent solvers: the closed form and Newton (stopped at 1e-14 m of rod residual)
+        assert np.allclose(level.error, brute, rtol=0, atol=1e-13)
         assert np.abs(level.linear - level.error).max() < 1e-3 * level.error.max()
 
 
@@ -88,7 +89,7 @@ def test_delta_study_files(tmp_path: Path) -> None:
     ):
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     saved = json.loads((tmp_path / "summary.json").read_text())
-    assert saved["verification"]["missed_worst_m"] <= 1e-15
+    assert saved["verification"]["missed_worst_m"] <= 1e-13  # two solvers: the closed form and Newton
     assert max(r.difference_mm for r in result.table1) < 0.01 and saved["table1_max_difference_mm"] < 0.01
     assert not list(tmp_path.glob(".*.tmp"))  # no half-written files left behind
 
