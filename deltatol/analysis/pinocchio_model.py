@@ -8,6 +8,14 @@ an angle about an axis) composed in the description's order (for joint origins: 
 translation, then yaw, pitch and roll, as URDF's ``Rz Ry Rx`` nests them). Whether that holds is checked once,
 against the description expanded at the box's extremes (``exactness``); where it does not,
 the results are labelled first-order geometry. No xacro expansion happens per variant.
+
+The poses are swept by compiled kernels (``serial_kernels``) over the tool's chain: the
+nominal joint placements, the joints' motions at the poses (closed form for revolute and
+prismatic joints, Pinocchio's for any other joint) and the parameter twists. The as-built
+errors are the forward kinematics of the edited placements, each tabulated once per call
+where the deviations allow it (the same samples at every pose, or the corners of a box), and
+the remainder bound is closed form (second-order terms bounded per component, the rest by
+norms; see ``serial_kernels.remainder``). Nothing is cached between calls.
 Pure math, no I/O.
 """
 
@@ -21,11 +29,21 @@ import pinocchio as pin
 from ..errors import ModelError
 from ..parameter_jacobian import ParameterJacobian
 from ..robot import Robot
-from ..structure import build_model
-from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
+from ..structure import build_model, parse_joints
+from . import serial_kernels as kernels
+from .error_model import REMAINDER_FLOOR
 
 #: an edited placement this close to the expanded model's counts as exact [m, rad]
 EXACT_TOLERANCE = 1e-12
+#: a placement whose parameters all take two values (a box's corners) is tabulated over the
+#: 2^n combinations up to this many parameters; beyond, each variant is computed in turn
+CORNER_TABLE_PARAMETERS = 12
+#: variants of a pose computed side by side (vectorised) in the exact errors
+LANES = 16
+
+#: Pinocchio joint models the kernels move in closed form: kind (see ``serial_kernels``), axis
+_REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+_PRISMATIC = {"JointModelPX": 0, "JointModelPY": 1, "JointModelPZ": 2}
 
 
 @dataclass(frozen=True)
@@ -35,6 +53,25 @@ class _Edit:
     index: int
     twists: np.ndarray
     nominal: pin.SE3
+
+
+@dataclass(frozen=True)
+class _Joint:
+    """How a chain joint moves: ``revolute`` or ``prismatic`` along a unit ``axis`` (its
+    frame), or ``other`` (Pinocchio's motion); ``column`` of the actuated joints, or -1 (held
+    at ``home``)."""
+
+    joint: int
+    motion: str
+    axis: np.ndarray
+    kind: int
+    column: int
+    home: float
+
+
+#: the chain arguments of the kernels: placements, poses, joint types, kinds, axes, columns,
+#: home values and the given motions (see ``serial_kernels``)
+_ChainArguments = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 class PinocchioErrorModel:
@@ -57,9 +94,9 @@ class PinocchioErrorModel:
         self._order = _composition_order(robot, self.names)
         self._joint_edits = self._edits(model.jointPlacements, "joints")
         self._frame_edits = self._edits([f.placement for f in model.frames], "frames")
-        self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
-        self._actuated = robot.solver.actuated_idx
+        self._actuated = np.asarray(robot.solver.actuated_idx)
         self._home = robot.home.copy()
+        self._chain_arrays()
 
     def _edits(self, placements: object, kind: str) -> list[_Edit]:
         by_index: dict[int, np.ndarray] = {}
@@ -71,105 +108,186 @@ class PinocchioErrorModel:
                 twist[k, 3:] = dw
         return [_Edit(i, t, placements[i].copy()) for i, t in sorted(by_index.items())]  # type: ignore[index]
 
-    # ------------------------------------------------------------------ per pose
-    def _world_twists(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``_world_twists_at(q)``, reused while the same poses come back (linear, remainder,
-        exact and the rotation search all ask for them; the result depends on ``q`` alone)."""
-        key = np.ascontiguousarray(q, dtype=float).tobytes()
-        if self._last is None or self._last[0] != key:
-            self._last = (key, self._world_twists_at(q))
-        return self._last[1]
-
-    def _world_twists_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World twists (N, E, k, 6) of the edits on the tool's chain, in composition order,
-        and the nominal tool points (N, 3) and rotations (N, 3, 3).
-
-        An edit ``E`` of a placement whose parent frame sits at ``P`` (nominal, at the pose)
-        acts on the tool as ``P E P^-1``: the as-built tool is the product of these world
-        edits, in chain order, applied to the nominal tool frame (exact: the prefixes of a
-        serial chain are the nominal ones).
-        """
-        model, data = self.robot.model, self.robot.data
-        edits = self._chain_edits
-        n = len(q)
-        rot = np.empty((n, len(edits), 3, 3))
-        pos = np.empty((n, len(edits), 3))
-        tool_r = np.empty((n, 3, 3))
-        tool_p = np.empty((n, 3))
-        full = self._home.copy()
-        parents = [p for _, p in edits]
-        for i, qa in enumerate(q):
-            full[self._actuated] = qa
-            pin.forwardKinematics(model, data, full)
-            for e, parent in enumerate(parents):
-                placement = data.oMi[parent]
-                rot[i, e] = placement.rotation
-                pos[i, e] = placement.translation
-            tool = pin.updateFramePlacement(model, data, self._tool)
-            tool_r[i] = tool.rotation
-            tool_p[i] = tool.translation
-        twists = np.stack([edit.twists for edit, _ in edits]) if edits else np.zeros((0, len(self.names), 6))
-        w = np.einsum("neab,ekb->neka", rot, twists[:, :, 3:])
-        v = np.einsum("neab,ekb->neka", rot, twists[:, :, :3]) + np.cross(pos[:, :, None, :], w)
-        return np.concatenate([v, w], axis=3), tool_p, tool_r
-
-    @property
-    def _chain_edits(self) -> list[tuple[_Edit, int]]:
-        """The edits that move the tool, with the joint their parent frame moves with, in chain order."""
+    def _chain_arrays(self) -> None:
+        """The tool's chain as the kernels take it: placements, joints, terms, per-placement edits."""
         model = self.robot.model
-        support = set(model.supports[model.frames[self._tool].parentJoint])
-        chain = [(e, model.parents[e.index]) for e in self._joint_edits if e.index in support]
-        chain += [(e, model.frames[e.index].parentJoint) for e in self._frame_edits if e.index == self._tool]
-        return chain
+        tool_joint = model.frames[self._tool].parentJoint
+        chain = [j for j in model.supports[tool_joint] if j != 0]
+        self._joints = [self._joint(j) for j in chain]
+        self._placements = np.stack(
+            [_row(model.jointPlacements[j]) for j in chain] + [_row(model.frames[self._tool].placement)]
+        )
+        types = {"revolute": kernels.REVOLUTE, "prismatic": kernels.PRISMATIC, "other": kernels.GIVEN}
+        self._joint_type = np.array([types[j.motion] for j in self._joints], dtype=np.int64)
+        self._kinds = np.array([j.kind for j in self._joints], dtype=np.int64)
+        self._axis = np.array([j.axis for j in self._joints]).reshape(len(chain), 3)
+        self._column = np.array([j.column for j in self._joints], dtype=np.int64)
+        self._joint_home = np.array([j.home for j in self._joints])
+        # each placement's parameters in composition order (leftmost first), with their twists
+        edits: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(len(chain) + 1)]
+        where = {j: e for e, j in enumerate(chain)}
+        for edit in self._joint_edits:
+            if edit.index in where:
+                edits[where[edit.index]] = [(k, edit.twists[k]) for k in self._order if edit.twists[k].any()]
+        for edit in self._frame_edits:
+            if edit.index == self._tool:
+                edits[len(chain)] = [(k, edit.twists[k]) for k in self._order if edit.twists[k].any()]
+        widest = max(1, max(len(e) for e in edits))
+        self._count = np.array([len(e) for e in edits], dtype=np.int64)
+        self._params = np.zeros((len(edits), widest), dtype=np.int64)
+        self._twists = np.zeros((len(edits), widest, 6))
+        for e, items in enumerate(edits):
+            for i, (k, twist) in enumerate(items):
+                self._params[e, i] = k
+                self._twists[e, i] = twist
+        terms = [(e, k, twist) for e, items in enumerate(edits) for k, twist in items]
+        self._term_place = np.array([t[0] for t in terms], dtype=np.int64)
+        self._term_param = np.array([t[1] for t in terms], dtype=np.int64)
+        self._term_twist = np.array([t[2] for t in terms]).reshape(len(terms), 6)
+
+    def _joint(self, j: int) -> _Joint:
+        model = self.robot.model
+        joint = model.joints[j]
+        name = joint.shortname()
+        columns = {int(i): c for c, i in enumerate(self._actuated)}
+        column = columns.get(joint.idx_q, -1) if joint.nq == 1 else -1
+        home = float(self._home[joint.idx_q]) if joint.nq == 1 else 0.0
+        if joint.nq == 1 and joint.nv == 1 and name in _REVOLUTE:
+            return _Joint(j, "revolute", np.eye(3)[_REVOLUTE[name]], _REVOLUTE[name], column, home)
+        if joint.nq == 1 and joint.nv == 1 and name in _PRISMATIC:
+            return _Joint(j, "prismatic", np.eye(3)[_PRISMATIC[name]], 3, column, home)
+        if joint.nq == 1 and joint.nv == 1 and name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            axis = np.asarray(joint.extract().axis, dtype=float)
+            motion = "revolute" if "Revolute" in name else "prismatic"
+            return _Joint(j, motion, axis / np.linalg.norm(axis), 3, column, home)
+        return _Joint(j, "other", np.zeros(3), 3, -1, 0.0)
+
+    # ------------------------------------------------------------------ per pose
+    def _chain(self, q: np.ndarray) -> _ChainArguments:
+        """The kernels' chain arguments at poses ``q`` (N, n): placements, poses, joints."""
+        q = np.ascontiguousarray(q, dtype=float).reshape(-1, len(self._actuated))
+        given = np.zeros((1, len(self._joints), 12))
+        others = [e for e, j in enumerate(self._joints) if j.motion == "other"]
+        if others:  # any other joint: its motion from Pinocchio, pose by pose
+            given = np.zeros((len(q), len(self._joints), 12))
+            model, data = self.robot.model, self.robot.model.createData()
+            full = self._home.copy()
+            for i, qa in enumerate(q):
+                full[self._actuated] = qa
+                pin.forwardKinematics(model, data, full)
+                for e in others:
+                    j = self._joints[e].joint
+                    given[i, e] = _row(model.jointPlacements[j].actInv(data.liMi[j]))
+        return (
+            self._placements,
+            q,
+            self._joint_type,
+            self._kinds,
+            self._axis,
+            self._column,
+            self._joint_home,
+            given,
+        )
 
     def linear(self, q: np.ndarray) -> np.ndarray:
         """(N, 6, k) d(tool point [m], tool rotation [rad]) / d parameters at poses ``q`` (N, n)."""
-        twists, point, _ = self._world_twists(q)
-        v, w = twists[..., :3], twists[..., 3:]
-        dp = (v + np.cross(w, point[:, None, None, :])).sum(axis=1)  # (N, k, 3)
-        return np.concatenate([dp, w.sum(axis=1)], axis=2).transpose(0, 2, 1)
+        return kernels.linear(
+            *self._chain(q),
+            self._term_place,
+            self._term_param,
+            self._term_twist,
+            len(self.names),
+        )
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(N, M, 6) tool errors (point [m], rotation vector [rad]) of the variants ``deviations`` (N, M, k)."""
-        twists, point, _ = self._world_twists(q)
-        n, m, _ = deviations.shape
-        p = np.broadcast_to(point[:, None, :], (n, m, 3)).copy()
-        rot = np.broadcast_to(np.eye(3), (n, m, 3, 3)).copy()
-        for e in reversed(range(twists.shape[1])):  # rightmost edit first
-            for k in reversed(self._order):
-                xi = twists[:, e, k]  # (N, 6)
-                if not xi.any():
-                    continue
-                r, t = _exp6(deviations[:, :, k, None] * xi[:, None, :])
-                p = np.einsum("nmab,nmb->nma", r, p) + t
-                rot = np.einsum("nmab,nmbc->nmac", r, rot)
-        error = np.concatenate([p - point[:, None, :], _log3(rot)], axis=2)
-        return error, np.ones((n, m), dtype=bool)
+        """(N, M, 6) tool errors (point [m], rotation vector [rad]) of the variants ``deviations`` (N, M, k).
+
+        Each as-built placement comes from a table built once per call where the deviations
+        allow: the same M deviation vectors at every pose (a broadcast array, as Monte Carlo
+        passes them: M placements each), or each parameter at one of two values (a box's
+        corners: 2^n placements for n parameters on a placement); otherwise it is computed
+        for each variant.
+        """
+        dev = np.asarray(deviations, dtype=float)
+        n, m, k = dev.shape
+        chain = self._chain(q)
+        if n == 0 or m == 0:
+            return np.zeros((n, m, 6)), np.ones((n, m), dtype=bool)
+        places = len(self._count)
+        lanes = min(LANES, m)
+        mode = np.full(places, kernels.NOMINAL, dtype=np.int64)
+        tables: list[np.ndarray] = []
+        low = high = np.zeros(k)
+        shared = n == 1 or dev.strides[0] == 0
+        if not shared:
+            dev = np.ascontiguousarray(dev)
+            low, high, two = kernels.two_values(dev)
+        for e in range(places):
+            count = int(self._count[e])
+            params, twists = self._params[e, :count], self._twists[e, :count]
+            if count == 0:
+                continue
+            if shared:
+                mode[e] = kernels.BY_SAMPLE
+                padded = -(-m // lanes) * lanes  # whole groups of lanes: the last variant repeated
+                values = dev[0][np.minimum(np.arange(padded), m - 1)][:, params]
+            elif two[params].all() and count <= CORNER_TABLE_PARAMETERS:
+                mode[e] = kernels.BY_CORNER
+                bits = (np.arange(1 << count)[:, None] >> np.arange(count)) & 1
+                values = np.where(bits == 1, high[params], low[params])
+            else:
+                mode[e] = kernels.DIRECT
+                continue
+            tables.append(kernels.edited_table(self._placements[e], twists, np.ascontiguousarray(values)))
+        sizes = [len(t) for t in tables]
+        start = np.zeros(places, dtype=np.int64)
+        start[np.isin(mode, (kernels.BY_SAMPLE, kernels.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
+        rows = np.concatenate(tables) if tables else np.zeros((1, 12))
+        errors = kernels.exact(
+            *chain,
+            rows,
+            np.ascontiguousarray(rows.T),
+            start,
+            mode,
+            self._params,
+            self._twists,
+            self._count,
+            low,
+            high,
+            dev[:1, :1] if shared else dev,
+            m,
+            lanes,
+        )
+        return errors, np.ones((n, m), dtype=bool)
 
     def tool_points(self, q: np.ndarray) -> np.ndarray:
         """(N, 3) nominal tool points [m]."""
-        return self._world_twists(q)[1]
+        return kernels.tool_poses(*self._chain(q))[:, 3::4]
 
     def remainder(
         self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
     ) -> np.ndarray:
         """(N,) bound of ``|exact - linear|`` of the tool point over the box [m] (with
-        ``rotation``: of the tool's rotation vector [rad], ``T^2 / 2`` for turns adding up to ``T``).
+        ``rotation``: of the tool's rotation vector [rad]).
 
-        The tool point is ``prod_i exp(d_i zeta_i) p``; its second-order part is at most
-        ``(sum_i |w_i| a_i) (sum_j |u_j| a_j)`` with ``w_i`` the turn of twist ``i``, ``u_j`` the
-        first-order displacement of twist ``j`` at the tool point and ``a`` the box's reach
-        from nominal. Lengths alone (no turns) give 0: the tool point is affine in them.
+        The tool is ``prod_t exp(d_t zeta_t)`` applied to the nominal one, ``zeta_t`` the
+        parameter twists in the world at the pose. The bound is rigorous, with no safety
+        factor: the second-order terms (``w_t x u_s`` for the point, ``w_t x w_s`` for the
+        rotation, ``w`` the turns and ``u`` the first-order moves of the tool point) bounded
+        per component over the box's reach ``|centre| + half_width`` from nominal, the higher
+        orders by norms (``serial_kernels.remainder``), plus the floor for rounding. Lengths
+        alone (no turns) give the floor: the tool point is affine in them.
         """
-        twists, point, _ = self._world_twists(q)
-        a = np.abs(centre) + half_width
-        w = twists[..., 3:]
-        u = twists[..., :3] + np.cross(w, point[:, None, None, :])
-        turn = (np.linalg.norm(w, axis=3) * a).sum(axis=(1, 2))
-        if rotation:
-            return REMAINDER_SAFETY * 0.5 * turn**2 + REMAINDER_FLOOR
-        shift = (np.linalg.norm(u, axis=3) * a).sum(axis=(1, 2))
-        return REMAINDER_SAFETY * turn * shift + REMAINDER_FLOOR
+        reach = np.abs(np.asarray(centre, dtype=float)) + np.asarray(half_width, dtype=float)
+        bound = kernels.remainder(
+            *self._chain(q),
+            self._term_place,
+            self._term_param,
+            self._term_twist,
+            reach,
+            rotation,
+        )
+        return bound + REMAINDER_FLOOR
 
     # ------------------------------------------------------------------ checks
     def _edited(self, edit: _Edit, deviation: np.ndarray) -> pin.SE3:
@@ -188,92 +306,107 @@ class PinocchioErrorModel:
             frame.placement = self._edited(edit, deviation)
             self._model.frames[edit.index] = frame
 
+    def _mismatch(self, deviation: np.ndarray) -> float:
+        """Largest difference [m, rad] between the edited placements of ``deviation`` and the
+        description expanded with it."""
+        robot = self.robot
+        nominal = robot.parameters
+        values = {
+            **robot.overrides,
+            **{n: nominal[n] + float(v) for n, v in zip(self.names, deviation, strict=True) if v != 0.0},
+        }
+        expanded = build_model(robot.description.urdf(values), robot.lock).model
+        self._apply(deviation)
+        pairs = [(expanded.jointPlacements[e.index], self._model.jointPlacements[e.index]) for e in self._joint_edits]
+        pairs += [
+            (expanded.frames[e.index].placement, self._model.frames[e.index].placement) for e in self._frame_edits
+        ]
+        worst = max((_distance(a, b) for a, b in pairs), default=0.0)
+        self._apply(np.zeros(len(self.names)))
+        return worst
+
     def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         """Parameters whose edited placements differ from the expanded description.
 
         Each parameter alone at its lower and upper bound, and all at once at each, are
         expanded from the description and compared with the edits (``EXACT_TOLERANCE``).
+        Parameters that move disjoint sets of placements are first expanded together (one
+        description per set and bound: each placement then sees one of them alone); only
+        where such a set differs is each of its parameters expanded alone.
         """
-        robot = self.robot
-        cases: list[tuple[str, np.ndarray]] = []
-        for k, name in enumerate(self.names):
+        inexact: list[str] = []
+        for group in self._disjoint_groups():
             for bound in (lower, upper):
                 d = np.zeros(len(self.names))
-                d[k] = bound[k]
-                cases.append((name, d))
-        cases += [("all parameters at once", lower.copy()), ("all parameters at once", upper.copy())]
-        inexact: list[str] = []
-        nominal = robot.parameters
-        for label, d in cases:
-            if label in inexact or not np.any(d):
-                continue
-            values = {**robot.overrides, **{n: nominal[n] + float(v) for n, v in zip(self.names, d, strict=True)}}
-            expanded = build_model(robot.description.urdf(values), robot.lock).model
-            self._apply(d)
-            pairs = [
-                (expanded.jointPlacements[e.index], self._model.jointPlacements[e.index]) for e in self._joint_edits
-            ]
-            pairs += [
-                (expanded.frames[e.index].placement, self._model.frames[e.index].placement) for e in self._frame_edits
-            ]
-            worst = max((_distance(a, b) for a, b in pairs), default=0.0)
-            if worst > EXACT_TOLERANCE:
-                inexact.append(label)
-        self._apply(np.zeros(len(self.names)))
+                d[group] = bound[group]
+                if not np.any(d) or self._mismatch(d) <= EXACT_TOLERANCE:
+                    continue
+                for k in group:
+                    alone = np.zeros(len(self.names))
+                    alone[k] = bound[k]
+                    if self.names[k] not in inexact and np.any(alone) and self._mismatch(alone) > EXACT_TOLERANCE:
+                        inexact.append(self.names[k])
+        inexact.sort(key=self.names.index)
+        for bound in (lower, upper):
+            if (
+                "all parameters at once" not in inexact
+                and np.any(bound)
+                and self._mismatch(np.array(bound, dtype=float)) > EXACT_TOLERANCE
+            ):
+                inexact.append("all parameters at once")
         return inexact
+
+    def _disjoint_groups(self) -> list[list[int]]:
+        """The parameters in groups whose members move disjoint sets of placements (first fit)."""
+        groups: list[tuple[list[int], set[tuple[str, int]]]] = []
+        for k, rates in enumerate(self.jacobian.rates):
+            moved = {("joint", j) for j in rates.joints} | {("frame", f) for f in rates.frames}
+            for members, used in groups:
+                if not used & moved:
+                    members.append(k)
+                    used |= moved
+                    break
+            else:
+                groups.append(([k], set(moved)))
+        return [members for members, _ in groups]
 
 
 _ORIGIN_RANK = {"x": 0, "y": 0, "z": 0, "yaw": 1, "pitch": 2, "roll": 3}
 
 
 def _composition_order(robot: Robot, names: list[str]) -> list[int]:
-    """Parameter indices in the order their placement edits compose (leftmost first)."""
+    """Parameter indices in the order their placement edits compose (leftmost first).
+
+    Joint origins: a joint nearer the root first (URDF joints that Pinocchio merges into one
+    placement, fixed ones above a moving one, nest parent first), then the document's order;
+    within one origin, the translation, yaw, pitch, roll.
+    """
     declared = list(robot.description.defaults)
     if not robot.description.origins:
         return sorted(range(len(names)), key=lambda k: declared.index(names[k]))
+    joints = parse_joints(robot.description.source_urdf())
+    parent_joint = {j.child: j for j in joints}
 
-    def key(k: int) -> tuple[int, int]:
+    def depth(name: str) -> int:
+        joint = next((j for j in joints if j.name == name), None)
+        seen: set[str] = set()
+        count = 0
+        while joint is not None and joint.parent not in seen:
+            seen.add(joint.parent)
+            joint = parent_joint.get(joint.parent)
+            count += 1
+        return count
+
+    def key(k: int) -> tuple[int, int, int]:
         joint, _, axis = names[k].rpartition(".")
-        return declared.index(f"{joint}.x"), _ORIGIN_RANK[axis]
+        return depth(joint), declared.index(f"{joint}.x"), _ORIGIN_RANK[axis]
 
     return sorted(range(len(names)), key=key)
 
 
-def _exp6(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotations (..., 3, 3) and translations (..., 3) of twists ``xi`` (..., 6) = (v, w)."""
-    v, w = xi[..., :3], xi[..., 3:]
-    theta2 = (w * w).sum(axis=-1)[..., None, None]
-    theta = np.sqrt(theta2)
-    small = theta2 < 1e-12
-    safe = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(safe) / safe)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
-    c = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / safe**3)
-    hat = np.zeros((*w.shape[:-1], 3, 3))
-    hat[..., 0, 1], hat[..., 0, 2], hat[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    hat[..., 1, 0], hat[..., 2, 0], hat[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    hat2 = hat @ hat
-    eye = np.eye(3)
-    rotation = eye + a * hat + b * hat2
-    left = eye + b * hat + c * hat2
-    return rotation, np.einsum("...ab,...b->...a", left, v)
-
-
-def _log3(rotation: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) [rad] of rotations (..., 3, 3) (angles below pi)."""
-    cos = np.clip((np.trace(rotation, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    theta = np.arccos(cos)
-    axis = np.stack(
-        [
-            rotation[..., 2, 1] - rotation[..., 1, 2],
-            rotation[..., 0, 2] - rotation[..., 2, 0],
-            rotation[..., 1, 0] - rotation[..., 0, 1],
-        ],
-        axis=-1,
-    )
-    sin = np.sin(theta)
-    scale = np.where(theta < 1e-6, 0.5 + theta**2 / 12.0, theta / (2.0 * np.where(theta < 1e-6, 1.0, sin)))
-    return axis * scale[..., None]
+def _row(placement: pin.SE3) -> np.ndarray:
+    """``[R | p]`` of a placement as a row of 12 (row-major 3 x 4)."""
+    return np.hstack([placement.rotation, placement.translation[:, None]]).ravel()
 
 
 def _distance(a: pin.SE3, b: pin.SE3) -> float:

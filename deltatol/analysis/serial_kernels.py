@@ -1,0 +1,578 @@
+"""Compiled kernels of the serial-arm error model (``pinocchio_model``): the chain's forward
+kinematics, the first-order map, the remainder bound and the exact errors of as-built variants.
+
+Rigid motions are rows of 12 numbers, ``[R | p]`` (3, 4) row-major. The chain has ``J``
+moving joints, root first. ``placements`` (J + 1, 12) holds each joint's nominal placement in
+its parent joint's frame, then the tool frame's placement in the last joint's frame. A joint
+``e`` moves by ``joint_type[e]``: ``REVOLUTE`` about the unit ``axis[e]`` of its frame,
+``PRISMATIC`` along it, or ``GIVEN`` (its motion read from ``given`` (N, J, 12)); its value is
+column ``column[e]`` of the poses ``q`` (N, n), or ``home[e]`` where the column is -1.
+``kinds[e]`` is 0, 1 or 2 for a rotation about the frame's x, y or z axis (only the columns
+it mixes are computed), else 3.
+
+A parameter acts on a placement ``M`` as ``exp6(d xi) M`` with a twist ``xi = (v, w)`` in the
+placement's parent frame; the parameters of one placement compose leftmost first. The
+*terms* (T of them) are these twists in composition order (placements root first):
+``term_place`` (T,) the placement, ``term_param`` (T,) the parameter, ``term_twist`` (T, 6).
+Pure math, no I/O. Lengths [m], angles [rad].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+#: joint types
+REVOLUTE, PRISMATIC, GIVEN = 0, 1, 2
+#: how an as-built placement is found in ``exact`` (per placement)
+NOMINAL, BY_SAMPLE, BY_CORNER, DIRECT = 0, 1, 2, 3
+#: below this rotation angle [rad] the exponential's coefficients come from their series
+_SERIES_ANGLE = 1e-2
+#: poses per task of the parallel loops (work buffers are allocated once per task)
+_TASK = 32
+#: variants computed side by side (SIMD lanes) in ``exact``
+_LANES = 8
+
+
+@numba.njit(cache=True, inline="always")
+def _mul(a: np.ndarray, ia: int, b: np.ndarray, ib: int, out: np.ndarray, io: int) -> None:  # pragma: no cover
+    """``out[io] = a[ia] b[ib]`` for rigid motions (rows of 12); ``out[io]`` is neither input."""
+    for i in range(3):
+        a0, a1, a2 = a[ia, 4 * i], a[ia, 4 * i + 1], a[ia, 4 * i + 2]
+        out[io, 4 * i] = a0 * b[ib, 0] + a1 * b[ib, 4] + a2 * b[ib, 8]
+        out[io, 4 * i + 1] = a0 * b[ib, 1] + a1 * b[ib, 5] + a2 * b[ib, 9]
+        out[io, 4 * i + 2] = a0 * b[ib, 2] + a1 * b[ib, 6] + a2 * b[ib, 10]
+        out[io, 4 * i + 3] = a0 * b[ib, 3] + a1 * b[ib, 7] + a2 * b[ib, 11] + a[ia, 4 * i + 3]
+
+
+@numba.njit(cache=True, inline="always")
+def _mul_motion(
+    a: np.ndarray, ia: int, x: np.ndarray, ix: int, kind: int, out: np.ndarray, io: int
+) -> None:  # pragma: no cover - compiled
+    """``out[io] = a[ia] x[ix]`` for a joint motion of the given kind (see the module docstring)."""
+    if kind == 3:
+        _mul(a, ia, x, ix, out, io)
+        return
+    i1, i2 = (kind + 1) % 3, (kind + 2) % 3
+    c, s = x[ix, 5 * i1], x[ix, 4 * i2 + i1]  # R[i1, i1], R[i2, i1]
+    for i in range(3):
+        ai1, ai2 = a[ia, 4 * i + i1], a[ia, 4 * i + i2]
+        out[io, 4 * i + kind] = a[ia, 4 * i + kind]
+        out[io, 4 * i + i1] = c * ai1 + s * ai2
+        out[io, 4 * i + i2] = c * ai2 - s * ai1
+        out[io, 4 * i + 3] = a[ia, 4 * i + 3]
+
+
+@numba.njit(cache=True)
+def _exp6(d: float, xi: np.ndarray, ix: int, out: np.ndarray, io: int) -> None:  # pragma: no cover - compiled
+    """``out[io] = exp6(d xi[ix])`` for a twist ``(v, w)`` (6,) scaled by ``d``."""
+    vx, vy, vz = d * xi[ix, 0], d * xi[ix, 1], d * xi[ix, 2]
+    wx, wy, wz = d * xi[ix, 3], d * xi[ix, 4], d * xi[ix, 5]
+    t2 = wx * wx + wy * wy + wz * wz
+    if t2 < _SERIES_ANGLE * _SERIES_ANGLE:
+        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)))
+        b = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 * (1.0 - t2 / 90.0))))
+        c = (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0 * (1.0 - t2 / 110.0)))) / 6.0
+    else:
+        theta = math.sqrt(t2)
+        s = math.sin(theta)
+        a = s / theta
+        b = (1.0 - math.cos(theta)) / t2
+        c = (theta - s) / (t2 * theta)
+    w = (wx, wy, wz)
+    v = (vx, vy, vz)
+    hat = ((0.0, -wz, wy), (wz, 0.0, -wx), (-wy, wx, 0.0))
+    for i in range(3):
+        ti = 0.0
+        for j in range(3):
+            sq = w[i] * w[j] - (t2 if i == j else 0.0)  # hat(w)^2 = w w^T - |w|^2 I
+            one = 1.0 if i == j else 0.0
+            out[io, 4 * i + j] = one + a * hat[i][j] + b * sq
+            ti += (one + b * hat[i][j] + c * sq) * v[j]
+        out[io, 4 * i + 3] = ti
+
+
+@numba.njit(cache=True)
+def _motions(
+    q: np.ndarray,
+    p: int,
+    joint_type: np.ndarray,
+    kinds: np.ndarray,
+    axis: np.ndarray,
+    column: np.ndarray,
+    home: np.ndarray,
+    given: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """``out[e]`` = joint ``e``'s motion at pose ``p`` (rows of 12)."""
+    for e in range(joint_type.shape[0]):
+        if joint_type[e] == GIVEN:
+            for i in range(12):
+                out[e, i] = given[p, e, i]
+            continue
+        value = q[p, column[e]] if column[e] >= 0 else home[e]
+        for i in range(12):
+            out[e, i] = 0.0
+        if joint_type[e] == PRISMATIC:
+            for i in range(3):
+                out[e, 5 * i] = 1.0
+                out[e, 4 * i + 3] = value * axis[e, i]
+            continue
+        c, s = math.cos(value), math.sin(value)
+        kind = kinds[e]
+        if kind < 3:  # about a frame axis: cos and sin themselves, exact zeros and ones
+            i1, i2 = (kind + 1) % 3, (kind + 2) % 3
+            out[e, 5 * kind] = 1.0
+            out[e, 5 * i1] = c
+            out[e, 5 * i2] = c
+            out[e, 4 * i1 + i2] = -s
+            out[e, 4 * i2 + i1] = s
+            continue
+        ux, uy, uz = axis[e, 0], axis[e, 1], axis[e, 2]
+        u = (ux, uy, uz)
+        hat = ((0.0, -uz, uy), (uz, 0.0, -ux), (-uy, ux, 0.0))
+        for i in range(3):
+            for j in range(3):
+                out[e, 4 * i + j] = (c if i == j else 0.0) + s * hat[i][j] + (1.0 - c) * u[i] * u[j]
+
+
+@numba.njit(cache=True)
+def _frames(
+    placements: np.ndarray, motion: np.ndarray, kinds: np.ndarray, frames: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """``frames`` (J + 3, 12): the world frame each placement is expressed in (0: the world;
+    e: joint e - 1 after its motion), then the tool pose; row J + 2 is scratch."""
+    n_joints = motion.shape[0]
+    scratch = n_joints + 2
+    for i in range(12):
+        frames[0, i] = 1.0 if i % 5 == 0 else 0.0
+    for e in range(n_joints):
+        _mul(frames, e, placements, e, frames, scratch)
+        _mul_motion(frames, scratch, motion, e, kinds[e], frames, e + 1)
+    _mul(frames, n_joints, placements, n_joints, frames, n_joints + 1)
+
+
+@numba.njit(cache=True, parallel=True)
+def tool_poses(
+    placements: np.ndarray,
+    q: np.ndarray,
+    joint_type: np.ndarray,
+    kinds: np.ndarray,
+    axis: np.ndarray,
+    column: np.ndarray,
+    home: np.ndarray,
+    given: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(N, 12) nominal tool poses."""
+    n, n_joints = q.shape[0], joint_type.shape[0]
+    out = np.empty((n, 12))
+    for task in numba.prange((n + _TASK - 1) // _TASK):
+        frames = np.empty((n_joints + 3, 12))
+        motion = np.empty((n_joints, 12))
+        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
+            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+            _frames(placements, motion, kinds, frames)
+            for i in range(12):
+                out[p, i] = frames[n_joints + 1, i]
+    return out
+
+
+@numba.njit(cache=True)
+def _world_terms(
+    frames: np.ndarray, tool: int, term_place: np.ndarray, term_twist: np.ndarray, w: np.ndarray, u: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """World turn ``w`` (3, T) of each term, and ``u`` (3, T) its first-order move of the tool point."""
+    px, py, pz = frames[tool, 3], frames[tool, 7], frames[tool, 11]
+    for t in range(term_place.shape[0]):
+        f = term_place[t]
+        wx = frames[f, 0] * term_twist[t, 3] + frames[f, 1] * term_twist[t, 4] + frames[f, 2] * term_twist[t, 5]
+        wy = frames[f, 4] * term_twist[t, 3] + frames[f, 5] * term_twist[t, 4] + frames[f, 6] * term_twist[t, 5]
+        wz = frames[f, 8] * term_twist[t, 3] + frames[f, 9] * term_twist[t, 4] + frames[f, 10] * term_twist[t, 5]
+        vx = frames[f, 0] * term_twist[t, 0] + frames[f, 1] * term_twist[t, 1] + frames[f, 2] * term_twist[t, 2]
+        vy = frames[f, 4] * term_twist[t, 0] + frames[f, 5] * term_twist[t, 1] + frames[f, 6] * term_twist[t, 2]
+        vz = frames[f, 8] * term_twist[t, 0] + frames[f, 9] * term_twist[t, 1] + frames[f, 10] * term_twist[t, 2]
+        ox, oy, oz = frames[f, 3], frames[f, 7], frames[f, 11]
+        vx += oy * wz - oz * wy  # + origin x w: the twist in the world
+        vy += oz * wx - ox * wz
+        vz += ox * wy - oy * wx
+        w[0, t], w[1, t], w[2, t] = wx, wy, wz
+        u[0, t] = vx + wy * pz - wz * py  # + w x tool point
+        u[1, t] = vy + wz * px - wx * pz
+        u[2, t] = vz + wx * py - wy * px
+
+
+@numba.njit(cache=True, parallel=True)
+def linear(
+    placements: np.ndarray,
+    q: np.ndarray,
+    joint_type: np.ndarray,
+    kinds: np.ndarray,
+    axis: np.ndarray,
+    column: np.ndarray,
+    home: np.ndarray,
+    given: np.ndarray,
+    term_place: np.ndarray,
+    term_param: np.ndarray,
+    term_twist: np.ndarray,
+    k: int,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(N, 6, k) d(tool point, tool rotation) / d parameters: the sum of each parameter's terms."""
+    n, n_joints = q.shape[0], joint_type.shape[0]
+    n_terms = term_place.shape[0]
+    out = np.zeros((n, 6, k))
+    for task in numba.prange((n + _TASK - 1) // _TASK):
+        frames = np.empty((n_joints + 3, 12))
+        motion = np.empty((n_joints, 12))
+        w = np.empty((3, n_terms))
+        u = np.empty((3, n_terms))
+        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
+            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+            _frames(placements, motion, kinds, frames)
+            _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
+            for t in range(n_terms):
+                j = term_param[t]
+                for i in range(3):
+                    out[p, i, j] += u[i, t]
+                    out[p, 3 + i, j] += w[i, t]
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def remainder(
+    placements: np.ndarray,
+    q: np.ndarray,
+    joint_type: np.ndarray,
+    kinds: np.ndarray,
+    axis: np.ndarray,
+    column: np.ndarray,
+    home: np.ndarray,
+    given: np.ndarray,
+    term_place: np.ndarray,
+    term_param: np.ndarray,
+    term_twist: np.ndarray,
+    reach: np.ndarray,
+    rotation: bool,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(N,) a bound of ``|exact - linear|`` of the tool point [m] (with ``rotation``: of the
+    tool's rotation vector [rad]) for deviations ``|d_k| <= reach_k``.
+
+    Point: with ``x_t`` the tool point after the terms ``t..T`` (applied right to left), the
+    exact point is ``p + sum_t d_t u_t + r`` with
+    ``r = sum_t d_t w_t x (x_{t+1} - p) + (the exponentials' terms of order >= 2)``. Its
+    second-order part ``sum_{t<s} d_t d_s w_t x u_s + sum_t d_t^2 / 2 w_t x u_t`` is bounded per
+    component by the absolute values of the coefficients; the rest (third order and beyond)
+    by recursions on norms, ``|x_t - p| <= D_t``, ``|r_t| <= R_t``, with the exponential
+    series bounded by geometric ones (``sum_{n>=2} a^(n-1)/n! <= (a/2) / (1 - a/3)``); the
+    result is ``min(R_1, second-order bound + rest)``.
+    Rotation: in Gibbs vectors ``g = tan(theta/2) axis`` the composition is exact,
+    ``g_ab = (g_a + g_b + g_a x g_b) / (1 - g_a.g_b)``; its second-order part
+    ``sum_{t<s} g_t x g_s`` is bounded per component, the rest by norms (angles add up to at
+    most their sum), and ``2 atan|G| - 2|G|``, ``2 tan(theta/2) - theta`` convert exactly.
+    Infinite where the turns add up to pi / 2 or more (far outside any tolerance).
+    """
+    n, n_joints = q.shape[0], joint_type.shape[0]
+    n_terms = term_place.shape[0]
+    out = np.empty(n)
+    for task in numba.prange((n + _TASK - 1) // _TASK):
+        frames = np.empty((n_joints + 3, 12))
+        motion = np.empty((n_joints, 12))
+        w = np.empty((3, n_terms))
+        u = np.empty((3, n_terms))
+        a = np.empty(n_terms)
+        turn = np.empty(n_terms)  # alpha_t = a_t |w_t|
+        half = np.empty(n_terms)  # tan(alpha_t / 2)
+        acc = np.empty((3, n_terms))  # per-term sums of the second-order bound (no loop-carried sums)
+        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
+            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+            _frames(placements, motion, kinds, frames)
+            _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
+            total = 0.0
+            for t in range(n_terms):
+                a[t] = reach[term_param[t]]
+                turn[t] = a[t] * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
+                total += turn[t]
+            if total >= 0.5 * math.pi:
+                out[p] = np.inf
+                continue
+            acc[:, :] = 0.0
+            if not rotation:
+                for t in range(n_terms):
+                    if turn[t] == 0.0:
+                        continue
+                    wx, wy, wz, at = w[0, t], w[1, t], w[2, t], a[t]
+                    for s in range(t, n_terms):
+                        f = at * a[s]
+                        acc[0, s] += f * abs(wy * u[2, s] - wz * u[1, s])
+                        acc[1, s] += f * abs(wz * u[0, s] - wx * u[2, s])
+                        acc[2, s] += f * abs(wx * u[1, s] - wy * u[0, s])
+                    f = 0.5 * at * at  # the diagonal counts half (it was added in full above)
+                    acc[0, t] -= f * abs(wy * u[2, t] - wz * u[1, t])
+                    acc[1, t] -= f * abs(wz * u[0, t] - wx * u[2, t])
+                    acc[2, t] -= f * abs(wx * u[1, t] - wy * u[0, t])
+                shift = 0.0  # D_{t+1}
+                rest = 0.0  # R_{t+1}
+                tail = 0.0
+                for t in range(n_terms - 1, -1, -1):
+                    al = turn[t]
+                    wn = al / a[t] if a[t] > 0.0 else 0.0
+                    moved = a[t] * (math.sqrt(u[0, t] ** 2 + u[1, t] ** 2 + u[2, t] ** 2) + wn * shift)
+                    psi2 = 0.5 * al / (1.0 - al / 3.0)
+                    psi3 = al * al / 6.0 / (1.0 - al / 4.0)
+                    tail += al * rest + 0.5 * al * al * shift + moved * psi3
+                    rest += al * shift + moved * psi2
+                    shift += moved * (1.0 + psi2)
+                second = math.sqrt(acc[0].sum() ** 2 + acc[1].sum() ** 2 + acc[2].sum() ** 2)
+                out[p] = min(rest, second + tail)
+            else:
+                first = 0.0
+                for t in range(n_terms):
+                    half[t] = math.tan(0.5 * turn[t])
+                    first += 2.0 * half[t] - turn[t]
+                    norm = turn[t] / a[t] if turn[t] > 0.0 else 1.0
+                    for i in range(3):  # the unit axes, in u's place
+                        u[i, t] = w[i, t] / norm
+                for t in range(n_terms):
+                    if turn[t] == 0.0:
+                        continue
+                    nx, ny, nz, g = u[0, t], u[1, t], u[2, t], 2.0 * half[t]
+                    for s in range(t + 1, n_terms):
+                        f = g * half[s]
+                        acc[0, s] += f * abs(ny * u[2, s] - nz * u[1, s])
+                        acc[1, s] += f * abs(nz * u[0, s] - nx * u[2, s])
+                        acc[2, s] += f * abs(nx * u[1, s] - ny * u[0, s])
+                eps = 0.0  # bound of |G_{t+1} - sum_{s>t} g_s|
+                angle = 0.0  # the turns applied so far
+                tail = 0.0
+                for t in range(n_terms - 1, -1, -1):
+                    if turn[t] == 0.0:
+                        continue
+                    g = half[t]
+                    big = math.tan(0.5 * angle)
+                    c = g * big
+                    tail += 2.0 * g * eps + 2.0 * c * (c + g + big) / (1.0 - c)
+                    eps += c * (1.0 + g + big) / (1.0 - c)
+                    angle += turn[t]
+                big = math.tan(0.5 * angle)
+                second = math.sqrt(acc[0].sum() ** 2 + acc[1].sum() ** 2 + acc[2].sum() ** 2)
+                out[p] = first + second + tail + 2.0 * (big - math.atan(big))
+    return out
+
+
+@numba.njit(cache=True)
+def edited_table(nominal: np.ndarray, twists: np.ndarray, values: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """(S, 12) ``exp6(d_1 xi_1) ... exp6(d_n xi_n) M`` for each row ``d`` of ``values`` (S, n);
+    ``nominal`` M (12,), ``twists`` (n, 6)."""
+    rows, n = values.shape
+    out = np.empty((rows, 12))
+    work = np.empty((3, 12))  # edit, product, scratch
+    for r in range(rows):
+        work[1] = nominal
+        for i in range(n - 1, -1, -1):  # the rightmost first
+            _exp6(values[r, i], twists, i, work, 0)
+            _mul(work, 0, work, 1, work, 2)
+            work[1] = work[2]
+        out[r] = work[1]
+    return out
+
+
+@numba.njit(cache=True)
+def two_values(dev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """Per parameter of ``dev`` (N, M, k), two values it takes (``low <= high``; equal when one
+    was seen) and whether no third one was seen (NaN counts as a third). The poses are read in
+    turn until every parameter has shown two values (a box's corners mostly show both in the
+    first poses): ``exact`` checks every variant against them anyway."""
+    n, m, k = dev.shape
+    low = dev[0, 0].copy()
+    high = dev[0, 0].copy()
+    ok = np.ones(k, dtype=np.bool_)
+    for j in range(k):
+        ok[j] = low[j] == low[j]
+    for i in range(n):
+        for c in range(m):
+            for j in range(k):
+                x = dev[i, c, j]
+                if (x != low[j]) & (x != high[j]):  # rare: no branch on which of the two it is
+                    if low[j] == high[j] and x == x:
+                        low[j], high[j] = min(low[j], x), max(low[j], x)
+                    else:
+                        ok[j] = False
+        done = True
+        for j in range(k):
+            done &= (low[j] != high[j]) | (not ok[j])
+        if done:
+            break
+    return low, high, ok
+
+
+@numba.njit(cache=True, inline="always")
+def _mul_lanes(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
+    """``out = a b`` lane by lane: rigid motions as columns of (12, lanes) arrays (the lanes'
+    loop innermost, its length known at run time only: LLVM vectorises it)."""
+    lanes = a.shape[1]
+    for i in range(3):
+        for j in range(4):
+            for v in range(lanes):
+                out[4 * i + j, v] = (
+                    a[4 * i, v] * b[j, v] + a[4 * i + 1, v] * b[4 + j, v] + a[4 * i + 2, v] * b[8 + j, v]
+                )
+        for v in range(lanes):
+            out[4 * i + 3, v] += a[4 * i + 3, v]
+
+
+@numba.njit(cache=True, inline="always")
+def _mul_motion_lanes(a: np.ndarray, x: np.ndarray, ix: int, kind: int, out: np.ndarray) -> None:  # pragma: no cover
+    """``out = a x[ix]`` lane by lane, one joint motion for every lane."""
+    lanes = a.shape[1]
+    if kind == 3:
+        for i in range(3):
+            for j in range(4):
+                x0, x1, x2 = x[ix, j], x[ix, 4 + j], x[ix, 8 + j]
+                for v in range(lanes):
+                    out[4 * i + j, v] = a[4 * i, v] * x0 + a[4 * i + 1, v] * x1 + a[4 * i + 2, v] * x2
+            for v in range(lanes):
+                out[4 * i + 3, v] += a[4 * i + 3, v]
+        return
+    i1, i2 = (kind + 1) % 3, (kind + 2) % 3
+    c, s = x[ix, 5 * i1], x[ix, 4 * i2 + i1]
+    for i in range(3):
+        for v in range(lanes):
+            out[4 * i + kind, v] = a[4 * i + kind, v]
+            out[4 * i + i1, v] = c * a[4 * i + i1, v] + s * a[4 * i + i2, v]
+            out[4 * i + i2, v] = c * a[4 * i + i2, v] - s * a[4 * i + i1, v]
+            out[4 * i + 3, v] = a[4 * i + 3, v]
+
+
+@numba.njit(cache=True, parallel=True)
+def exact(
+    placements: np.ndarray,
+    q: np.ndarray,
+    joint_type: np.ndarray,
+    kinds: np.ndarray,
+    axis: np.ndarray,
+    column: np.ndarray,
+    home: np.ndarray,
+    given: np.ndarray,
+    rows: np.ndarray,
+    columns: np.ndarray,
+    start: np.ndarray,
+    mode: np.ndarray,
+    params: np.ndarray,
+    twists: np.ndarray,
+    count: np.ndarray,
+    low: np.ndarray,
+    high: np.ndarray,
+    dev: np.ndarray,
+    samples: int,
+    lanes: int,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(N, S, 6) tool errors (point [m], rotation vector [rad]) of as-built variants.
+
+    The as-built placements are tabulated: ``rows`` (R, 12), and the same as ``columns``
+    (12, R). Placement ``e``'s, by ``mode[e]``: ``NOMINAL`` the nominal placement;
+    ``BY_SAMPLE`` column ``start[e] + s`` for variant ``s`` (a multiple of ``lanes`` columns
+    per placement, the last repeated); ``BY_CORNER`` row ``start[e] + code``, bit ``i`` of the
+    code set where the deviation of its parameter ``params[e, i]`` equals ``high`` of it, not
+    where it equals ``low`` (a variant with any other value there is computed as ``DIRECT``);
+    ``DIRECT`` the product of the
+    exponentials of its ``count[e]`` twists ``twists[e, i]`` (6,) with the deviations ``dev``
+    (N, S, k), times the nominal placement. ``samples`` is S (``dev`` may be a dummy when no
+    placement is ``DIRECT`` or ``BY_CORNER``). The variants of a pose go ``lanes`` at a time,
+    side by side.
+    """
+    n, n_joints = q.shape[0], joint_type.shape[0]
+    places = n_joints + 1
+    out = np.empty((n, samples, 6))
+    for task in numba.prange((n + _TASK - 1) // _TASK):
+        frames = np.empty((n_joints + 3, 12))
+        motion = np.empty((n_joints, 12))
+        fixed = np.empty((places, 12))  # nominal placement times the joint's motion
+        acc = np.empty((12, lanes))
+        tmp = np.empty((12, lanes))
+        edit = np.empty((12, lanes))
+        built = np.empty((3, 12))  # a DIRECT placement: product, exponential, scratch
+        tool = np.empty(12)
+        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
+            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+            _frames(placements, motion, kinds, frames)
+            tool[:] = frames[n_joints + 1]
+            for e in range(n_joints):
+                _mul_motion(placements, e, motion, e, kinds[e], fixed, e)
+            fixed[n_joints] = placements[n_joints]
+            for first in range(0, samples, lanes):
+                for e in range(places):
+                    how = mode[e]
+                    if how == NOMINAL:
+                        if e == 0:
+                            for i in range(12):
+                                for v in range(lanes):
+                                    acc[i, v] = fixed[0, i]
+                        else:
+                            _mul_motion_lanes(acc, fixed, e, 3, tmp)
+                            acc, tmp = tmp, acc
+                        continue
+                    if how == BY_SAMPLE:
+                        base = np.uint64(start[e] + first)  # unsigned: no negative-index test, vectorised
+                        for i in range(12):
+                            for v in range(lanes):
+                                edit[i, v] = columns[i, base + np.uint64(v)]
+                    else:
+                        for v in range(lanes):
+                            s = min(first + v, samples - 1)  # the last lanes repeat the last variant
+                            listed = how == BY_CORNER
+                            c = 0
+                            if listed:
+                                for i in range(count[e]):
+                                    j = params[e, i]
+                                    x = dev[p, s, j]
+                                    up = x == high[j]
+                                    listed &= up | (x == low[j])
+                                    c |= int(up) << i
+                            if listed:
+                                row = np.uint64(start[e] + c)
+                                for i in range(12):
+                                    edit[i, v] = rows[row, i]
+                                continue
+                            # DIRECT (or a value the table lacks): the exponentials of the deviations
+                            built[0] = placements[e]
+                            for i in range(count[e] - 1, -1, -1):
+                                _exp6(dev[p, s, params[e, i]], twists[e], i, built, 1)
+                                _mul(built, 1, built, 0, built, 2)
+                                built[0] = built[2]
+                            for i in range(12):
+                                edit[i, v] = built[0, i]
+                    if e == 0:
+                        tmp[:, :] = edit
+                    else:
+                        _mul_lanes(acc, edit, tmp)
+                    if e < n_joints:
+                        _mul_motion_lanes(tmp, motion, e, kinds[e], acc)
+                    else:
+                        acc, tmp = tmp, acc
+                for v in range(min(lanes, samples - first)):
+                    s = first + v
+                    out[p, s, 0] = acc[3, v] - tool[3]
+                    out[p, s, 1] = acc[7, v] - tool[7]
+                    out[p, s, 2] = acc[11, v] - tool[11]
+                    # the rotation vector of R tool_R^T, from its trace and antisymmetric part
+                    trace = 0.0
+                    ax = 0.0
+                    ay = 0.0
+                    az = 0.0
+                    for j in range(3):
+                        r0, r1, r2 = acc[j, v], acc[4 + j, v], acc[8 + j, v]
+                        n0, n1, n2 = tool[j], tool[4 + j], tool[8 + j]
+                        trace += r0 * n0 + r1 * n1 + r2 * n2
+                        ax += r2 * n1 - r1 * n2
+                        ay += r0 * n2 - r2 * n0
+                        az += r1 * n0 - r0 * n1
+                    sin2 = math.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(theta)
+                    if sin2 < 1e-8:
+                        scale = 0.5 + sin2 * sin2 / 48.0
+                    else:
+                        scale = math.atan2(0.5 * sin2, 0.5 * (trace - 1.0)) / sin2
+                    out[p, s, 3] = ax * scale
+                    out[p, s, 4] = ay * scale
+                    out[p, s, 5] = az * scale
+    return out
