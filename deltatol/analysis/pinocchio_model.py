@@ -191,13 +191,7 @@ class PinocchioErrorModel:
 
     def linear(self, q: np.ndarray) -> np.ndarray:
         """(N, 6, k) d(tool point [m], tool rotation [rad]) / d parameters at poses ``q`` (N, n)."""
-        return kernels.linear(
-            *self._chain(q),
-            self._term_place,
-            self._term_param,
-            self._term_twist,
-            len(self.names),
-        )
+        return kernels.linear(self._chain(q), self._term_place, self._term_param, self._term_twist, len(self.names))
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, M, 6) tool errors (point [m], rotation vector [rad]) of the variants ``deviations`` (N, M, k).
@@ -233,8 +227,8 @@ class PinocchioErrorModel:
                 values = dev[0][np.minimum(np.arange(padded), m - 1)][:, params]
             elif two[params].all() and count <= CORNER_TABLE_PARAMETERS:
                 mode[e] = kernels.BY_CORNER
-                bits = (np.arange(1 << count)[:, None] >> np.arange(count)) & 1
-                values = np.where(bits == 1, high[params], low[params])
+                tables.append(kernels.corner_table(self._placements[e], twists, low[params], high[params]))
+                continue
             else:
                 mode[e] = kernels.DIRECT
                 continue
@@ -244,7 +238,7 @@ class PinocchioErrorModel:
         start[np.isin(mode, (kernels.BY_SAMPLE, kernels.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
         rows = np.concatenate(tables) if tables else np.zeros((1, 12))
         errors = kernels.exact(
-            *chain,
+            chain,
             rows,
             np.ascontiguousarray(rows.T),
             start,
@@ -254,15 +248,15 @@ class PinocchioErrorModel:
             self._count,
             low,
             high,
-            dev[:1, :1] if shared else dev,
-            m,
-            lanes,
+            np.zeros((1, 1, k)) if shared else dev,
+            samples=m,
+            lanes=lanes,
         )
         return errors, np.ones((n, m), dtype=bool)
 
     def tool_points(self, q: np.ndarray) -> np.ndarray:
         """(N, 3) nominal tool points [m]."""
-        return kernels.tool_poses(*self._chain(q))[:, 3::4]
+        return kernels.tool_poses(self._chain(q))[:, 3::4]
 
     def remainder(
         self, q: np.ndarray, centre: np.ndarray, half_width: np.ndarray, rotation: bool = False
@@ -280,7 +274,7 @@ class PinocchioErrorModel:
         """
         reach = np.abs(np.asarray(centre, dtype=float)) + np.asarray(half_width, dtype=float)
         bound = kernels.remainder(
-            *self._chain(q),
+            self._chain(q),
             self._term_place,
             self._term_param,
             self._term_twist,

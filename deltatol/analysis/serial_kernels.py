@@ -19,7 +19,10 @@ Pure math, no I/O. Lengths [m], angles [rad].
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
@@ -30,8 +33,8 @@ REVOLUTE, PRISMATIC, GIVEN = 0, 1, 2
 NOMINAL, BY_SAMPLE, BY_CORNER, DIRECT = 0, 1, 2, 3
 #: below this rotation angle [rad] the exponential's coefficients come from their series
 _SERIES_ANGLE = 1e-2
-#: poses per task of the parallel loops (work buffers are allocated once per task)
-_TASK = 32
+#: fewest poses per task given to a thread
+_TASK = 256
 #: variants computed side by side (SIMD lanes) in ``exact``
 _LANES = 8
 
@@ -45,6 +48,13 @@ def _mul(a: np.ndarray, ia: int, b: np.ndarray, ib: int, out: np.ndarray, io: in
         out[io, 4 * i + 1] = a0 * b[ib, 1] + a1 * b[ib, 5] + a2 * b[ib, 9]
         out[io, 4 * i + 2] = a0 * b[ib, 2] + a1 * b[ib, 6] + a2 * b[ib, 10]
         out[io, 4 * i + 3] = a0 * b[ib, 3] + a1 * b[ib, 7] + a2 * b[ib, 11] + a[ia, 4 * i + 3]
+
+
+@numba.njit(cache=True, inline="always")
+def _copy(a: np.ndarray, ia: int, out: np.ndarray, io: int) -> None:  # pragma: no cover - compiled
+    """``out[io] = a[ia]`` (rows of 12; loops compile far faster than array assignments)."""
+    for i in range(12):
+        out[io, i] = a[ia, i]
 
 
 @numba.njit(cache=True, inline="always")
@@ -81,17 +91,21 @@ def _exp6(d: float, xi: np.ndarray, ix: int, out: np.ndarray, io: int) -> None: 
         a = s / theta
         b = (1.0 - math.cos(theta)) / t2
         c = (theta - s) / (t2 * theta)
-    w = (wx, wy, wz)
-    v = (vx, vy, vz)
-    hat = ((0.0, -wz, wy), (wz, 0.0, -wx), (-wy, wx, 0.0))
-    for i in range(3):
-        ti = 0.0
-        for j in range(3):
-            sq = w[i] * w[j] - (t2 if i == j else 0.0)  # hat(w)^2 = w w^T - |w|^2 I
-            one = 1.0 if i == j else 0.0
-            out[io, 4 * i + j] = one + a * hat[i][j] + b * sq
-            ti += (one + b * hat[i][j] + c * sq) * v[j]
-        out[io, 4 * i + 3] = ti
+    # R = I + a hat(w) + b hat(w)^2 and V = I + b hat(w) + c hat(w)^2, hat(w)^2 = w w^T - t2 I
+    xx, yy, zz = wx * wx - t2, wy * wy - t2, wz * wz - t2
+    xy, xz, yz = wx * wy, wx * wz, wy * wz
+    out[io, 0] = 1.0 + b * xx
+    out[io, 1] = -a * wz + b * xy
+    out[io, 2] = a * wy + b * xz
+    out[io, 4] = a * wz + b * xy
+    out[io, 5] = 1.0 + b * yy
+    out[io, 6] = -a * wx + b * yz
+    out[io, 8] = -a * wy + b * xz
+    out[io, 9] = a * wx + b * yz
+    out[io, 10] = 1.0 + b * zz
+    out[io, 3] = (1.0 + c * xx) * vx + (-b * wz + c * xy) * vy + (b * wy + c * xz) * vz
+    out[io, 7] = (b * wz + c * xy) * vx + (1.0 + c * yy) * vy + (-b * wx + c * yz) * vz
+    out[io, 11] = (-b * wy + c * xz) * vx + (b * wx + c * yz) * vy + (1.0 + c * zz) * vz
 
 
 @numba.njit(cache=True)
@@ -131,11 +145,16 @@ def _motions(
             out[e, 4 * i2 + i1] = s
             continue
         ux, uy, uz = axis[e, 0], axis[e, 1], axis[e, 2]
-        u = (ux, uy, uz)
-        hat = ((0.0, -uz, uy), (uz, 0.0, -ux), (-uy, ux, 0.0))
-        for i in range(3):
-            for j in range(3):
-                out[e, 4 * i + j] = (c if i == j else 0.0) + s * hat[i][j] + (1.0 - c) * u[i] * u[j]
+        r = 1.0 - c  # R = c I + s hat(u) + (1 - c) u u^T
+        out[e, 0] = c + r * ux * ux
+        out[e, 1] = -s * uz + r * ux * uy
+        out[e, 2] = s * uy + r * ux * uz
+        out[e, 4] = s * uz + r * uy * ux
+        out[e, 5] = c + r * uy * uy
+        out[e, 6] = -s * ux + r * uy * uz
+        out[e, 8] = -s * uy + r * uz * ux
+        out[e, 9] = s * ux + r * uz * uy
+        out[e, 10] = c + r * uz * uz
 
 
 @numba.njit(cache=True)
@@ -154,8 +173,10 @@ def _frames(
     _mul(frames, n_joints, placements, n_joints, frames, n_joints + 1)
 
 
-@numba.njit(cache=True, parallel=True)
-def tool_poses(
+@numba.njit(cache=True, nogil=True)
+def _tool_poses(
+    start: int,
+    stop: int,
     placements: np.ndarray,
     q: np.ndarray,
     joint_type: np.ndarray,
@@ -164,19 +185,17 @@ def tool_poses(
     column: np.ndarray,
     home: np.ndarray,
     given: np.ndarray,
-) -> np.ndarray:  # pragma: no cover - compiled
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
     """(N, 12) nominal tool poses."""
-    n, n_joints = q.shape[0], joint_type.shape[0]
-    out = np.empty((n, 12))
-    for task in numba.prange((n + _TASK - 1) // _TASK):
-        frames = np.empty((n_joints + 3, 12))
-        motion = np.empty((n_joints, 12))
-        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
-            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
-            _frames(placements, motion, kinds, frames)
-            for i in range(12):
-                out[p, i] = frames[n_joints + 1, i]
-    return out
+    n_joints = joint_type.shape[0]
+    frames = np.empty((n_joints + 3, 12))
+    motion = np.empty((n_joints, 12))
+    for p in range(start, stop):
+        _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+        _frames(placements, motion, kinds, frames)
+        for i in range(12):
+            out[p, i] = frames[n_joints + 1, i]
 
 
 @numba.njit(cache=True)
@@ -203,8 +222,10 @@ def _world_terms(
         u[2, t] = vz + wx * py - wy * px
 
 
-@numba.njit(cache=True, parallel=True)
-def linear(
+@numba.njit(cache=True, nogil=True)
+def _linear(
+    start: int,
+    stop: int,
     placements: np.ndarray,
     q: np.ndarray,
     joint_type: np.ndarray,
@@ -217,30 +238,49 @@ def linear(
     term_param: np.ndarray,
     term_twist: np.ndarray,
     k: int,
-) -> np.ndarray:  # pragma: no cover - compiled
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
     """(N, 6, k) d(tool point, tool rotation) / d parameters: the sum of each parameter's terms."""
-    n, n_joints = q.shape[0], joint_type.shape[0]
+    n_joints = joint_type.shape[0]
     n_terms = term_place.shape[0]
-    out = np.zeros((n, 6, k))
-    for task in numba.prange((n + _TASK - 1) // _TASK):
-        frames = np.empty((n_joints + 3, 12))
-        motion = np.empty((n_joints, 12))
-        w = np.empty((3, n_terms))
-        u = np.empty((3, n_terms))
-        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
-            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
-            _frames(placements, motion, kinds, frames)
-            _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
-            for t in range(n_terms):
-                j = term_param[t]
-                for i in range(3):
-                    out[p, i, j] += u[i, t]
-                    out[p, 3 + i, j] += w[i, t]
-    return out
+    frames = np.empty((n_joints + 3, 12))
+    motion = np.empty((n_joints, 12))
+    w = np.empty((3, n_terms))
+    u = np.empty((3, n_terms))
+    g = np.empty((6, k))
+    for p in range(start, stop):
+        _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+        _frames(placements, motion, kinds, frames)
+        _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
+        for i in range(6):
+            for j in range(k):
+                g[i, j] = 0.0
+        for t in range(n_terms):
+            j = term_param[t]
+            for i in range(3):
+                g[i, j] += u[i, t]
+                g[3 + i, j] += w[i, t]
+        for i in range(6):
+            for j in range(k):
+                out[p, i, j] = g[i, j]
 
 
-@numba.njit(cache=True, parallel=True)
-def remainder(
+@numba.njit(cache=True)
+def _norm_of_sums(acc: np.ndarray) -> float:  # pragma: no cover - compiled
+    """The norm of the row sums of ``acc`` (3, T)."""
+    total = 0.0
+    for i in range(3):
+        row = 0.0
+        for t in range(acc.shape[1]):
+            row += acc[i, t]
+        total += row * row
+    return math.sqrt(total)
+
+
+@numba.njit(cache=True, nogil=True)
+def _remainder(
+    start: int,
+    stop: int,
     placements: np.ndarray,
     q: np.ndarray,
     joint_type: np.ndarray,
@@ -254,7 +294,8 @@ def remainder(
     term_twist: np.ndarray,
     reach: np.ndarray,
     rotation: bool,
-) -> np.ndarray:  # pragma: no cover - compiled
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
     """(N,) a bound of ``|exact - linear|`` of the tool point [m] (with ``rotation``: of the
     tool's rotation vector [rad]) for deviations ``|d_k| <= reach_k``.
 
@@ -272,92 +313,91 @@ def remainder(
     most their sum), and ``2 atan|G| - 2|G|``, ``2 tan(theta/2) - theta`` convert exactly.
     Infinite where the turns add up to pi / 2 or more (far outside any tolerance).
     """
-    n, n_joints = q.shape[0], joint_type.shape[0]
+    n_joints = joint_type.shape[0]
     n_terms = term_place.shape[0]
-    out = np.empty(n)
-    for task in numba.prange((n + _TASK - 1) // _TASK):
-        frames = np.empty((n_joints + 3, 12))
-        motion = np.empty((n_joints, 12))
-        w = np.empty((3, n_terms))
-        u = np.empty((3, n_terms))
-        a = np.empty(n_terms)
-        turn = np.empty(n_terms)  # alpha_t = a_t |w_t|
-        half = np.empty(n_terms)  # tan(alpha_t / 2)
-        acc = np.empty((3, n_terms))  # per-term sums of the second-order bound (no loop-carried sums)
-        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
-            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
-            _frames(placements, motion, kinds, frames)
-            _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
-            total = 0.0
+    frames = np.empty((n_joints + 3, 12))
+    motion = np.empty((n_joints, 12))
+    w = np.empty((3, n_terms))
+    u = np.empty((3, n_terms))
+    a = np.empty(n_terms)
+    turn = np.empty(n_terms)  # alpha_t = a_t |w_t|
+    half = np.empty(n_terms)  # tan(alpha_t / 2)
+    acc = np.empty((3, n_terms))  # per-term sums of the second-order bound (no loop-carried sums)
+    for p in range(start, stop):
+        _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+        _frames(placements, motion, kinds, frames)
+        _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
+        total = 0.0
+        for t in range(n_terms):
+            a[t] = reach[term_param[t]]
+            turn[t] = a[t] * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
+            total += turn[t]
+        if total >= 0.5 * math.pi:
+            out[p] = np.inf
+            continue
+        for i in range(3):
             for t in range(n_terms):
-                a[t] = reach[term_param[t]]
-                turn[t] = a[t] * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
-                total += turn[t]
-            if total >= 0.5 * math.pi:
-                out[p] = np.inf
-                continue
-            acc[:, :] = 0.0
-            if not rotation:
-                for t in range(n_terms):
-                    if turn[t] == 0.0:
-                        continue
-                    wx, wy, wz, at = w[0, t], w[1, t], w[2, t], a[t]
-                    for s in range(t, n_terms):
-                        f = at * a[s]
-                        acc[0, s] += f * abs(wy * u[2, s] - wz * u[1, s])
-                        acc[1, s] += f * abs(wz * u[0, s] - wx * u[2, s])
-                        acc[2, s] += f * abs(wx * u[1, s] - wy * u[0, s])
-                    f = 0.5 * at * at  # the diagonal counts half (it was added in full above)
-                    acc[0, t] -= f * abs(wy * u[2, t] - wz * u[1, t])
-                    acc[1, t] -= f * abs(wz * u[0, t] - wx * u[2, t])
-                    acc[2, t] -= f * abs(wx * u[1, t] - wy * u[0, t])
-                shift = 0.0  # D_{t+1}
-                rest = 0.0  # R_{t+1}
-                tail = 0.0
-                for t in range(n_terms - 1, -1, -1):
-                    al = turn[t]
-                    wn = al / a[t] if a[t] > 0.0 else 0.0
-                    moved = a[t] * (math.sqrt(u[0, t] ** 2 + u[1, t] ** 2 + u[2, t] ** 2) + wn * shift)
-                    psi2 = 0.5 * al / (1.0 - al / 3.0)
-                    psi3 = al * al / 6.0 / (1.0 - al / 4.0)
-                    tail += al * rest + 0.5 * al * al * shift + moved * psi3
-                    rest += al * shift + moved * psi2
-                    shift += moved * (1.0 + psi2)
-                second = math.sqrt(acc[0].sum() ** 2 + acc[1].sum() ** 2 + acc[2].sum() ** 2)
-                out[p] = min(rest, second + tail)
-            else:
-                first = 0.0
-                for t in range(n_terms):
-                    half[t] = math.tan(0.5 * turn[t])
-                    first += 2.0 * half[t] - turn[t]
-                    norm = turn[t] / a[t] if turn[t] > 0.0 else 1.0
-                    for i in range(3):  # the unit axes, in u's place
-                        u[i, t] = w[i, t] / norm
-                for t in range(n_terms):
-                    if turn[t] == 0.0:
-                        continue
-                    nx, ny, nz, g = u[0, t], u[1, t], u[2, t], 2.0 * half[t]
-                    for s in range(t + 1, n_terms):
-                        f = g * half[s]
-                        acc[0, s] += f * abs(ny * u[2, s] - nz * u[1, s])
-                        acc[1, s] += f * abs(nz * u[0, s] - nx * u[2, s])
-                        acc[2, s] += f * abs(nx * u[1, s] - ny * u[0, s])
-                eps = 0.0  # bound of |G_{t+1} - sum_{s>t} g_s|
-                angle = 0.0  # the turns applied so far
-                tail = 0.0
-                for t in range(n_terms - 1, -1, -1):
-                    if turn[t] == 0.0:
-                        continue
-                    g = half[t]
-                    big = math.tan(0.5 * angle)
-                    c = g * big
-                    tail += 2.0 * g * eps + 2.0 * c * (c + g + big) / (1.0 - c)
-                    eps += c * (1.0 + g + big) / (1.0 - c)
-                    angle += turn[t]
+                acc[i, t] = 0.0
+        if not rotation:
+            for t in range(n_terms):
+                if turn[t] == 0.0:
+                    continue
+                wx, wy, wz, at = w[0, t], w[1, t], w[2, t], a[t]
+                for s in range(t, n_terms):
+                    f = at * a[s]
+                    acc[0, s] += f * abs(wy * u[2, s] - wz * u[1, s])
+                    acc[1, s] += f * abs(wz * u[0, s] - wx * u[2, s])
+                    acc[2, s] += f * abs(wx * u[1, s] - wy * u[0, s])
+                f = 0.5 * at * at  # the diagonal counts half (it was added in full above)
+                acc[0, t] -= f * abs(wy * u[2, t] - wz * u[1, t])
+                acc[1, t] -= f * abs(wz * u[0, t] - wx * u[2, t])
+                acc[2, t] -= f * abs(wx * u[1, t] - wy * u[0, t])
+            shift = 0.0  # D_{t+1}
+            rest = 0.0  # R_{t+1}
+            tail = 0.0
+            for t in range(n_terms - 1, -1, -1):
+                al = turn[t]
+                wn = al / a[t] if a[t] > 0.0 else 0.0
+                moved = a[t] * (math.sqrt(u[0, t] ** 2 + u[1, t] ** 2 + u[2, t] ** 2) + wn * shift)
+                psi2 = 0.5 * al / (1.0 - al / 3.0)
+                psi3 = al * al / 6.0 / (1.0 - al / 4.0)
+                tail += al * rest + 0.5 * al * al * shift + moved * psi3
+                rest += al * shift + moved * psi2
+                shift += moved * (1.0 + psi2)
+            second = _norm_of_sums(acc)
+            out[p] = min(rest, second + tail)
+        else:
+            first = 0.0
+            for t in range(n_terms):
+                half[t] = math.tan(0.5 * turn[t])
+                first += 2.0 * half[t] - turn[t]
+                norm = turn[t] / a[t] if turn[t] > 0.0 else 1.0
+                for i in range(3):  # the unit axes, in u's place
+                    u[i, t] = w[i, t] / norm
+            for t in range(n_terms):
+                if turn[t] == 0.0:
+                    continue
+                nx, ny, nz, g = u[0, t], u[1, t], u[2, t], 2.0 * half[t]
+                for s in range(t + 1, n_terms):
+                    f = g * half[s]
+                    acc[0, s] += f * abs(ny * u[2, s] - nz * u[1, s])
+                    acc[1, s] += f * abs(nz * u[0, s] - nx * u[2, s])
+                    acc[2, s] += f * abs(nx * u[1, s] - ny * u[0, s])
+            eps = 0.0  # bound of |G_{t+1} - sum_{s>t} g_s|
+            angle = 0.0  # the turns applied so far
+            tail = 0.0
+            for t in range(n_terms - 1, -1, -1):
+                if turn[t] == 0.0:
+                    continue
+                g = half[t]
                 big = math.tan(0.5 * angle)
-                second = math.sqrt(acc[0].sum() ** 2 + acc[1].sum() ** 2 + acc[2].sum() ** 2)
-                out[p] = first + second + tail + 2.0 * (big - math.atan(big))
-    return out
+                c = g * big
+                tail += 2.0 * g * eps + 2.0 * c * (c + g + big) / (1.0 - c)
+                eps += c * (1.0 + g + big) / (1.0 - c)
+                angle += turn[t]
+            big = math.tan(0.5 * angle)
+            second = _norm_of_sums(acc)
+            out[p] = first + second + tail + 2.0 * (big - math.atan(big))
 
 
 @numba.njit(cache=True)
@@ -368,13 +408,39 @@ def edited_table(nominal: np.ndarray, twists: np.ndarray, values: np.ndarray) ->
     out = np.empty((rows, 12))
     work = np.empty((3, 12))  # edit, product, scratch
     for r in range(rows):
-        work[1] = nominal
+        for i in range(12):
+            work[1, i] = nominal[i]
         for i in range(n - 1, -1, -1):  # the rightmost first
             _exp6(values[r, i], twists, i, work, 0)
             _mul(work, 0, work, 1, work, 2)
-            work[1] = work[2]
-        out[r] = work[1]
+            _copy(work, 2, work, 1)
+        _copy(work, 1, out, r)
     return out
+
+
+@numba.njit(cache=True)
+def corner_table(
+    nominal: np.ndarray, twists: np.ndarray, low: np.ndarray, high: np.ndarray
+) -> np.ndarray:  # pragma: no cover
+    """(2^n, 12) ``exp6(d_1 xi_1) ... exp6(d_n xi_n) M`` for every ``d_i`` in ``(low_i, high_i)``,
+    row ``code`` with bit ``i - 1`` set where ``d_i = high_i``. Built from the right: each
+    parameter doubles the table with one product per row (2n exponentials in all)."""
+    n = twists.shape[0]
+    out = np.empty((1 << n, 12))
+    suffix = np.empty((1 << n, 12))  # rows indexed by code >> i, for the parameters i..n-1
+    for i in range(12):
+        suffix[0, i] = nominal[i]
+    edit = np.empty((2, 12))
+    for i in range(n - 1, -1, -1):
+        _exp6(low[i], twists, i, edit, 0)
+        _exp6(high[i], twists, i, edit, 1)
+        rows = 1 << (n - 1 - i)
+        for c in range(rows):
+            _mul(edit, 0, suffix, c, out, 2 * c)
+            _mul(edit, 1, suffix, c, out, 2 * c + 1)
+        for c in range(2 * rows):
+            _copy(out, c, suffix, c)
+    return suffix
 
 
 @numba.njit(cache=True)
@@ -384,8 +450,10 @@ def two_values(dev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  #
     turn until every parameter has shown two values (a box's corners mostly show both in the
     first poses): ``exact`` checks every variant against them anyway."""
     n, m, k = dev.shape
-    low = dev[0, 0].copy()
-    high = dev[0, 0].copy()
+    low = np.empty(k)
+    high = np.empty(k)
+    for j in range(k):
+        low[j] = high[j] = dev[0, 0, j]
     ok = np.ones(k, dtype=np.bool_)
     for j in range(k):
         ok[j] = low[j] == low[j]
@@ -406,7 +474,7 @@ def two_values(dev: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  #
     return low, high, ok
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _mul_lanes(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - compiled
     """``out = a b`` lane by lane: rigid motions as columns of (12, lanes) arrays (the lanes'
     loop innermost, its length known at run time only: LLVM vectorises it)."""
@@ -421,7 +489,7 @@ def _mul_lanes(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:  # pragma
             out[4 * i + 3, v] += a[4 * i + 3, v]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _mul_motion_lanes(a: np.ndarray, x: np.ndarray, ix: int, kind: int, out: np.ndarray) -> None:  # pragma: no cover
     """``out = a x[ix]`` lane by lane, one joint motion for every lane."""
     lanes = a.shape[1]
@@ -444,8 +512,10 @@ def _mul_motion_lanes(a: np.ndarray, x: np.ndarray, ix: int, kind: int, out: np.
             out[4 * i + 3, v] = a[4 * i + 3, v]
 
 
-@numba.njit(cache=True, parallel=True)
-def exact(
+@numba.njit(cache=True, nogil=True)
+def _exact(
+    start: int,
+    stop: int,
     placements: np.ndarray,
     q: np.ndarray,
     joint_type: np.ndarray,
@@ -456,7 +526,7 @@ def exact(
     given: np.ndarray,
     rows: np.ndarray,
     columns: np.ndarray,
-    start: np.ndarray,
+    offset: np.ndarray,
     mode: np.ndarray,
     params: np.ndarray,
     twists: np.ndarray,
@@ -466,13 +536,14 @@ def exact(
     dev: np.ndarray,
     samples: int,
     lanes: int,
-) -> np.ndarray:  # pragma: no cover - compiled
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
     """(N, S, 6) tool errors (point [m], rotation vector [rad]) of as-built variants.
 
     The as-built placements are tabulated: ``rows`` (R, 12), and the same as ``columns``
     (12, R). Placement ``e``'s, by ``mode[e]``: ``NOMINAL`` the nominal placement;
-    ``BY_SAMPLE`` column ``start[e] + s`` for variant ``s`` (a multiple of ``lanes`` columns
-    per placement, the last repeated); ``BY_CORNER`` row ``start[e] + code``, bit ``i`` of the
+    ``BY_SAMPLE`` column ``offset[e] + s`` for variant ``s`` (a multiple of ``lanes`` columns
+    per placement, the last repeated); ``BY_CORNER`` row ``offset[e] + code``, bit ``i`` of the
     code set where the deviation of its parameter ``params[e, i]`` equals ``high`` of it, not
     where it equals ``low`` (a variant with any other value there is computed as ``DIRECT``);
     ``DIRECT`` the product of the
@@ -481,98 +552,148 @@ def exact(
     placement is ``DIRECT`` or ``BY_CORNER``). The variants of a pose go ``lanes`` at a time,
     side by side.
     """
-    n, n_joints = q.shape[0], joint_type.shape[0]
+    n_joints = joint_type.shape[0]
     places = n_joints + 1
-    out = np.empty((n, samples, 6))
-    for task in numba.prange((n + _TASK - 1) // _TASK):
-        frames = np.empty((n_joints + 3, 12))
-        motion = np.empty((n_joints, 12))
-        fixed = np.empty((places, 12))  # nominal placement times the joint's motion
-        acc = np.empty((12, lanes))
-        tmp = np.empty((12, lanes))
-        edit = np.empty((12, lanes))
-        built = np.empty((3, 12))  # a DIRECT placement: product, exponential, scratch
-        tool = np.empty(12)
-        for p in range(task * _TASK, min(n, (task + 1) * _TASK)):
-            _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
-            _frames(placements, motion, kinds, frames)
-            tool[:] = frames[n_joints + 1]
-            for e in range(n_joints):
-                _mul_motion(placements, e, motion, e, kinds[e], fixed, e)
-            fixed[n_joints] = placements[n_joints]
-            for first in range(0, samples, lanes):
-                for e in range(places):
-                    how = mode[e]
-                    if how == NOMINAL:
-                        if e == 0:
-                            for i in range(12):
-                                for v in range(lanes):
-                                    acc[i, v] = fixed[0, i]
-                        else:
-                            _mul_motion_lanes(acc, fixed, e, 3, tmp)
-                            acc, tmp = tmp, acc
-                        continue
-                    if how == BY_SAMPLE:
-                        base = np.uint64(start[e] + first)  # unsigned: no negative-index test, vectorised
+    frames = np.empty((n_joints + 3, 12))
+    motion = np.empty((n_joints, 12))
+    fixed = np.empty((places, 12))  # nominal placement times the joint's motion
+    acc = np.empty((12, lanes))
+    tmp = np.empty((12, lanes))
+    edit = np.empty((12, lanes))
+    built = np.empty((3, 12))  # a DIRECT placement: product, exponential, scratch
+    tool = np.empty(12)
+    for p in range(start, stop):
+        _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
+        _frames(placements, motion, kinds, frames)
+        for i in range(12):
+            tool[i] = frames[n_joints + 1, i]
+        for e in range(n_joints):
+            _mul_motion(placements, e, motion, e, kinds[e], fixed, e)
+        _copy(placements, n_joints, fixed, n_joints)
+        for first in range(0, samples, lanes):
+            for e in range(places):
+                how = mode[e]
+                if how == NOMINAL:
+                    if e == 0:
                         for i in range(12):
                             for v in range(lanes):
-                                edit[i, v] = columns[i, base + np.uint64(v)]
+                                acc[i, v] = fixed[0, i]
                     else:
-                        for v in range(lanes):
-                            s = min(first + v, samples - 1)  # the last lanes repeat the last variant
-                            listed = how == BY_CORNER
-                            c = 0
-                            if listed:
-                                for i in range(count[e]):
-                                    j = params[e, i]
-                                    x = dev[p, s, j]
-                                    up = x == high[j]
-                                    listed &= up | (x == low[j])
-                                    c |= int(up) << i
-                            if listed:
-                                row = np.uint64(start[e] + c)
-                                for i in range(12):
-                                    edit[i, v] = rows[row, i]
-                                continue
-                            # DIRECT (or a value the table lacks): the exponentials of the deviations
-                            built[0] = placements[e]
-                            for i in range(count[e] - 1, -1, -1):
-                                _exp6(dev[p, s, params[e, i]], twists[e], i, built, 1)
-                                _mul(built, 1, built, 0, built, 2)
-                                built[0] = built[2]
-                            for i in range(12):
-                                edit[i, v] = built[0, i]
-                    if e == 0:
-                        tmp[:, :] = edit
-                    else:
-                        _mul_lanes(acc, edit, tmp)
-                    if e < n_joints:
-                        _mul_motion_lanes(tmp, motion, e, kinds[e], acc)
-                    else:
+                        _mul_motion_lanes(acc, fixed, e, 3, tmp)
                         acc, tmp = tmp, acc
-                for v in range(min(lanes, samples - first)):
-                    s = first + v
-                    out[p, s, 0] = acc[3, v] - tool[3]
-                    out[p, s, 1] = acc[7, v] - tool[7]
-                    out[p, s, 2] = acc[11, v] - tool[11]
-                    # the rotation vector of R tool_R^T, from its trace and antisymmetric part
-                    trace = 0.0
-                    ax = 0.0
-                    ay = 0.0
-                    az = 0.0
-                    for j in range(3):
-                        r0, r1, r2 = acc[j, v], acc[4 + j, v], acc[8 + j, v]
-                        n0, n1, n2 = tool[j], tool[4 + j], tool[8 + j]
-                        trace += r0 * n0 + r1 * n1 + r2 * n2
-                        ax += r2 * n1 - r1 * n2
-                        ay += r0 * n2 - r2 * n0
-                        az += r1 * n0 - r0 * n1
-                    sin2 = math.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(theta)
-                    if sin2 < 1e-8:
-                        scale = 0.5 + sin2 * sin2 / 48.0
-                    else:
-                        scale = math.atan2(0.5 * sin2, 0.5 * (trace - 1.0)) / sin2
-                    out[p, s, 3] = ax * scale
-                    out[p, s, 4] = ay * scale
-                    out[p, s, 5] = az * scale
+                    continue
+                if how == BY_SAMPLE:
+                    base = np.uint64(offset[e] + first)  # unsigned: no negative-index test, vectorised
+                    for i in range(12):
+                        for v in range(lanes):
+                            edit[i, v] = columns[i, base + np.uint64(v)]
+                else:
+                    for v in range(lanes):
+                        s = min(first + v, samples - 1)  # the last lanes repeat the last variant
+                        listed = how == BY_CORNER
+                        c = 0
+                        if listed:
+                            for i in range(count[e]):
+                                j = params[e, i]
+                                x = dev[p, s, j]
+                                up = x == high[j]
+                                listed &= up | (x == low[j])
+                                c |= int(up) << i
+                        if listed:
+                            row = np.uint64(offset[e] + c)
+                            for i in range(12):
+                                edit[i, v] = rows[row, i]
+                            continue
+                        # DIRECT (or a value the table lacks): the exponentials of the deviations
+                        _copy(placements, e, built, 0)
+                        for i in range(count[e] - 1, -1, -1):
+                            _exp6(dev[p, s, params[e, i]], twists[e], i, built, 1)
+                            _mul(built, 1, built, 0, built, 2)
+                            _copy(built, 2, built, 0)
+                        for i in range(12):
+                            edit[i, v] = built[0, i]
+                if e == 0:
+                    for i in range(12):
+                        for v in range(lanes):
+                            tmp[i, v] = edit[i, v]
+                else:
+                    _mul_lanes(acc, edit, tmp)
+                if e < n_joints:
+                    _mul_motion_lanes(tmp, motion, e, kinds[e], acc)
+                else:
+                    acc, tmp = tmp, acc
+            for v in range(min(lanes, samples - first)):
+                s = first + v
+                out[p, s, 0] = acc[3, v] - tool[3]
+                out[p, s, 1] = acc[7, v] - tool[7]
+                out[p, s, 2] = acc[11, v] - tool[11]
+                # the rotation vector of R tool_R^T, from its trace and antisymmetric part
+                trace = 0.0
+                ax = 0.0
+                ay = 0.0
+                az = 0.0
+                for j in range(3):
+                    r0, r1, r2 = acc[j, v], acc[4 + j, v], acc[8 + j, v]
+                    n0, n1, n2 = tool[j], tool[4 + j], tool[8 + j]
+                    trace += r0 * n0 + r1 * n1 + r2 * n2
+                    ax += r2 * n1 - r1 * n2
+                    ay += r0 * n2 - r2 * n0
+                    az += r1 * n0 - r0 * n1
+                sin2 = math.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(theta)
+                small = sin2 < 1e-8
+                scale = 0.5 + sin2 * sin2 / 48.0 if small else math.atan2(0.5 * sin2, 0.5 * (trace - 1.0)) / sin2
+                out[p, s, 3] = ax * scale
+                out[p, s, 4] = ay * scale
+                out[p, s, 5] = az * scale
+
+
+def _threads(kernel: Callable[..., None], n: int, args: tuple[object, ...], out: np.ndarray) -> np.ndarray:
+    """``kernel(start, stop, *args, out)`` over the poses ``0..n`` in tasks shared by numba's
+    number of threads (the kernels release the GIL; each pose is computed alone, so the result
+    does not depend on the split)."""
+    threads = numba.get_num_threads()
+    tasks = min(4 * threads, n // _TASK)
+    if threads <= 1 or tasks <= 1:
+        kernel(0, n, *args, out)
+        return out
+    bounds = np.linspace(0, n, tasks + 1).astype(np.int64)
+    with ThreadPoolExecutor(threads) as pool:
+        for done in [pool.submit(kernel, int(a), int(b), *args, out) for a, b in itertools.pairwise(bounds)]:
+            done.result()
     return out
+
+
+def tool_poses(chain: tuple[np.ndarray, ...]) -> np.ndarray:
+    """(N, 12) nominal tool poses; ``chain``: placements, q, joint_type, kinds, axis, column,
+    home, given (see the module docstring)."""
+    n = len(chain[1])
+    return _threads(_tool_poses, n, chain, np.empty((n, 12)))
+
+
+def linear(
+    chain: tuple[np.ndarray, ...], term_place: np.ndarray, term_param: np.ndarray, term_twist: np.ndarray, k: int
+) -> np.ndarray:
+    """(N, 6, k) d(tool point [m], tool rotation [rad]) / d parameters, the sum of each
+    parameter's terms (``_linear``)."""
+    n = len(chain[1])
+    return _threads(_linear, n, (*chain, term_place, term_param, term_twist, k), np.empty((n, 6, k)))
+
+
+def remainder(
+    chain: tuple[np.ndarray, ...],
+    term_place: np.ndarray,
+    term_param: np.ndarray,
+    term_twist: np.ndarray,
+    reach: np.ndarray,
+    rotation: bool,
+) -> np.ndarray:
+    """(N,) a bound of ``|exact - linear|`` of the tool point [m] or rotation [rad] (``_remainder``)."""
+    n = len(chain[1])
+    return _threads(_remainder, n, (*chain, term_place, term_param, term_twist, reach, rotation), np.empty(n))
+
+
+def exact(chain: tuple[np.ndarray, ...], *tables: object, samples: int, lanes: int) -> np.ndarray:
+    """(N, S, 6) tool errors of as-built variants (``_exact``; ``tables``: its arguments from
+    ``rows`` to ``dev``)."""
+    n = len(chain[1])
+    return _threads(_exact, n, (*chain, *tables, samples, lanes), np.empty((n, samples, 6)))
