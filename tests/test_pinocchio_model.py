@@ -281,7 +281,7 @@ def _greedy_worst_remainder(model: PinocchioErrorModel, q: np.ndarray, spec: Tol
 def test_remainder_bounds_the_exact_minus_linear_error(case: str, scale: float, tmp_path: Path) -> None:
     """Over random corners of boxes centred and off-centre, and corners pushed to the largest
     remainder, ``|exact - linear|`` of the tool point and of its rotation stays below the bound;
-    the bound is within a few times the largest remainder found (1.7 to 3.2 times at the
+    the bound is within a few times the largest remainder found (2.4 to 3.7 times at the
     tolerances when measured; the corner search keeps twice the bound as its margin)."""
     if case == "ur5":
         robot, names, _ = _ur5_fifty()

@@ -265,18 +265,6 @@ def _linear(
                 out[p, i, j] = g[i, j]
 
 
-@numba.njit(cache=True)
-def _norm_of_sums(acc: np.ndarray) -> float:  # pragma: no cover - compiled
-    """The norm of the row sums of ``acc`` (3, T)."""
-    total = 0.0
-    for i in range(3):
-        row = 0.0
-        for t in range(acc.shape[1]):
-            row += acc[i, t]
-        total += row * row
-    return math.sqrt(total)
-
-
 @numba.njit(cache=True, nogil=True)
 def _remainder(
     start: int,
@@ -296,21 +284,22 @@ def _remainder(
     rotation: bool,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """(N,) a bound of ``|exact - linear|`` of the tool point [m] (with ``rotation``: of the
-    tool's rotation vector [rad]) for deviations ``|d_k| <= reach_k``.
+    """A bound of ``|exact - linear|`` of the tool point [m] (with ``rotation``: of the tool's
+    rotation vector [rad]) for deviations ``|d_k| <= reach_k``, at poses ``start..stop``.
 
     Point: with ``x_t`` the tool point after the terms ``t..T`` (applied right to left), the
     exact point is ``p + sum_t d_t u_t + r`` with
     ``r = sum_t d_t w_t x (x_{t+1} - p) + (the exponentials' terms of order >= 2)``. Its
     second-order part ``sum_{t<s} d_t d_s w_t x u_s + sum_t d_t^2 / 2 w_t x u_t`` is bounded per
-    component by the absolute values of the coefficients; the rest (third order and beyond)
-    by recursions on norms, ``|x_t - p| <= D_t``, ``|r_t| <= R_t``, with the exponential
-    series bounded by geometric ones (``sum_{n>=2} a^(n-1)/n! <= (a/2) / (1 - a/3)``); the
-    result is ``min(R_1, second-order bound + rest)``.
+    component, ``|(w x u)_c| <= |w_c1| |u_c2| + |w_c2| |u_c1|`` summed with suffix sums (within
+    about 10 % of the pairwise bound, in O(T)); the rest (third order and beyond) by
+    recursions on norms, ``|x_t - p| <= D_t``, ``|r_t| <= R_t``, with the exponential series
+    bounded by geometric ones (``sum_{n>=2} a^(n-1)/n! <= (a/2) / (1 - a/3)``); the result is
+    ``min(R_1, second-order bound + rest)``.
     Rotation: in Gibbs vectors ``g = tan(theta/2) axis`` the composition is exact,
     ``g_ab = (g_a + g_b + g_a x g_b) / (1 - g_a.g_b)``; its second-order part
-    ``sum_{t<s} g_t x g_s`` is bounded per component, the rest by norms (angles add up to at
-    most their sum), and ``2 atan|G| - 2|G|``, ``2 tan(theta/2) - theta`` convert exactly.
+    ``sum_{t<s} g_t x g_s`` is bounded per component as above, the rest by norms (angles add up
+    to at most their sum), and ``2 atan|G| - 2|G|``, ``2 tan(theta/2) - theta`` convert exactly.
     Infinite where the turns add up to pi / 2 or more (far outside any tolerance).
     """
     n_joints = joint_type.shape[0]
@@ -319,85 +308,66 @@ def _remainder(
     motion = np.empty((n_joints, 12))
     w = np.empty((3, n_terms))
     u = np.empty((3, n_terms))
-    a = np.empty(n_terms)
-    turn = np.empty(n_terms)  # alpha_t = a_t |w_t|
-    half = np.empty(n_terms)  # tan(alpha_t / 2)
-    acc = np.empty((3, n_terms))  # per-term sums of the second-order bound (no loop-carried sums)
     for p in range(start, stop):
         _motions(q, p, joint_type, kinds, axis, column, home, given, motion)
         _frames(placements, motion, kinds, frames)
         _world_terms(frames, n_joints + 1, term_place, term_twist, w, u)
         total = 0.0
         for t in range(n_terms):
-            a[t] = reach[term_param[t]]
-            turn[t] = a[t] * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
-            total += turn[t]
+            total += reach[term_param[t]] * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
         if total >= 0.5 * math.pi:
             out[p] = np.inf
             continue
-        for i in range(3):
-            for t in range(n_terms):
-                acc[i, t] = 0.0
+        b0 = b1 = b2 = 0.0  # the second-order bound, per component
+        s0 = s1 = s2 = 0.0  # suffix sums over the terms applied so far (right of t)
+        tail = 0.0
         if not rotation:
-            for t in range(n_terms):
-                if turn[t] == 0.0:
-                    continue
-                wx, wy, wz, at = w[0, t], w[1, t], w[2, t], a[t]
-                for s in range(t, n_terms):
-                    f = at * a[s]
-                    acc[0, s] += f * abs(wy * u[2, s] - wz * u[1, s])
-                    acc[1, s] += f * abs(wz * u[0, s] - wx * u[2, s])
-                    acc[2, s] += f * abs(wx * u[1, s] - wy * u[0, s])
-                f = 0.5 * at * at  # the diagonal counts half (it was added in full above)
-                acc[0, t] -= f * abs(wy * u[2, t] - wz * u[1, t])
-                acc[1, t] -= f * abs(wz * u[0, t] - wx * u[2, t])
-                acc[2, t] -= f * abs(wx * u[1, t] - wy * u[0, t])
             shift = 0.0  # D_{t+1}
             rest = 0.0  # R_{t+1}
-            tail = 0.0
             for t in range(n_terms - 1, -1, -1):
-                al = turn[t]
-                wn = al / a[t] if a[t] > 0.0 else 0.0
-                moved = a[t] * (math.sqrt(u[0, t] ** 2 + u[1, t] ** 2 + u[2, t] ** 2) + wn * shift)
+                a = reach[term_param[t]]
+                w0, w1, w2 = a * abs(w[0, t]), a * abs(w[1, t]), a * abs(w[2, t])
+                u0, u1, u2 = a * abs(u[0, t]), a * abs(u[1, t]), a * abs(u[2, t])
+                b0 += w1 * (s2 + 0.5 * u2) + w2 * (s1 + 0.5 * u1)
+                b1 += w2 * (s0 + 0.5 * u0) + w0 * (s2 + 0.5 * u2)
+                b2 += w0 * (s1 + 0.5 * u1) + w1 * (s0 + 0.5 * u0)
+                s0 += u0
+                s1 += u1
+                s2 += u2
+                al = a * math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
+                moved = a * math.sqrt(u[0, t] ** 2 + u[1, t] ** 2 + u[2, t] ** 2) + al * shift
                 psi2 = 0.5 * al / (1.0 - al / 3.0)
                 psi3 = al * al / 6.0 / (1.0 - al / 4.0)
                 tail += al * rest + 0.5 * al * al * shift + moved * psi3
                 rest += al * shift + moved * psi2
                 shift += moved * (1.0 + psi2)
-            second = _norm_of_sums(acc)
-            out[p] = min(rest, second + tail)
+            out[p] = min(rest, math.sqrt(b0 * b0 + b1 * b1 + b2 * b2) + tail)
         else:
             first = 0.0
-            for t in range(n_terms):
-                half[t] = math.tan(0.5 * turn[t])
-                first += 2.0 * half[t] - turn[t]
-                norm = turn[t] / a[t] if turn[t] > 0.0 else 1.0
-                for i in range(3):  # the unit axes, in u's place
-                    u[i, t] = w[i, t] / norm
-            for t in range(n_terms):
-                if turn[t] == 0.0:
-                    continue
-                nx, ny, nz, g = u[0, t], u[1, t], u[2, t], 2.0 * half[t]
-                for s in range(t + 1, n_terms):
-                    f = g * half[s]
-                    acc[0, s] += f * abs(ny * u[2, s] - nz * u[1, s])
-                    acc[1, s] += f * abs(nz * u[0, s] - nx * u[2, s])
-                    acc[2, s] += f * abs(nx * u[1, s] - ny * u[0, s])
             eps = 0.0  # bound of |G_{t+1} - sum_{s>t} g_s|
             angle = 0.0  # the turns applied so far
-            tail = 0.0
+            big = 0.0  # tan(angle / 2)
             for t in range(n_terms - 1, -1, -1):
-                if turn[t] == 0.0:
+                norm = math.sqrt(w[0, t] ** 2 + w[1, t] ** 2 + w[2, t] ** 2)
+                al = reach[term_param[t]] * norm
+                if al == 0.0:
                     continue
-                g = half[t]
-                big = math.tan(0.5 * angle)
+                g = math.tan(0.5 * al)
+                first += 2.0 * g - al
+                f = 2.0 * g / norm  # the unit axis times 2 tan(alpha / 2)
+                n0, n1, n2 = f * abs(w[0, t]), f * abs(w[1, t]), f * abs(w[2, t])
+                b0 += 0.5 * (n1 * s2 + n2 * s1)  # 2 g_t x g_s = (1/2) (2 g_t) x (2 g_s)
+                b1 += 0.5 * (n2 * s0 + n0 * s2)
+                b2 += 0.5 * (n0 * s1 + n1 * s0)
+                s0 += n0
+                s1 += n1
+                s2 += n2
                 c = g * big
                 tail += 2.0 * g * eps + 2.0 * c * (c + g + big) / (1.0 - c)
                 eps += c * (1.0 + g + big) / (1.0 - c)
-                angle += turn[t]
-            big = math.tan(0.5 * angle)
-            second = _norm_of_sums(acc)
-            out[p] = first + second + tail + 2.0 * (big - math.atan(big))
+                angle += al
+                big = math.tan(0.5 * angle)
+            out[p] = first + math.sqrt(b0 * b0 + b1 * b1 + b2 * b2) + tail + 2.0 * (big - math.atan(big))
 
 
 @numba.njit(cache=True)
