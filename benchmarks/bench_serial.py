@@ -141,18 +141,26 @@ def stages(poses: int, old_poses: int) -> None:
         print(line, flush=True)
     if old is not None:
         rows = q[:200]
+        # the previous model composed the world joint's origin after the first joint's (the
+        # order of the file), inexact at second order ("all parameters at once" was flagged):
+        # the results are compared without those six parameters, where both are exact
+        same = [i for i, n in enumerate(names) if not n.startswith("world_joint.")]
+        kept = [names[i] for i in same]
+        a, b = PinocchioErrorModel(robot, kept), old_class(robot, kept)  # type: ignore[misc]
+        sampled = np.broadcast_to(samples[:64, same], (200, 64, len(same)))
         worst = max(
-            np.abs(new.linear(rows) - old.linear(rows)).max(),
-            np.abs(new.tool_points(rows) - old.tool_points(rows)).max(),
-            np.abs(new.exact(rows, corners[:200])[0] - old.exact(rows, corners[:200])[0]).max(),
-            np.abs(
-                new.exact(rows, np.broadcast_to(samples[:64], (200, 64, k)))[0]
-                - old.exact(rows, np.broadcast_to(samples[:64], (200, 64, k)))[0]
-            ).max(),
+            np.abs(a.linear(rows) - b.linear(rows)).max(),
+            np.abs(a.tool_points(rows) - b.tool_points(rows)).max(),
+            np.abs(a.exact(rows, corners[:200][:, :, same])[0] - b.exact(rows, corners[:200][:, :, same])[0]).max(),
+            np.abs(a.exact(rows, sampled)[0] - b.exact(rows, sampled)[0]).max(),
         )
-        ratio = old.remainder(rows, spec.centre, spec.half_width) / new.remainder(rows, spec.centre, spec.half_width)
-        print(f"  largest difference new - previous (linear, tool points, exact): {worst:.1e} [m, rad]")
-        print(f"  previous remainder bound / new one: {ratio.min():.1f} to {ratio.max():.1f} (point)")
+        print(f"  largest difference new - previous (linear, tool points, exact; {len(same)} parameters): {worst:.1e}")
+        for rotation in (False, True):
+            ratio = old.remainder(rows, spec.centre, spec.half_width, rotation=rotation) / new.remainder(
+                rows, spec.centre, spec.half_width, rotation=rotation
+            )
+            print(f"  previous remainder bound / new one ({'rotation' if rotation else 'point'}): ", end="")
+            print(f"{ratio.min():.1f} to {ratio.max():.1f}")
 
 
 def analyze_total(poses: int) -> None:
