@@ -15,7 +15,7 @@ prismatic joints, Pinocchio's for any other joint) and the parameter twists. The
 errors are the forward kinematics of the edited placements, each tabulated once per call
 where the deviations allow it (the same samples at every pose, or the corners of a box), and
 the remainder bound is closed form (second-order terms bounded per component, the rest by
-norms; see ``serial_kernels.remainder``). Nothing is cached between calls.
+norms; see ``serial_kernels._remainder``). Nothing is cached between calls.
 Pure math, no I/O.
 """
 
@@ -234,14 +234,14 @@ class PinocchioErrorModel:
                 continue
             tables.append(kernels.edited_table(self._placements[e], twists, np.ascontiguousarray(values)))
         sizes = [len(t) for t in tables]
-        start = np.zeros(places, dtype=np.int64)
-        start[np.isin(mode, (kernels.BY_SAMPLE, kernels.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
+        offset = np.zeros(places, dtype=np.int64)  # each tabulated placement's first row
+        offset[np.isin(mode, (kernels.BY_SAMPLE, kernels.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
         rows = np.concatenate(tables) if tables else np.zeros((1, 12))
         errors = kernels.exact(
             chain,
             rows,
             np.ascontiguousarray(rows.T),
-            start,
+            offset,
             mode,
             self._params,
             self._twists,
@@ -269,7 +269,7 @@ class PinocchioErrorModel:
         factor: the second-order terms (``w_t x u_s`` for the point, ``w_t x w_s`` for the
         rotation, ``w`` the turns and ``u`` the first-order moves of the tool point) bounded
         per component over the box's reach ``|centre| + half_width`` from nominal, the higher
-        orders by norms (``serial_kernels.remainder``), plus the floor for rounding. Lengths
+        orders by norms (``serial_kernels._remainder``), plus the floor for rounding. Lengths
         alone (no turns) give the floor: the tool point is affine in them.
         """
         reach = np.abs(np.asarray(centre, dtype=float)) + np.asarray(half_width, dtype=float)

@@ -35,8 +35,6 @@ NOMINAL, BY_SAMPLE, BY_CORNER, DIRECT = 0, 1, 2, 3
 _SERIES_ANGLE = 1e-2
 #: fewest poses per task given to a thread
 _TASK = 256
-#: variants computed side by side (SIMD lanes) in ``exact``
-_LANES = 8
 
 
 @numba.njit(cache=True, inline="always")
@@ -187,7 +185,7 @@ def _tool_poses(
     given: np.ndarray,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """(N, 12) nominal tool poses."""
+    """``out[start:stop]`` = nominal tool poses (rows of 12)."""
     n_joints = joint_type.shape[0]
     frames = np.empty((n_joints + 3, 12))
     motion = np.empty((n_joints, 12))
@@ -240,7 +238,8 @@ def _linear(
     k: int,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """(N, 6, k) d(tool point, tool rotation) / d parameters: the sum of each parameter's terms."""
+    """``out[start:stop]`` (6, k each) = d(tool point, tool rotation) / d parameters, the sum of each
+    parameter's terms."""
     n_joints = joint_type.shape[0]
     n_terms = term_place.shape[0]
     frames = np.empty((n_joints + 3, 12))
@@ -508,7 +507,8 @@ def _exact(
     lanes: int,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """(N, S, 6) tool errors (point [m], rotation vector [rad]) of as-built variants.
+    """``out[start:stop]`` (S, 6 each) = tool errors (point [m], rotation vector [rad]) of
+    as-built variants.
 
     The as-built placements are tabulated: ``rows`` (R, 12), and the same as ``columns``
     (12, R). Placement ``e``'s, by ``mode[e]``: ``NOMINAL`` the nominal placement;
@@ -516,11 +516,10 @@ def _exact(
     per placement, the last repeated); ``BY_CORNER`` row ``offset[e] + code``, bit ``i`` of the
     code set where the deviation of its parameter ``params[e, i]`` equals ``high`` of it, not
     where it equals ``low`` (a variant with any other value there is computed as ``DIRECT``);
-    ``DIRECT`` the product of the
-    exponentials of its ``count[e]`` twists ``twists[e, i]`` (6,) with the deviations ``dev``
-    (N, S, k), times the nominal placement. ``samples`` is S (``dev`` may be a dummy when no
-    placement is ``DIRECT`` or ``BY_CORNER``). The variants of a pose go ``lanes`` at a time,
-    side by side.
+    ``DIRECT`` the product of the exponentials of its ``count[e]`` twists ``twists[e, i]`` (6,)
+    with the deviations ``dev`` (N, S, k), times the nominal placement. ``samples`` is S
+    (``dev`` may be a dummy when no placement is ``DIRECT`` or ``BY_CORNER``). The variants of
+    a pose go ``lanes`` at a time, side by side (the lanes' loops innermost: vectorised).
     """
     n_joints = joint_type.shape[0]
     places = n_joints + 1
