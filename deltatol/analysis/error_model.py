@@ -8,7 +8,8 @@ An error model answers, for poses ``q`` (N, n) and the toleranced parameters:
   (N, M) whether each was solved;
 - ``remainder(q, centre, half_width, rotation=False)``: (N,) a bound of ``|exact - linear|``
   of the tool point (or, with ``rotation``, of its rotation vector) over the box
-  (second order with a safety factor; 0 where the error is affine in the parameters);
+  (Delta-type models: the closed-form second-order term times a safety factor; serial
+  chains: a rigorous bound of every order; 0 where the error is affine in the parameters);
 - ``tool_points(q)``: (N, 3) the nominal tool points [m];
 - ``exactness(lower, upper)``: the parameters whose as-built geometry is first order only.
 
