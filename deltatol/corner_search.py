@@ -386,6 +386,20 @@ def _normalise(v: np.ndarray) -> None:
 
 
 @numba.njit(cache=True)
+def _offer(
+    code: int, size: float, t: float, best: float, margin: float, kept_code: np.ndarray, kept_sq: np.ndarray, count: int
+) -> tuple[int, float, float]:  # pragma: no cover - compiled
+    """Keep a corner of linear error ``size`` if it reaches the threshold ``t``; a new best raises
+    the threshold to ``best - margin``. Returns the new count, best and threshold."""
+    if size >= t:
+        count = _keep(code, size * size, kept_code, kept_sq, count)
+        if size > best:
+            best = size
+            t = max(t, size - margin)
+    return count, best, t
+
+
+@numba.njit(cache=True)
 def _support(z: np.ndarray, g0: np.ndarray, p: int, norms: np.ndarray) -> float:
     """The crude bound ``|g0| + sum |z_i|`` of pose ``p``'s largest linear error."""
     return np.sqrt(g0[p, 0] ** 2 + g0[p, 1] ** 2 + g0[p, 2] ** 2) + norms.sum()
@@ -495,11 +509,7 @@ def _branch_kernel(
                     e[1] += sign[i] * z[p, 1, i]
                     e[2] += sign[i] * z[p, 2, i]
             size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-            if size >= t:
-                count = _keep(code, size * size, kept_code, kept_sq, count)
-                if size > found_best:
-                    found_best = size
-                    t = max(t, size - margin[p])
+            count, found_best, t = _offer(code, size, t, found_best, margin[p], kept_code, kept_sq, count)
             wn = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
             if wn > 0.0:
                 cw = (w0 * c[0] + w1 * c[1] + w2 * c[2]) / wn
@@ -541,32 +551,20 @@ def _branch_kernel(
                     depth[top] = dep + 1
                     top += 1
                 continue
-            # list the free generators' combinations (Gray order), the others at their signs
-            e[0], e[1], e[2] = g0[p, 0], g0[p, 1], g0[p, 2]
-            code = 0
-            for i in range(k):
-                if sign[i] > 0:
-                    code |= 1 << i
-                e[0] += sign[i] * z[p, 0, i]
-                e[1] += sign[i] * z[p, 1, i]
-                e[2] += sign[i] * z[p, 2, i]
-            for step in range(1 << m):
-                if step > 0:
-                    b = 0
-                    while not (step >> b) & 1:
-                        b += 1
-                    i = listed[b]
-                    sign[i] = -sign[i]
-                    code ^= 1 << i
-                    e[0] += 2.0 * sign[i] * z[p, 0, i]
-                    e[1] += 2.0 * sign[i] * z[p, 1, i]
-                    e[2] += 2.0 * sign[i] * z[p, 2, i]
+            # list the free generators' combinations (Gray order), the others at their signs; the
+            # first combination is the centre's corner (``e``, ``code``), offered above
+            for step in range(1, 1 << m):
+                b = 0
+                while not (step >> b) & 1:
+                    b += 1
+                i = listed[b]
+                sign[i] = -sign[i]
+                code ^= 1 << i
+                e[0] += 2.0 * sign[i] * z[p, 0, i]
+                e[1] += 2.0 * sign[i] * z[p, 1, i]
+                e[2] += 2.0 * sign[i] * z[p, 2, i]
                 size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-                if size >= t:
-                    count = _keep(code, size * size, kept_code, kept_sq, count)
-                    if size > found_best:
-                        found_best = size
-                        t = max(t, size - margin[p])
+                count, found_best, t = _offer(code, size, t, found_best, margin[p], kept_code, kept_sq, count)
         used[p] = count
         visits[p] = visited
     return codes, best, used, unresolved, open_bound, visits
