@@ -57,20 +57,3 @@ def hessian_remainder(hessian: np.ndarray, centre: np.ndarray, half_width: np.nd
     a = np.abs(centre) + half_width
     per_component = 0.5 * np.einsum("ndij,i,j->nd", np.abs(hessian), a, a)
     return REMAINDER_SAFETY * np.linalg.norm(per_component, axis=1) + REMAINDER_FLOOR
-
-
-def finite_difference_hessian(linear_at: object, q: np.ndarray, k: int, steps: np.ndarray) -> np.ndarray:
-    """(N, d, k, k) second derivatives by central differences of the first ones.
-
-    ``linear_at(q, deviation (k,))`` returns the (N, d, k) first derivatives of the as-built
-    robot with that deviation; ``steps`` (k,) are the difference steps.
-    """
-    columns = []
-    for i in range(k):
-        step = np.zeros(k)
-        step[i] = steps[i]
-        plus = linear_at(q, step)  # type: ignore[operator]
-        minus = linear_at(q, -step)  # type: ignore[operator]
-        columns.append((plus - minus) / (2 * steps[i]))
-    hessian = np.stack(columns, axis=-1)  # (N, d, k, k): [..., j, i] = d2 e / d p_j d p_i
-    return 0.5 * (hessian + np.swapaxes(hessian, 2, 3))
