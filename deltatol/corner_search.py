@@ -18,12 +18,17 @@ the maximum; its error less the margin is the threshold ``T`` every candidate mu
 - Beyond, a branch and bound over directions ``u`` on the sphere: the largest linear error is
   ``max_u (u . g0 + sum_i |u . z_i|)``. Each spherical triangle of a subdivided octahedron
   is bounded from above over its circumscribed cap (generators whose sign is fixed over the
-  cap summed first, the others bounded one by one); triangles under ``T`` are dropped; a
+  cap summed first, the others bounded one by one) and by the support function's
+  interpolation from the triangle's vertices (``largest_corner``, the tighter where few
+  corners' cells meet the triangle); triangles under ``T`` are dropped; a
   generator whose flip would cost more than the triangle's slack keeps its sign, and once
   at most ``ENUMERATE_MAX`` remain free their combinations are listed. Every corner within
   the margin lies in some triangle that is not dropped, so the list is complete unless a
   triangle reaches ``MAX_DEPTH`` unresolved (then the result is labelled unproven, with the
   triangle's bound as the upper bound).
+- Parameters with no first-order effect at any pose (``NEGLIGIBLE``) are left out of the
+  search and every sign combination of theirs is listed with each candidate (their exact
+  effect may not be nil).
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ import numpy as np
 
 from . import worst_case
 from .errors import InvalidParameterError
+from .largest_corner import CHILDREN, support, triangle_bound, unit_sum
 
 #: largest number of parameters whose 2^k corners are all visited (2^15 steps per pose with
 #: symmetric bounds); beyond, the branch and bound over directions
@@ -51,6 +57,9 @@ ENUMERATE_MAX = 4
 MAX_DEPTH = 18  # triangles of about 4e-6 rad
 #: most triangles visited per pose before the search gives up (labelled unproven)
 MAX_TRIANGLES = 3_000
+#: a generator under this fraction of a pose's total at every pose is null (no first-order
+#: effect): its signs are listed, not searched
+NEGLIGIBLE = 1e-12
 #: fixed-point ascent: starting directions and iterations
 ASCENT_ITERATIONS = 30
 
@@ -99,6 +108,13 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
         raise InvalidParameterError("z", z.shape, "3-D errors (a position or a rotation): shape (N, 3, k)")
     if not np.isfinite(z).all() or not np.isfinite(g0).all():
         raise InvalidParameterError("z", "non-finite entries", "finite Jacobians (solve the poses first)")
+    # parameters with no first-order effect at any pose (rounding aside): searched as one
+    # corner each, their sign combinations listed, the margin wider by what they could move
+    norms = np.linalg.norm(z, axis=1)
+    null = np.all(norms <= NEGLIGIBLE * norms.sum(axis=1, keepdims=True), axis=0)
+    if null.any() and not null.all():
+        wider = margins + 2.0 * norms[:, null].sum(axis=1)
+        return _with_null(search(z[:, :, ~null], g0, wider, method), null)
     if k > BRANCH_MAX_PARAMETERS:
         return _vertex_search(z, g0)
     # the smallest generators first: they are the Gray walk's table and the bound's tail
@@ -150,6 +166,25 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
         count = 2 * count
     linear[np.arange(linear.shape[1])[None, :] >= count[:, None]] = np.nan
     return CornerSearch(signs, linear, count, complete, np.maximum(upper, linear[:, 0]))
+
+
+def _with_null(found: CornerSearch, null: np.ndarray) -> CornerSearch:
+    """The candidates of the other parameters, each with every sign combination of the
+    ``null`` ones (no first-order effect: the same linear error, an exact error of their own),
+    up to ``KEEP[-1]`` per pose (beyond, the first combinations only, and incomplete)."""
+    n, width, _ = found.signs.shape
+    m = int(null.sum())
+    combos = 1 << min(m, max(0, (KEEP[-1] // width).bit_length() - 1))
+    signs = np.empty((n, width, combos, len(null)), dtype=np.int8)
+    signs[:, :, :, ~null] = found.signs[:, :, None, :]
+    bits = (np.arange(combos)[:, None] >> np.arange(m)[None, :]) & 1
+    signs[:, :, :, null] = (2 * bits - 1).astype(np.int8)[None, None]
+    # slot c * combos + j: candidate c with combination j, so the real ones come first
+    signs = signs.reshape(n, width * combos, len(null))
+    linear = np.repeat(found.linear, combos, axis=1)
+    count = found.count * combos
+    complete = found.complete & (combos == 1 << m)
+    return CornerSearch(signs, linear, count, complete, found.upper_bound)
 
 
 def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
@@ -453,7 +488,9 @@ def _branch_kernel(
         norms = np.empty(k)
         for i in range(k):
             norms[i] = np.sqrt(z[p, 0, i] ** 2 + z[p, 1, i] ** 2 + z[p, 2, i] ** 2)
+        zx, zy, zz, g = z[p, 0], z[p, 1], z[p, 2], g0[p]
         stack = np.empty((stack_size, 3, 3))
+        values = np.empty((stack_size, 3))  # the support function at the vertices
         depth = np.empty(stack_size, dtype=np.int64)
         top = 0
         for sx in (-1.0, 1.0):
@@ -462,6 +499,9 @@ def _branch_kernel(
                     stack[top, 0] = (sx, 0.0, 0.0)
                     stack[top, 1] = (0.0, sy, 0.0)
                     stack[top, 2] = (0.0, 0.0, sz)
+                    values[top, 0] = support(zx, zy, zz, g, sx, 0.0, 0.0)
+                    values[top, 1] = support(zx, zy, zz, g, 0.0, sy, 0.0)
+                    values[top, 2] = support(zx, zy, zz, g, 0.0, 0.0, sz)
                     depth[top] = 0
                     top += 1
         t = threshold[p]
@@ -476,9 +516,9 @@ def _branch_kernel(
         c = np.empty(3)
         e = np.empty(3)
         tri = np.empty((3, 3))
-        mid01 = np.empty(3)
-        mid12 = np.empty(3)
-        mid20 = np.empty(3)
+        tri_h = np.empty(3)
+        mids = np.empty((3, 3))
+        mid_h = np.empty(3)
         visited = 0
         while top > 0:
             top -= 1
@@ -488,7 +528,13 @@ def _branch_kernel(
                 open_bound[p] = max(open_bound[p], _support(z, g0, p, norms))
                 break
             tri[:, :] = stack[top]
+            tri_h[:] = values[top]
             dep = depth[top]
+            # the support function's interpolation bound over the triangle (largest_corner):
+            # cheap, and tighter than the cap's where the triangle is in few corners' cells
+            interpolated = triangle_bound(tri, tri_h)
+            if interpolated < t:
+                continue
             for r in range(3):
                 c[r] = tri[0, r] + tri[1, r] + tri[2, r]
             _normalise(c)
@@ -541,6 +587,7 @@ def _branch_kernel(
                 upper = 0.0
             upper += free_bound
             upper += 1e-12 * (wn + free_bound)  # rounding room
+            upper = min(upper, interpolated)
             if upper < t:
                 continue
             slack = upper - t
@@ -554,22 +601,18 @@ def _branch_kernel(
                     unresolved[p] = True
                     open_bound[p] = max(open_bound[p], upper)
                     continue
-                for r in range(3):
-                    mid01[r] = tri[0, r] + tri[1, r]
-                    mid12[r] = tri[1, r] + tri[2, r]
-                    mid20[r] = tri[2, r] + tri[0, r]
-                _normalise(mid01)
-                _normalise(mid12)
-                _normalise(mid20)
-                for child in range(4):
-                    if child == 0:
-                        stack[top, 0], stack[top, 1], stack[top, 2] = tri[0], mid01, mid20
-                    elif child == 1:
-                        stack[top, 0], stack[top, 1], stack[top, 2] = mid01, tri[1], mid12
-                    elif child == 2:
-                        stack[top, 0], stack[top, 1], stack[top, 2] = mid20, mid12, tri[2]
-                    else:
-                        stack[top, 0], stack[top, 1], stack[top, 2] = mid01, mid12, mid20
+                for j in range(3):
+                    unit_sum(tri[j], tri[(j + 1) % 3], mids[j])
+                    mid_h[j] = support(zx, zy, zz, g, mids[j, 0], mids[j, 1], mids[j, 2])
+                for child in range(4):  # (a, m01, m20), (m01, b, m12), (m20, m12, c), (m01, m12, m20)
+                    for j in range(3):
+                        v = CHILDREN[child, j]
+                        if v < 3:
+                            stack[top, j] = tri[v]
+                            values[top, j] = tri_h[v]
+                        else:
+                            stack[top, j] = mids[v - 3]
+                            values[top, j] = mid_h[v - 3]
                     depth[top] = dep + 1
                     top += 1
                 continue

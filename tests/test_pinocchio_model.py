@@ -361,3 +361,49 @@ def test_exactness_names_a_parameter_that_enters_nonlinearly(tmp_path: Path) -> 
     model = PinocchioErrorModel(robot, names)
     half = np.full(3, 1e-3)
     assert model.exactness(-half, half) == ["bend", "all parameters at once"]
+
+
+def test_many_parameters_worst_case_proven_or_bounded_against_every_corner(monkeypatch: pytest.MonkeyPatch) -> None:
+    """20 parameters (beyond the Gray walk), two of which do not move the tool point and three
+    only turn the tool: every one of the 2^20 corners solved exactly at two poses, for wide
+    tolerances (1 mm, 0.2 deg) and narrow ones (50 um, 0.01 deg). Listed wherever the search
+    can, proven poses give the brute-force maximum; estimates (forced at every pose) are a
+    real corner's exact error, under the maximum, which stays under their bound, within three
+    remainders of it."""
+    from deltatol.analysis import worst_case as worst_case_module
+
+    robot = deltatol.load(UR5)
+    names = [f"{j}.{a}" for j in ("shoulder_lift_joint", "elbow_joint", "wrist_1_joint") for a in ("y", "z", "yaw")]
+    names += ["wrist_2_joint.x", "wrist_2_joint.roll", "wrist_3_joint.y", "wrist_3_joint.pitch"]
+    names += ["world_joint.z", "world_joint.x"]
+    names += [f"wrist_3_link-tool0_fixed_joint.{a}" for a in ("roll", "pitch", "yaw")]
+    names += ["ee_fixed_joint.x", "ee_fixed_joint.y"]
+    assert len(names) == 20
+    model = PinocchioErrorModel(robot, names)
+    angle = np.array([robot.description.kind(n) == "angle" for n in names])
+    q = np.random.default_rng(4).uniform(-3.0, 3.0, size=(2, 6))
+    proven_somewhere = False
+    for half in (np.where(angle, np.deg2rad(0.2), 1e-3), np.where(angle, np.deg2rad(0.01), 50e-6)):
+        brute = np.zeros(len(q))
+        step = 1 << 14
+        for start in range(0, 1 << 20, step):
+            codes = np.arange(start, start + step)
+            corners = (((codes[:, None] >> np.arange(20)) & 1) * 2 - 1) * half
+            exact, ok = model.exact(q, np.broadcast_to(corners, (len(q), *corners.shape)))
+            assert ok.all()
+            brute = np.maximum(brute, np.linalg.norm(exact[:, :, :3], axis=2).max(axis=1))
+        monkeypatch.setattr(worst_case_module, "LIST_MAX", 4096)  # list wherever the search can
+        found = worst_case(model, q, -half, half)
+        rows = found.proven
+        proven_somewhere |= bool(rows.any())
+        assert np.allclose(found.error[rows], brute[rows], rtol=0, atol=1e-12)
+        assert np.all(found.error[~rows] <= brute[~rows] + 1e-12) and np.all(brute <= found.upper_bound + 1e-12)
+        monkeypatch.setattr(worst_case_module, "LIST_MAX", 0)
+        estimate = worst_case(model, q, -half, half)
+        assert not estimate.proven.any() and (estimate.candidates == 1).all()
+        assert np.all(estimate.error <= brute + 1e-12) and np.all(brute <= estimate.upper_bound + 1e-12)
+        assert np.all(estimate.upper_bound - estimate.error <= 3.0 * estimate.remainder * (1 + 1e-9))
+        again, _ = model.exact(q, (estimate.signs * half)[:, None, :])
+        np.testing.assert_allclose(np.linalg.norm(again[:, 0, :3], axis=1), estimate.error, rtol=0, atol=1e-15)
+    assert proven_somewhere  # the narrow tolerances are proven (the null parameters' 32 sign
+    # combinations of each candidate solved)

@@ -4,7 +4,11 @@ With few parameters (``EXACT_CORNERS``) every corner is solved exactly. Otherwis
 pose: the first-order error ``e(s) = g0 + Z s`` over the corners ``s``; a remainder
 bound ``rho`` of the exact error's distance from it; every corner within ``2 rho`` of the
 largest first-order error (``corner_search``); the exact error of each of those corners.
-Their largest is the worst corner, proven, where the search kept every such corner.
+Their largest is the worst corner, proven, where the search kept every such corner. Where
+too many corners lie within the margin to list (many parameters, some of which barely move
+the tool), the largest first-order corner is bounded to within ``rho``
+(``largest_corner``) and solved alone: an estimate, a real corner's exact error, with the
+bound ``max |e_linear| + rho`` above it.
 Pure math, no I/O.
 """
 
@@ -18,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import corner_search
+from ..largest_corner import LargestCorner, largest_corner
 from .chunks import ChunkMap, InProcess, pose_step
 from .error_model import ErrorModel
 
@@ -51,6 +56,10 @@ class WorstCase:
 #: up to this many corners, every corner is solved exactly (beyond, the bounds cost less:
 #: six parameters, 64 corners, take 5 times longer solved one by one than bounded)
 EXACT_CORNERS = 16
+#: beyond the Gray walk's parameters, the corners within the margin are listed (the worst corner
+#: proven) at poses where about this many or fewer are expected; elsewhere the largest linear
+#: corner alone is solved, an estimate with its bound
+LIST_MAX = 32
 #: poses per chunk: memory stays bounded whatever the workspace (a model may set its own
 #: ``chunk`` when its memory per pose is small)
 CHUNK = 4096
@@ -134,7 +143,7 @@ def _bounded(
     z = g * half[None, None, :]
     g0 = g @ centre
     rho = model.remainder(q, centre, half, rotation=part.start == 3)
-    found = corner_search.search(z, g0, 2.0 * rho)
+    found, largest = _candidates(z, g0, rho)
     real = np.arange(found.signs.shape[1])[None, :] < found.count[:, None]
     exact, ok = _exact_candidates(model, q, found.signs, centre, half, real, part)
     norms = np.linalg.norm(exact, axis=2)
@@ -146,7 +155,8 @@ def _bounded(
     error = np.where(solved, norms[rows, best], np.nan)
     all_solved = (usable == real).all(axis=1)
     proven = found.complete & all_solved
-    upper_bound = np.where(proven, error, found.upper_bound + rho)
+    linear_bound = found.upper_bound if largest is None else np.minimum(found.upper_bound, largest.upper_bound)
+    upper_bound = np.where(proven, error, linear_bound + rho)
     return WorstCase(
         error=error,
         vector=np.where(solved[:, None], exact[rows, best], np.nan),
@@ -157,6 +167,40 @@ def _bounded(
         upper_bound=upper_bound,
         candidates=usable.sum(axis=1),
     )
+
+
+def _candidates(
+    z: np.ndarray, g0: np.ndarray, rho: np.ndarray
+) -> tuple[corner_search.CornerSearch, LargestCorner | None]:
+    """The corners to solve exactly per pose, and (beyond the Gray walk's parameters) the
+    largest linear corner with its bound. Up to ``BRUTE_FORCE_MAX_PARAMETERS`` every corner
+    within the margin ``2 rho`` is listed. Beyond, the largest linear corner is bounded to
+    within ``rho`` first; the corners within the margin are listed (a proof) only at poses
+    where about ``LIST_MAX`` or fewer are expected, elsewhere that corner alone is solved (an
+    estimate, its bound ``upper_bound + rho``)."""
+    k = z.shape[2]
+    if k <= corner_search.BRUTE_FORCE_MAX_PARAMETERS:
+        return corner_search.search(z, g0, 2.0 * rho), None
+    largest = largest_corner(z, g0, rho, margin=2.0 * rho, cap=LIST_MAX + 1)
+    listable = np.flatnonzero(largest.near <= LIST_MAX)
+    if k > corner_search.BRANCH_MAX_PARAMETERS:  # the branch and bound's codes are 64-bit
+        listable = listable[:0]
+    n = len(z)
+    if listable.size == n:
+        return corner_search.search(z, g0, 2.0 * rho), largest
+    signs = largest.signs[:, None, :]
+    linear = largest.linear[:, None]
+    count = np.ones(n, dtype=np.int64)
+    complete = np.zeros(n, dtype=bool)
+    upper = largest.upper_bound.copy()
+    if listable.size:
+        listed = corner_search.search(z[listable], g0[listable], 2.0 * rho[listable])
+        width = listed.signs.shape[1]
+        signs = np.repeat(signs, width, axis=1)
+        linear = np.pad(linear, ((0, 0), (0, width - 1)), constant_values=np.nan)
+        signs[listable], linear[listable] = listed.signs, listed.linear
+        count[listable], complete[listable], upper[listable] = listed.count, listed.complete, listed.upper_bound
+    return corner_search.CornerSearch(signs, linear, count, complete, upper), largest
 
 
 def _exact_candidates(
