@@ -1,6 +1,6 @@
 """Speed of the serial-arm error model against its previous implementation (run by hand).
 
-    python benchmarks/bench_serial.py [--poses 100000] [--old-poses 10000] [--analyze-poses 2000]
+    python benchmarks/bench_serial.py [--poses 100000] [--old-poses 10000] [--analyze-poses 100000]
 
 Example-robot-data's UR5 with 50 joint-origin parameters (every origin on the tool's chain
 and two that do not move the tool; +-50 um, +-0.01 deg), random poses.
@@ -12,8 +12,8 @@ and two that do not move the tool; +-50 um, +-0.01 deg), random poses.
    d33b7b5, read from git: a Pinocchio sweep of the poses from Python, then numpy) over
    ``--old-poses`` (it holds (N, 7, k, 6) world twists: 10^5 poses would not fit), both per
    pose, measured in the same run; the largest difference of their results.
-2. ``analyze`` end to end over ``--analyze-poses``, its time split into the error model's
-   calls, the corner search and the rest.
+2. ``analyze`` end to end over ``--analyze-poses`` (the issue's 10^5 poses, target 5 s for the
+   worst case and RSS), its time split into the error model's calls and the rest.
 3. What the worst case costs besides the corner search over ``--poses``: the remainders, the
    exact errors of C candidates per pose, both for the point and the rotation, for C = 1, 16, 64.
 
@@ -37,6 +37,7 @@ import numpy as np
 import deltatol
 from deltatol import corner_search
 from deltatol.analysis import engine
+from deltatol.analysis import worst_case as worst_case_module
 from deltatol.analysis.pinocchio_model import PinocchioErrorModel
 from deltatol.analysis.statistics import probability
 from deltatol.analysis.worst_case import CHUNK
@@ -187,6 +188,7 @@ def analyze_total(poses: int) -> None:
     for method in ("linear", "remainder", "exact", "tool_points", "exactness", "__init__"):
         timed(PinocchioErrorModel, method, f"model.{method}")
     timed(corner_search, "search", "corner_search.search")
+    timed(worst_case_module, "largest_corner", "largest_corner")
     try:
         start = time.perf_counter()
         result = engine.analyze(robot, spec, q)
@@ -198,10 +200,16 @@ def analyze_total(poses: int) -> None:
     rest = total - sum(spent.values())
     print(f"analyze, UR5, {len(names)} parameters, {poses} poses: {total:.1f} s ({parts}, the rest {rest:.2f} s)")
     print(f"  engine stages: {', '.join(f'{k} {v:.2f} s' for k, v in result.timings.items())}")
+    turn = result.worst_rotation
+    assert turn is not None
+    point = result.worst
+    gap = point.upper_bound - point.error
+    turn_gap = np.degrees(np.nanmax(turn.upper_bound - turn.error))
     print(
-        f"  proven {result.worst.proven.mean():.0%} (point), "
-        f"{result.worst_rotation.proven.mean():.0%} (rotation); candidates per pose "  # type: ignore[union-attr]
-        f"{result.worst.candidates.mean():.1f}"
+        f"  proven {point.proven.mean():.0%} (point), {turn.proven.mean():.0%} (rotation); "
+        f"candidates per pose {point.candidates.mean():.1f}; worst {np.nanmax(point.error) * 1e6:.1f} um, "
+        f"bound above the estimate at most {np.nanmax(gap) * 1e6:.2f} um "
+        f"({np.nanmax(gap / point.error):.2%}), rotation {turn_gap:.2e} deg"
     )
 
 
@@ -245,7 +253,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=100_000)
     parser.add_argument("--old-poses", type=int, default=10_000)
-    parser.add_argument("--analyze-poses", type=int, default=2_000)
+    parser.add_argument("--analyze-poses", type=int, default=100_000)
     args = parser.parse_args()
     stages(args.poses, args.old_poses)
     budget(args.poses)
