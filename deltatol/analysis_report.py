@@ -105,7 +105,10 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
     if proven == n:
         state = "proven (exact worst corner at every pose)"
     else:
-        state = f"proven at {proven:,} of {n:,} poses; largest bound {np.nanmax(w.upper_bound) * UM:.2f} um"
+        state = (
+            f"proven at {proven:,} of {n:,} poses, an estimate with its bound at the others; "
+            f"largest bound {np.nanmax(w.upper_bound) * UM:.2f} um"
+        )
     out = [
         ("Worst case", f"{w.error[pose] * UM:.2f} um at pose {pose}, {state}", ""),
         ("Largest RSS", f"{analysis.moments.rss.max() * UM:.2f} um (first order)", ""),
