@@ -40,7 +40,7 @@ import numpy as np
 
 from . import worst_case
 from .errors import InvalidParameterError
-from .largest_corner import CHILDREN, support, triangle_bound, unit_sum
+from .largest_corner import CHILDREN, ascend, support, triangle_bound, unit_sum
 
 #: largest number of parameters whose 2^k corners are all visited (2^15 steps per pose with
 #: symmetric bounds); beyond, the branch and bound over directions
@@ -60,8 +60,6 @@ MAX_TRIANGLES = 3_000
 #: a generator under this fraction of a pose's total at every pose is null (no first-order
 #: effect): its signs are listed, not searched
 NEGLIGIBLE = 1e-12
-#: fixed-point ascent: starting directions and iterations
-ASCENT_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -113,8 +111,8 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     norms = np.linalg.norm(z, axis=1)
     null = np.all(norms <= NEGLIGIBLE * norms.sum(axis=1, keepdims=True), axis=0)
     if null.any() and not null.all():
-        wider = margins + 2.0 * norms[:, null].sum(axis=1)
-        return _with_null(search(z[:, :, ~null], g0, wider, method), null)
+        moved = norms[:, null].sum(axis=1)
+        return _with_null(search(z[:, :, ~null], g0, margins + 2.0 * moved, method), null, moved)
     if k > BRANCH_MAX_PARAMETERS:
         return _vertex_search(z, g0)
     # the smallest generators first: they are the Gray walk's table and the bound's tail
@@ -168,10 +166,12 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     return CornerSearch(signs, linear, count, complete, np.maximum(upper, linear[:, 0]))
 
 
-def _with_null(found: CornerSearch, null: np.ndarray) -> CornerSearch:
+def _with_null(found: CornerSearch, null: np.ndarray, moved: np.ndarray) -> CornerSearch:
     """The candidates of the other parameters, each with every sign combination of the
     ``null`` ones (no first-order effect: the same linear error, an exact error of their own),
-    up to ``KEEP[-1]`` per pose (beyond, the first combinations only, and incomplete)."""
+    up to ``KEEP[-1]`` per pose (beyond, the first combinations only, and incomplete); the
+    upper bound raised by ``moved`` (N,), the most the null ones' rounding-level first-order
+    effect could add."""
     n, width, _ = found.signs.shape
     m = int(null.sum())
     combos = 1 << min(m, max(0, (KEEP[-1] // width).bit_length() - 1))
@@ -184,7 +184,7 @@ def _with_null(found: CornerSearch, null: np.ndarray) -> CornerSearch:
     linear = np.repeat(found.linear, combos, axis=1)
     count = found.count * combos
     complete = found.complete & (combos == 1 << m)
-    return CornerSearch(signs, linear, count, complete, found.upper_bound)
+    return CornerSearch(signs, linear, count, complete, found.upper_bound + moved)
 
 
 def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
@@ -196,41 +196,10 @@ def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
 
 @numba.njit(parallel=True, cache=True)
 def _ascent_kernel(z: np.ndarray, g0: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    n, _, k = z.shape
+    n = z.shape[0]
     best = np.zeros(n)
     for p in numba.prange(n):
-        u = np.zeros(3)
-        e = np.zeros(3)
-        for start in range(2):
-            if start == 0:
-                big = 0
-                size = -1.0
-                for i in range(k):
-                    norm = z[p, 0, i] ** 2 + z[p, 1, i] ** 2 + z[p, 2, i] ** 2
-                    if norm > size:
-                        size, big = norm, i
-                u[0], u[1], u[2] = z[p, 0, big], z[p, 1, big], z[p, 2, big]
-            else:
-                u[0], u[1], u[2] = g0[p, 0], g0[p, 1], g0[p, 2]
-                for i in range(k):
-                    u[0] += z[p, 0, i]
-                    u[1] += z[p, 1, i]
-                    u[2] += z[p, 2, i]
-            last = -1.0
-            for _ in range(ASCENT_ITERATIONS):
-                e[0], e[1], e[2] = g0[p, 0], g0[p, 1], g0[p, 2]
-                for i in range(k):
-                    dot = u[0] * z[p, 0, i] + u[1] * z[p, 1, i] + u[2] * z[p, 2, i]
-                    sgn = 1.0 if dot >= 0.0 else -1.0
-                    e[0] += sgn * z[p, 0, i]
-                    e[1] += sgn * z[p, 1, i]
-                    e[2] += sgn * z[p, 2, i]
-                size = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-                best[p] = max(best[p], size)
-                if size <= last or size == 0.0:
-                    break
-                last = size
-                u[0], u[1], u[2] = e[0] / size, e[1] / size, e[2] / size
+        best[p] = max(0.0, ascend(z[p, 0], z[p, 1], z[p, 2], g0[p], np.zeros(3)))
     return best
 
 
@@ -457,7 +426,7 @@ def _offer(
 
 
 @numba.njit(cache=True)
-def _support(z: np.ndarray, g0: np.ndarray, p: int, norms: np.ndarray) -> float:
+def _crude_bound(z: np.ndarray, g0: np.ndarray, p: int, norms: np.ndarray) -> float:
     """The crude bound ``|g0| + sum |z_i|`` of pose ``p``'s largest linear error."""
     return np.sqrt(g0[p, 0] ** 2 + g0[p, 1] ** 2 + g0[p, 2] ** 2) + norms.sum()
 
@@ -525,7 +494,7 @@ def _branch_kernel(
             visited += 1
             if visited > max_triangles:
                 unresolved[p] = True
-                open_bound[p] = max(open_bound[p], _support(z, g0, p, norms))
+                open_bound[p] = max(open_bound[p], _crude_bound(z, g0, p, norms))
                 break
             tri[:, :] = stack[top]
             tri_h[:] = values[top]

@@ -13,7 +13,7 @@ Where ``h`` is linear over a triangle (one corner's cell) the bound is that corn
 corner seen; every direction lies in a dropped triangle, so the largest dropped bound bounds
 the maximum. Unlike ``corner_search`` it lists no other corners: it cannot prove which corner
 of the exact kinematics is the worst, only bound it, at ~100 triangles per pose for 50
-parameters (~4 us per pose and core).
+parameters (~10 us per pose on two cores).
 """
 
 from __future__ import annotations
@@ -117,6 +117,38 @@ def _corner(
     return np.sqrt(e0 * e0 + e1 * e1 + e2 * e2), e0, e1, e2
 
 
+@numba.njit(cache=True)
+def ascend(zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u: np.ndarray) -> float:  # pragma: no cover
+    """Fixed-point ascent (``s <- sign(Z^T u)``, ``u <- e(s) / |e(s)|``) from the largest
+    generator and from ``g0 + sum z_i``: the largest ``|e|`` reached (a lower bound of the
+    maximum, usually equal to it); ``u`` is set to the direction whose corner gave it."""
+    best = -1.0
+    k = zx.shape[0]
+    for start in range(2):
+        if start == 0:
+            big, size = 0, -1.0
+            for i in range(k):
+                norm = zx[i] * zx[i] + zy[i] * zy[i] + zz[i] * zz[i]
+                if norm > size:
+                    big, size = i, norm
+            u0, u1, u2 = zx[big], zy[big], zz[big]
+        else:
+            u0, u1, u2 = g[0] + zx.sum(), g[1] + zy.sum(), g[2] + zz.sum()
+        if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
+            u0 = 1.0
+        last = -1.0
+        for _ in range(ASCENT_ITERATIONS):
+            size, e0, e1, e2 = _corner(zx, zy, zz, g, u0, u1, u2)
+            if size > best:
+                best = size
+                u[0], u[1], u[2] = u0, u1, u2
+            if size <= last or size == 0.0:
+                break
+            last = size
+            u0, u1, u2 = e0 / size, e1 / size, e2 / size
+    return best
+
+
 @numba.njit(cache=True, inline="always")
 def _arc(hi: float, hj: float, c: float) -> float:  # pragma: no cover - compiled
     """The largest ``a . u`` on the great-circle arc between unit ``v_i``, ``v_j`` (``v_i . v_j
@@ -169,7 +201,7 @@ def _kernel(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """Per pose: the best corner's direction (its signs are ``sign(Z^T u)``), the corners near
     it (``LargestCorner.near``), the upper bound and the triangles visited."""
-    n, _, k = z.shape
+    n = z.shape[0]
     direction = np.zeros((n, 3))
     near_out = np.zeros(n, dtype=np.int64)
     upper_out = np.zeros(n)
@@ -177,31 +209,8 @@ def _kernel(
     stack_size = 8 + 3 * (max_depth + 1)
     for p in numba.prange(n):
         zx, zy, zz, g = z[p, 0], z[p, 1], z[p, 2], g0[p]
-        best = -1.0
         bu = np.zeros(3)
-        # fixed-point ascent from the largest generator and from g0 + sum z_i
-        for start in range(2):
-            if start == 0:
-                big, size = 0, -1.0
-                for i in range(k):
-                    norm = zx[i] * zx[i] + zy[i] * zy[i] + zz[i] * zz[i]
-                    if norm > size:
-                        big, size = i, norm
-                u0, u1, u2 = zx[big], zy[big], zz[big]
-            else:
-                u0, u1, u2 = g[0] + zx.sum(), g[1] + zy.sum(), g[2] + zz.sum()
-            if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
-                u0 = 1.0
-            last = -1.0
-            for _ in range(ASCENT_ITERATIONS):
-                size, e0, e1, e2 = _corner(zx, zy, zz, g, u0, u1, u2)
-                if size > best:
-                    best = size
-                    bu[0], bu[1], bu[2] = u0, u1, u2
-                if size <= last or size == 0.0:
-                    break
-                last = size
-                u0, u1, u2 = e0 / size, e1 / size, e2 / size
+        best = ascend(zx, zy, zz, g, bu)
         stack = np.empty((stack_size, 3, 3))  # unit vertices
         values = np.empty((stack_size, 3))  # h at each
         depth = np.empty(stack_size, dtype=np.int64)
@@ -241,7 +250,7 @@ def _kernel(
                 u0, u1, u2 = verts[3 + j, 0], verts[3 + j, 1], verts[3 + j, 2]
                 hv[3 + j] = support(zx, zy, zz, g, u0, u1, u2)
                 if hv[3 + j] > best:  # the corner there is better still (|e| >= h)
-                    size, e0, e1, e2 = _corner(zx, zy, zz, g, u0, u1, u2)
+                    size = _corner(zx, zy, zz, g, u0, u1, u2)[0]
                     if size > best:
                         best = size
                         bu[0], bu[1], bu[2] = u0, u1, u2
