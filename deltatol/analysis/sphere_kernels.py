@@ -119,6 +119,15 @@ def _inverse3(a: np.ndarray, out: np.ndarray) -> bool:  # pragma: no cover - com
     return True
 
 
+@numba.njit(cache=True, inline="always")
+def _centre_rate(
+    dw: np.ndarray, du: np.ndarray, dv: np.ndarray, a: int, r: int, j: int, c: float, s: float
+) -> float:  # pragma: no cover - compiled
+    """Component r of leg a's sphere centre's rate w.r.t. parameter j [m per unit], at the
+    actuator's (cos, sin) = (c, s): ``dw + c du + s dv``."""
+    return dw[a, r, j] + c * du[a, r, j] + s * dv[a, r, j]
+
+
 @numba.njit(parallel=True, cache=True)
 def derivatives(
     q: np.ndarray,
@@ -168,7 +177,7 @@ def derivatives(
                     a_mat[a, r] = p[i, r] - centres[a, r]
                 for j in range(k):
                     for r in range(3):
-                        dc[j, a, r] = dw[a, r, j] + c * du[a, r, j] + s * dv[a, r, j]
+                        dc[j, a, r] = _centre_rate(dw, du, dv, a, r, j, c, s)
             if not _inverse3(a_mat, inv):
                 continue
             for j in range(k):
@@ -242,7 +251,7 @@ def solve_rows(
                     dj = deviations[row, j]
                     if dj != 0.0:
                         for r in range(3):
-                            centres[a, r] += dj * (dw[a, r, j] + c * du[a, r, j] + s * dv[a, r, j])
+                            centres[a, r] += dj * _centre_rate(dw, du, dv, a, r, j, c, s)
                         radius += dj * dl[a, j]
                 radii[a] = radius
             if _trilaterate(centres, radii, branch, out):
