@@ -385,13 +385,21 @@ def test_many_parameters_worst_case_proven_or_bounded_against_every_corner(monke
     proven_somewhere = False
     for half in (np.where(angle, np.deg2rad(0.2), 1e-3), np.where(angle, np.deg2rad(0.01), 50e-6)):
         brute = np.zeros(len(q))
+        argmax = np.zeros((len(q), 20))
         step = 1 << 14
         for start in range(0, 1 << 20, step):
             codes = np.arange(start, start + step)
             corners = (((codes[:, None] >> np.arange(20)) & 1) * 2 - 1) * half
             exact, ok = model.exact(q, np.broadcast_to(corners, (len(q), *corners.shape)))
             assert ok.all()
-            brute = np.maximum(brute, np.linalg.norm(exact[:, :, :3], axis=2).max(axis=1))
+            norms = np.linalg.norm(exact[:, :, :3], axis=2)
+            better = norms.max(axis=1) > brute
+            argmax[better] = corners[norms.argmax(axis=1)[better]]
+            brute = np.maximum(brute, norms.max(axis=1))
+        # the brute-force maximum of the edited model is that of the as-built URDF, expanded
+        for i in range(len(q)):
+            built = _expanded_errors(robot, names, q[i : i + 1], argmax[i : i + 1])
+            assert np.linalg.norm(built[0, 0, :3]) == pytest.approx(brute[i], rel=0, abs=1e-12)
         monkeypatch.setattr(worst_case_module, "LIST_MAX", 4096)  # list wherever the search can
         found = worst_case(model, q, -half, half)
         rows = found.proven
