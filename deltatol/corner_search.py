@@ -116,7 +116,7 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     if k > BRANCH_MAX_PARAMETERS:
         return _vertex_search(z, g0)
     # the smallest generators first: they are the Gray walk's table and the bound's tail
-    order = np.argsort(np.linalg.norm(z, axis=1), axis=1, kind="stable")
+    order = np.argsort(norms, axis=1, kind="stable")
     zs = np.ascontiguousarray(np.take_along_axis(z, order[:, None, :], axis=2))
     lower = ascent(zs, g0)
     threshold = np.maximum(lower * (1.0 - 1e-12) - margins, 0.0)  # rounding: the ascent's corner stays in
@@ -148,22 +148,37 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
             break
     width = max(1, int(count.max()))
     codes, sq = codes[:, :width], sq[:, :width]
-    original = np.zeros_like(codes)
-    for i in range(k):  # bit i of a code is generator order[:, i]
-        original |= ((codes >> i) & 1) << order[:, i, None]
-    copies = 2 if symmetric else 1  # with symmetric bounds each kept corner stands for its mirror too
-    paired = np.empty((n, width, copies, k), dtype=np.int8)
-    for i in range(k):
-        paired[:, :, 0, i] = ((original >> i) & 1) * 2 - 1
+    # with symmetric bounds each kept corner stands for its mirror too (same linear error, an
+    # exact one of its own)
+    signs, linear = _decode(codes, sq, order, count, symmetric)
     if symmetric:
-        paired[:, :, 1] = -paired[:, :, 0]
-    signs = paired.reshape(n, copies * width, k)
-    linear = np.sqrt(np.maximum(sq, 0.0))
-    if symmetric:  # the mirror has the same linear error, and its own exact one
-        linear = np.repeat(linear, 2, axis=1)
         count = 2 * count
-    linear[np.arange(linear.shape[1])[None, :] >= count[:, None]] = np.nan
     return CornerSearch(signs, linear, count, complete, np.maximum(upper, linear[:, 0]))
+
+
+@numba.njit(parallel=True, cache=True)
+def _decode(
+    codes: np.ndarray, sq: np.ndarray, order: np.ndarray, count: np.ndarray, symmetric: bool
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Corner codes (bit i: generator ``order[:, i]`` at +1) as signs (N, C, k) int8, each
+    followed by its mirror where ``symmetric``, and their linear errors (N, C), NaN beyond
+    the real ones."""
+    n, width = codes.shape
+    k = order.shape[1]
+    copies = 2 if symmetric else 1
+    signs = np.empty((n, copies * width, k), dtype=np.int8)
+    linear = np.empty((n, copies * width))
+    for p in numba.prange(n):
+        real = copies * count[p]
+        for c in range(width):
+            size = np.sqrt(max(sq[p, c], 0.0))
+            for m in range(copies):
+                slot = copies * c + m
+                flip = 1 - 2 * m
+                for i in range(k):
+                    signs[p, slot, order[p, i]] = flip * (2 * ((codes[p, c] >> i) & 1) - 1)
+                linear[p, slot] = size if slot < real else np.nan
+    return signs, linear
 
 
 def _with_null(found: CornerSearch, null: np.ndarray, moved: np.ndarray) -> CornerSearch:
