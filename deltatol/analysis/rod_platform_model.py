@@ -10,7 +10,7 @@ second derivatives come in closed form from the rod constraints
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,9 +35,9 @@ class RodPlatformErrorModel:
             (any other box is still answered, by a second pass).
     """
 
-    #: poses the worst-case search takes at once (memory per pose is O(k): 29,791 poses of
-    #: 15 parameters in one chunk keep the cached pose solutions in use)
-    chunk = 1 << 16
+    #: poses the worst-case search takes at once (a chunk of the poses last solved reuses their
+    #: solutions; 29,791 poses of 15 parameters in one chunk peaked 150 MB higher)
+    chunk = 8192
 
     def __init__(
         self,
@@ -52,7 +52,7 @@ class RodPlatformErrorModel:
         self.geometry = geometry
         self.rates = rates
         self._weights = None if box is None else _weights(*box)
-        self._last: tuple[bytes, _Poses] | None = None
+        self._last: tuple[np.ndarray, _Poses] | None = None
         self._polished = kernels.POLISHED * max(1.0, float(geometry.length.max()))
         self._tilt_cos = float(np.cos(rp.MAX_TILT))
 
@@ -76,11 +76,22 @@ class RodPlatformErrorModel:
         """The nominal solution and first derivatives at poses ``q``, reused while the same poses
         come back (linear, remainder and exact all ask for them)."""
         q = np.ascontiguousarray(q, dtype=float)
-        key = q.tobytes()
-        if self._last is None or self._last[0] != key:
-            frames = rp.pose_frames(self.geometry, q)
-            motion, jac, _, sums, inverse = self._derivatives(frames, second=False, weights=self._weights)
-            self._last = (key, _Poses(frames, motion, jac, inverse, None if self._weights is None else sums))
+        if self._last is not None:
+            known, poses = self._last
+            if known.shape == q.shape and np.array_equal(known, q):
+                return poses
+            block = _block_of(known, q)
+            if block is not None:  # a chunk of the poses held: views of their solutions
+                return _Poses(
+                    replace(poses.frames, **{f: getattr(poses.frames, f)[block] for f in _PER_POSE}),
+                    poses.motion[block],
+                    poses.jacobian[block],
+                    poses.inverse[block],
+                    None if poses.sums is None else poses.sums[block],
+                )
+        frames = rp.pose_frames(self.geometry, q)
+        motion, jac, _, sums, inverse = self._derivatives(frames, second=False, weights=self._weights)
+        self._last = (q.copy(), _Poses(frames, motion, jac, inverse, None if self._weights is None else sums))
         return self._last[1]
 
     def _derivatives(
@@ -173,6 +184,22 @@ class _Poses:
     jacobian: np.ndarray  # (N, 6, k) first-order error (tool point, rotation) per parameter
     inverse: np.ndarray  # (N, 6, 6) inverse constraint Jacobian of the nominal pose
     sums: np.ndarray | None  # (N, 6) second-order sums of the model's box (None without a box)
+
+
+#: the PoseFrames fields with a row per pose
+_PER_POSE = ("elbow", "frames", "platform", "rotation", "points", "ok")
+
+
+def _block_of(known: np.ndarray, q: np.ndarray) -> slice | None:
+    """The rows of ``known`` (N, n) that ``q`` (M, n) is, as a slice, if it is a contiguous
+    block of them (as the worst case's chunks are), else None."""
+    if q.ndim != 2 or known.ndim != 2 or q.shape[1] != known.shape[1] or not 0 < len(q) <= len(known):
+        return None
+    for start in np.flatnonzero(np.all(known == q[0], axis=1)):
+        block = slice(int(start), int(start) + len(q))
+        if block.stop <= len(known) and np.array_equal(known[block], q):
+            return block
+    return None
 
 
 def _weights(centre: np.ndarray, half_width: np.ndarray) -> np.ndarray:
