@@ -371,7 +371,14 @@ def _allocate(args: argparse.Namespace) -> None:
     )
     q = _workspace(args, robot)
     say = (lambda message: None) if args.quiet else (lambda message: print(f"  {message} ...", flush=True))
-    result = allocate(robot, free, q, requirement, progress=say)
+    from . import distributed
+    from .tolerance import Tolerance, ToleranceSpec
+
+    loosest = ToleranceSpec(tuple(Tolerance(p.name, -p.loosest, p.loosest) for p in free))
+    samples = args.samples if requirement.kind == STATISTICAL else 0
+    seconds = distributed.allocation_seconds(len(q), samples, len(free))
+    with distributed.cluster(robot, loosest, seconds, args.workers, args.in_process, args.scheduler) as chunks:
+        result = allocate(robot, free, q, requirement, progress=say, map_chunks=chunks)
     out = allocation_files.write(result, args.out, figures=not args.no_figures)
     design = result.design
     cert = design.certificate
@@ -766,6 +773,7 @@ def build_parser() -> argparse.ArgumentParser:
     alloc.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
     alloc.add_argument("--no-figures", action="store_true", help="tables and summary only")
     alloc.add_argument("--quiet", action="store_true", help="no progress messages")
+    _add_cluster_arguments(alloc)
     alloc.set_defaults(func=_allocate)
     comp = sub.add_parser(
         "compensate",

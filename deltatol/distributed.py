@@ -18,7 +18,8 @@ The size rule (``distribute``), one for every job: a job goes to a cluster when 
 at least ``DISTRIBUTE_SECONDS`` (10 s) in this process, against the 2-5 s a local cluster
 takes to start and to rebuild the model in each worker: an analysis at ``SOLVE_SECONDS``
 per exact solve (poses x (Monte Carlo samples + worst-case corners), ``analysis_seconds``),
-URDF variants at ``EXPANSION_SECONDS`` per xacro expansion (``variants_seconds``).
+URDF variants at ``EXPANSION_SECONDS`` per xacro expansion (``variants_seconds``), an
+allocation's certificates as ``CERTIFICATES`` analyses (``allocation_seconds``).
 ``--workers N`` and ``--in-process`` force the choice, and a scheduler address always uses
 its cluster.
 """
@@ -54,6 +55,8 @@ DISTRIBUTE_SECONDS = 10.0
 SOLVE_SECONDS = 1e-6
 #: rough cost of one xacro expansion (a URDF variant of a xacro description) [s]
 EXPANSION_SECONDS = 0.1
+#: certificates an allocation solves, roughly (the final one and those of its shrinking rounds)
+CERTIFICATES = 4
 #: chunks per worker: small enough to balance the load and lose little with a worker
 CHUNKS_PER_WORKER = 4
 #: seconds to wait for a scheduler to answer
@@ -248,6 +251,13 @@ def analysis_seconds(poses: int, samples: int, parameters: int) -> float:
     the worst cases' corners (all up to 16 corners, else about as many candidates the bound
     keeps), twice for a serial arm (point and rotation)."""
     return poses * (samples + 2 * min(2**parameters, 16)) * SOLVE_SECONDS
+
+
+def allocation_seconds(poses: int, samples: int, parameters: int) -> float:
+    """Rough time [s] of an allocation's certificates in this process: ``CERTIFICATES`` times
+    the exact solves of the tool point's worst cases (and Monte Carlo) at every pose (each
+    certificate solves only the poses its bound cannot clear: an upper estimate)."""
+    return CERTIFICATES * poses * (samples + min(2**parameters, 16)) * SOLVE_SECONDS
 
 
 def variants_seconds(robot: Robot, count: int) -> float:

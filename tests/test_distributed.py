@@ -149,6 +149,53 @@ def test_cli_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp
                 assert (tmp_path / other / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
 
 
+def _assert_same_design(a: object, b: object) -> None:
+    """Every array and figure of two designs and their certificates equal bit for bit."""
+    for f in fields(a):  # type: ignore[arg-type]
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "certificate":
+            _assert_same_design(x, y)
+        elif isinstance(x, np.ndarray) or x is None:
+            assert (x is None and y is None) or np.array_equal(x, y, equal_nan=True), f.name
+        else:
+            assert x == y or (x != x and y != y), f.name  # NaN scale of an unscaled design
+
+
+@pytest.mark.parametrize("probability", [None, 0.95])
+def test_allocation_certificates_through_scheduler_are_the_in_process_ones(
+    cluster: Cluster, robot: deltatol.Robot, probability: float | None
+) -> None:
+    from deltatol.analysis import allocation as al
+
+    q = _poses(robot, 150)
+    free = [al.FreeParameter(n, 2e-6, 300e-6) for n in ("a2", "d4", "d1")]
+    free.append(al.FreeParameter("twist_2", 1e-6, 1e-3))
+    kind = al.STATISTICAL if probability else al.WORST_CASE
+    requirement = al.Requirement(limit=0.1e-3, kind=kind, probability=probability, samples=300, seed=2)
+    local = al.allocate(robot, free, q, requirement, compare=False)
+    loosest = ToleranceSpec(tuple(Tolerance(p.name, -p.loosest, p.loosest) for p in free))
+    with distributed.cluster(robot, loosest, 0, scheduler=cluster.address) as chunks:
+        remote = al.allocate(robot, free, q, requirement, compare=False, map_chunks=chunks)
+    _assert_same_design(local.design, remote.design)
+    cert = local.design.certificate
+    if probability:  # Monte Carlo probabilities that could differ
+        assert cert.p_within is not None and 0.9 < cert.p_within.min() < 1
+    else:  # the certificate solved poses exactly
+        assert cert.exact.sum() > 0
+
+
+def test_allocate_command_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
+    common = ["allocate", "abb_irb2600", "--free", "a2=2um:300um", "--free", "d4=2um:300um"]
+    common += ["--require", "0.1mm", "--workspace-samples", "120", "--no-figures", "--quiet"]
+    assert main([*common, "--in-process", "--out", str(tmp_path / "here")]) == 0
+    assert main([*common, "--scheduler", cluster.address, "--out", str(tmp_path / "there")]) == 0
+    here = sorted(p.name for p in (tmp_path / "here").iterdir())
+    assert "allocation.csv" in here and sorted(p.name for p in (tmp_path / "there").iterdir()) == here
+    for name in here:
+        if name.endswith(".csv"):
+            assert (tmp_path / "there" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
+
+
 def test_variants_through_scheduler_are_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
     common = ["variants", "abb_irb2600", "--tol", "a2=50um", "--tol", "d4=40um", "--tol", "twist_2=0.0001rad"]
     common += ["--mode", "monte-carlo", "--n", "12", "--seed", "4"]

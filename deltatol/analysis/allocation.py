@@ -67,6 +67,7 @@ from scipy import optimize, stats
 from ..errors import InvalidParameterError
 from ..robot import Robot
 from ..tolerance import Tolerance, ToleranceSpec
+from .chunks import ChunkMap
 from .error_model import ErrorModel
 from .statistics import Probability, probability
 from .worst_case import worst_case
@@ -350,6 +351,7 @@ def allocate(
     model: ErrorModel | None = None,
     compare: bool = True,
     progress: Progress | None = None,
+    map_chunks: ChunkMap | None = None,
 ) -> Allocation:
     """The least-cost tolerances of ``parameters`` meeting ``requirement`` at every pose ``q``.
 
@@ -361,6 +363,8 @@ def allocate(
         model: the error model of ``robot`` for the parameters (built when None).
         compare: also the uniform and proportional designs that meet the requirement.
         progress: called with a short message per stage.
+        map_chunks: what runs the certificates' exact worst cases and Monte Carlo in chunks of
+            poses (``deltatol.distributed``; default: this process). The result is the same.
     """
     from .engine import error_model
 
@@ -387,7 +391,7 @@ def allocate(
         bad = np.flatnonzero(~np.isfinite(g).all(axis=(1, 2)))
         raise InvalidParameterError("workspace", bad[:10].tolist(), "poses whose first-order errors are not finite")
     timings["first order"] = time.perf_counter() - t0
-    problem = _Problem(model, q, g, parameters, requirement)
+    problem = _Problem(model, q, g, parameters, requirement, map_chunks)
     say("allocating")
     t0 = time.perf_counter()
     design = problem.allocate()
@@ -454,8 +458,10 @@ class _Problem:
         g: np.ndarray,
         parameters: tuple[FreeParameter, ...],
         requirement: Requirement,
+        map_chunks: ChunkMap | None = None,
     ) -> None:
         self.model = model
+        self.map_chunks = map_chunks
         self.q = q
         self.g = g  # (N, 3, k)
         self.parameters = parameters
@@ -616,7 +622,7 @@ class _Problem:
         fine = self.fine.bound(self.g[maybe], t)
         bound[maybe] = np.minimum(bound[maybe], fine)
         candidates = np.flatnonzero(bound + rho >= floor)
-        found = worst_case(self.model, self.q[candidates], -t, t, g=self.g[candidates])
+        found = worst_case(self.model, self.q[candidates], -t, t, g=self.g[candidates], map_chunks=self.map_chunks)
         error = np.full(n, np.nan)
         upper = bound + rho
         exact = np.zeros(n, dtype=bool)
@@ -873,7 +879,9 @@ class _Problem:
                     for p, ti in zip(self.parameters, t, strict=True)
                 )
             )
-            return probability(self.model, self.q[poses], spec, req.limit, req.samples, req.seed)
+            return probability(
+                self.model, self.q[poses], spec, req.limit, req.samples, req.seed, map_chunks=self.map_chunks
+            )
 
         spread, _ = _largest_spread(self.g, tolerances(top), self.variance)
         watched = np.argsort(-spread)[:WATCHED_POSES]
