@@ -91,6 +91,29 @@ def bench_arm(name: str, n: int, ik_stride: int) -> None:
     )
 
 
+def bench_as_built_near(n: int = 9) -> None:
+    """An as-built revolute Delta (three lengths +0.1 %) over an n^3 grid: the usual
+    continuation (warm-started from the last pose, the grid in order and shuffled) against one
+    Newton solve a pose from the nominal robot's assembly there (``solve_fk(q, near=...)``)."""
+    nominal = deltatol.load("delta_revolute")
+    changed = ("upper_arm_1", "lower_arm_2a", "upper_arm_3")
+    variant = nominal.variant(**{k: nominal.parameters[k] * 1.001 for k in changed})
+    q_grid = grid(nominal, n)
+    shuffled = q_grid[np.random.default_rng(0).permutation(len(q_grid))]
+    for label, q in (("in grid order", q_grid), ("shuffled", shuffled)):
+        start = nominal.solve_fk(q)
+        reference, t_continued = timed(variant.solve_fk, q)
+        t0 = time.perf_counter()
+        found = variant.solve_fk(q, near=start.configuration)
+        t_near = time.perf_counter() - t0
+        gap = np.abs(found.value - reference.value).max()
+        print(
+            f"as-built delta_revolute, {len(q)} poses {label}: continuation {us(t_continued, len(q)).strip()}, "
+            f"from the nominal's assembly {us(t_near, len(q)).strip()}: ratio {t_continued / t_near:.1f}; "
+            f"same flags {bool(np.array_equal(found.ok, reference.ok))}, largest difference {gap:.1e} m"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ik-stride", type=int, default=8, help="Pinocchio IK on every k-th grid pose")
@@ -99,6 +122,7 @@ def main() -> None:
         bench_delta(name, args.ik_stride)
     for name in ("abb_irb2600", "kuka_kr6"):
         bench_arm(name, 29_791, args.ik_stride)
+    bench_as_built_near()
 
 
 if __name__ == "__main__":

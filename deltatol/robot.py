@@ -218,15 +218,35 @@ class Robot:
         return arr, single
 
     # ----------------------------------------------------------------- forward kinematics
-    def solve_fk(self, q: object, check_limits: bool = True) -> Solution:
-        """Tool points of poses ``q`` (N, n), reported per row (failed rows are NaN)."""
+    def solve_fk(self, q: object, check_limits: bool = True, near: np.ndarray | None = None) -> Solution:
+        """Tool points of poses ``q`` (N, n), reported per row (failed rows are NaN).
+
+        ``near`` (N, nq): configurations close to the answers, such as the nominal robot's at
+        the same poses (``nominal.solve_fk(q).configuration``) for an as-built variant of it.
+        A closed loop then takes one Newton solve from there (``LoopSolver.assemble_near``,
+        its branch checked as usual) instead of a continuation; rows where that is refused,
+        or whose ``near`` is NaN, are solved the usual way.
+        """
         arr, _ = self._joints(q, check_limits)
         n = arr.shape[0]
+        if near is not None:
+            near = np.asarray(near, dtype=float)
+            if near.shape != (n, self.model.nq):
+                raise InvalidParameterError("near", near.shape, f"configurations of shape ({n}, {self.model.nq})")
         points = np.full((n, 3), np.nan)
         configs = np.full((n, self.model.nq), np.nan)
         ok = np.zeros(n, dtype=bool)
         reasons = [""] * n
         for i, qa in enumerate(arr):
+            if near is not None and self.solver.constraints and np.isfinite(near[i]).all():
+                start = near[i].copy()
+                start[self.solver.actuated_idx] = qa
+                full, report = self.solver.assemble_near(start)
+                if report.ok:
+                    report, tool, tilt = self._checked(full)
+                    if report.ok and tilt <= self._suspect_tilt:
+                        points[i], configs[i], ok[i] = tool, full, True
+                        continue
             full, report, tool = self._assemble_at(qa)
             if report.ok:
                 points[i] = tool

@@ -40,3 +40,21 @@ def test_a_far_start_is_refused() -> None:
     assert not report.ok and moved > 0.05 and "moved a passive joint" in report.reason
     near, ok = robot.solver.assemble_near(configs[0])
     assert ok.ok and np.allclose(near, configs[0], atol=1e-12, rtol=0)  # an assembled start stays
+
+
+def test_solve_fk_near_the_nominal_assembly_equals_the_continuation() -> None:
+    """``Robot.solve_fk(q, near=...)``: the same points and flags as the usual continuation,
+    from the nominal's configurations, and from wrong ones (shuffled: refused, solved the usual
+    way); NaN rows of ``near`` fall back too."""
+    nominal = deltatol.load("delta_revolute")
+    variant = nominal.variant(**{n: nominal.parameters[n] * 1.002 for n in ("upper_arm_2", "lower_arm_1b")})
+    q = workspace.joint_grid(nominal, counts=5).q
+    q = q[np.random.default_rng(1).permutation(len(q))][:40]
+    start = nominal.solve_fk(q)
+    reference = variant.solve_fk(q)
+    near = start.configuration.copy()
+    near[::7] = np.nan
+    for guess in (near, start.configuration[::-1]):
+        found = variant.solve_fk(q, near=guess)
+        assert np.array_equal(found.ok, reference.ok)
+        assert np.allclose(found.value[found.ok], reference.value[reference.ok], atol=1e-12, rtol=0)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import AssemblyError
 from ..robot import Robot
 
 
@@ -47,12 +48,17 @@ class Compensation:
 def compensate(nominal: Robot, as_built: Robot, q: np.ndarray) -> Compensation:
     """Commands for ``as_built`` that reach ``nominal``'s tool points at commands ``q`` (N, n)."""
     q = np.asarray(q, dtype=float)
-    desired = nominal.fk(q)
-    before = as_built.solve_fk(q, check_limits=False)
+    start = nominal.solve_fk(q)
+    if not start.ok.all():
+        raise AssemblyError(start.failed_rows, start.reasons[start.failed_rows[0]])
+    desired = start.value
+    # the as-built robot from the nominal's assembly at each pose: one Newton solve a pose
+    before = as_built.solve_fk(q, check_limits=False, near=start.configuration)
     free = as_built.solve_ik(desired, q0=q, check_limits=False)
     commands = free.value.copy()
     reasons = list(free.reasons)
-    reached = as_built.solve_fk(np.where(free.ok[:, None], commands, q), check_limits=False)
+    near = np.where(before.ok[:, None], before.configuration, start.configuration)
+    reached = as_built.solve_fk(np.where(free.ok[:, None], commands, q), check_limits=False, near=near)
     residual = np.where(free.ok & reached.ok, np.linalg.norm(reached.value - desired, axis=1), np.nan)
     low = commands < as_built.lower - 1e-9
     high = commands > as_built.upper + 1e-9
