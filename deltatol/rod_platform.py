@@ -1021,16 +1021,20 @@ def displaced(geom: RodPlatform, delta: np.ndarray) -> RodPlatform:
 
 
 def _difference(a: RodPlatform, b: RodPlatform) -> np.ndarray:
-    """Geometry-vector difference a - b (rotations as world increments log(R_a R_b^T))."""
+    """Geometry-vector difference a - b (rotations as world increments log(R_a R_b^T)); entries
+    at or under ``_ROUNDING`` are rounding of the two expansions and taken as zero (a rotation
+    rate of 1e-14 rad/m would otherwise switch on the kernels' base-rotation terms)."""
     d = geometry_vector(a) - geometry_vector(b)
     start = sum(int(np.prod(s)) for k, s in _block_shapes(a).items() if GEOMETRY_BLOCKS.index(k) < 4)
     rot = [pin.log3(ra @ rb.T) for ra, rb in zip(a.base_rotation, b.base_rotation, strict=True)]
     d[start : start + 3 * a.n_actuated] = np.concatenate(rot)
+    d[np.abs(d) <= _ROUNDING] = 0.0
     return d
 
 
 _RATE_STEP = {"length": 1e-3, "offset": 1e-3, "angle": 1e-5}  # [m], [m], [rad]
 _AFFINE_TOL = 1e-12  # second difference [m or rad] under which a parameter counts as affine
+_ROUNDING = 1e-13  # geometry differences [m or rad] at or under this are the expansions' rounding
 
 
 @dataclass(frozen=True)

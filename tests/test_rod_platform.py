@@ -234,6 +234,25 @@ def test_parameter_rates_exact_for_lengths() -> None:
     assert worst < 1e-12
 
 
+def test_parameter_rates_carry_no_rounding() -> None:
+    """The bundled Delta's lengths do not turn any actuator's frame (its xacro sets their rpy
+    from the leg angle alone), so their base-rotation rates are exactly zero, not the 1e-14
+    rad/m of the expansions' rounding that switched on the kernels' base-rotation terms; and
+    no rate lies between 0 and 1e-9 (a real rate of these models is >= 0.1)."""
+    robot = deltatol.load("delta_revolute")
+    legs = [f"{n}_{i}" for n in ("base_radius", "platform_radius", "upper_arm") for i in (1, 2, 3)]
+    names = legs + [f"lower_arm_{i}{r}" for i in (1, 2, 3) for r in "ab"]  # the 15 independent lengths
+    rates = rod_platform.parameter_rates(robot, names)
+    geom = robot.rod_platform
+    assert geom is not None
+    labels = rod_platform.geometry_names(geom)
+    turns = [i for i, label in enumerate(labels) if label.startswith("base_rotation")]
+    assert turns and not np.any(rates.matrix[turns])
+    magnitudes = np.abs(rates.matrix[rates.matrix != 0])
+    print(f"{len(names)} lengths: smallest nonzero rate {magnitudes.min():.3g}")
+    assert magnitudes.min() > 1e-9
+
+
 def test_renamed_copy_has_the_same_closed_form(tmp_path: Path, delta_revolute: deltatol.Robot) -> None:
     """The closed form comes from the structure: a renamed copy of delta_revolute gives the same numbers."""
     text = (ROBOTS / "delta_revolute" / "delta_revolute.urdf.xacro").read_text()
