@@ -502,9 +502,12 @@ _STUDY_OPTIONS: dict[str, dict[str, object]] = {
     "delta-tolerance": {"grid": 31},
     "serial-links": {"robot": None, "points": 12, "samples": 10_001, "seed": 0, "no_xlsx": False},
     "calibration": {},
-    "sensitivity": {"robot": None, "grid_plane": 40},
+    "sensitivity": {"robot": None, "grid_plane": 40, "scheduler": None, "workers": None, "in_process": False},
 }
 _STUDY_FLAGS = {
+    "scheduler": "--scheduler",
+    "workers": "--workers",
+    "in_process": "--in-process",
     "grid": "--grid",
     "robot": "--robot",
     "points": "--points",
@@ -571,8 +574,14 @@ def _study(args: argparse.Namespace) -> None:
 
         if args.robot is None:
             raise InvalidParameterError("--robot", None, "sensitivity needs delta_revolute or delta_prismatic")
+        from . import distributed
+
         preset = ss.PRESETS.get(args.robot) or ss.preset_for(load(args.robot))  # refuses a non-Delta
-        sen = ss.run(replace(preset, grid=args.grid_plane), bar)
+        preset = replace(preset, grid=args.grid_plane)
+        robot = load(preset.robot)
+        seconds = ss.sweep_seconds(robot, preset)
+        with distributed.cluster(robot, None, seconds, args.workers, args.in_process, args.scheduler) as chunks:
+            sen = ss.run(preset, bar, map_chunks=chunks)
         study_files.write_sensitivity(sen, args.out)
         hold = sen.claims
         combos = [f"{d} z={z * 1e3:g} mm" for d in hold.directions for z in hold.heights if hold.all_hold(d, float(z))]
@@ -803,6 +812,7 @@ def build_parser() -> argparse.ArgumentParser:
     study.add_argument("--seed", type=int, help="serial-links: seed of the survey points (default 0)")
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     study.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_cluster_arguments(study)  # sensitivity: the design sweeps' maps
     study.set_defaults(func=_study)
     cal = sub.add_parser("calibrate", help="identify as-built parameters from measured tool positions")
     _add_robot_arguments(cal)

@@ -19,7 +19,8 @@ at least ``DISTRIBUTE_SECONDS`` (10 s) in this process, against the 2-5 s a loca
 takes to start and to rebuild the model in each worker: an analysis at ``SOLVE_SECONDS``
 per exact solve (poses x (Monte Carlo samples + worst-case corners), ``analysis_seconds``),
 URDF variants at ``EXPANSION_SECONDS`` per xacro expansion (``variants_seconds``), an
-allocation's certificates as ``CERTIFICATES`` analyses (``allocation_seconds``).
+allocation's certificates as ``CERTIFICATES`` analyses (``allocation_seconds``), a design
+sweep's sensitivity maps per plane point and Sobol sample (``design_seconds``).
 ``--workers N`` and ``--in-process`` force the choice, and a scheduler address always uses
 its cluster.
 """
@@ -55,6 +56,10 @@ DISTRIBUTE_SECONDS = 10.0
 SOLVE_SECONDS = 1e-6
 #: rough cost of one xacro expansion (a URDF variant of a xacro description) [s]
 EXPANSION_SECONDS = 0.1
+#: rough cost of one plane point of a sensitivity map, and of each Saltelli base sample of its
+#: Sobol weights [s] (a design sweep's maps)
+MAP_POINT_SECONDS = 2e-5
+SOBOL_SAMPLE_SECONDS = 8e-7
 #: certificates an allocation solves, roughly (the final one and those of its shrinking rounds)
 CERTIFICATES = 4
 #: chunks per worker: small enough to balance the load and lose little with a worker
@@ -89,8 +94,9 @@ class ModelRecipe:
     half_width: tuple[float, ...]
 
     @classmethod
-    def of(cls, robot: Robot, spec: ToleranceSpec) -> ModelRecipe:
-        """The recipe of ``robot``'s error model for the parameters of ``spec``."""
+    def of(cls, robot: Robot, spec: ToleranceSpec | None) -> ModelRecipe:
+        """The recipe of ``robot``'s error model for the parameters of ``spec`` (None: of the
+        robot alone, for tasks that take the robot, such as design sweeps)."""
         path = Path(robot.description.path).resolve()
         bundled = {(robots_dir() / n / f"{n}.urdf.xacro").resolve(): n for n in bundled_robots()}
         return cls(
@@ -100,9 +106,9 @@ class ModelRecipe:
             overrides=tuple(sorted((k, float(v)) for k, v in robot.overrides.items())),
             tool=robot.tool_name,
             lock=tuple(sorted(robot.lock.items())),
-            names=tuple(spec.names),
-            centre=tuple(float(v) for v in spec.centre),
-            half_width=tuple(float(v) for v in spec.half_width),
+            names=() if spec is None else tuple(spec.names),
+            centre=() if spec is None else tuple(float(v) for v in spec.centre),
+            half_width=() if spec is None else tuple(float(v) for v in spec.half_width),
         )
 
     def description(self) -> Description:
@@ -163,6 +169,29 @@ def _worker_description(recipe: ModelRecipe) -> Description:
     return description
 
 
+#: each worker process's robots, by (description, overrides, tool, held joints)
+_ROBOTS: dict[tuple[object, ...], Robot] = {}
+
+
+def _worker_robot(recipe: ModelRecipe) -> Robot:
+    """This process's robot of ``recipe``, built on first use."""
+    key = (recipe.source, recipe.digest, recipe.package_paths, recipe.overrides, recipe.tool, recipe.lock)
+    robot = _ROBOTS.get(key)
+    if robot is None:
+        while len(_ROBOTS) >= _MODELS_KEPT:
+            _ROBOTS.pop(next(iter(_ROBOTS)))
+        robot = _ROBOTS[key] = recipe.robot()
+    return robot
+
+
+def _run_on_robot(recipe: ModelRecipe, fn: Callable[[Robot, Any], Any], chunk: Any) -> Any:
+    """A worker's task: ``fn`` on one chunk, on the recipe's robot (one thread, as ``_run_chunk``)."""
+    import numba
+
+    numba.set_num_threads(1)
+    return fn(_worker_robot(recipe), chunk)
+
+
 def _urdf_chunk(description: Description, overrides: list[dict[str, float]]) -> list[str]:
     """The URDF texts of ``description`` with each of ``overrides`` [m or rad]."""
     return [description.urdf(o) for o in overrides]
@@ -217,6 +246,10 @@ class DaskChunks:
         """``fn(description, chunk)`` for every chunk, on the workers' descriptions (``_map``)."""
         return self._map(_run_on_description, fn, chunks)
 
+    def on_robot(self, fn: Callable[[Robot, Any], Any], chunks: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """``fn(robot, chunk)`` for every chunk, on the workers' robots (``_map``)."""
+        return self._map(_run_on_robot, fn, chunks)
+
     def _map(
         self, task: Callable[..., Any], fn: Callable[..., Any], chunks: Sequence[Any]
     ) -> Iterator[tuple[int, Any]]:
@@ -260,6 +293,12 @@ def allocation_seconds(poses: int, samples: int, parameters: int) -> float:
     return CERTIFICATES * poses * (samples + min(2**parameters, 16)) * SOLVE_SECONDS
 
 
+def design_seconds(maps: int, points: int, base_samples: int) -> float:
+    """Rough time [s] in this process of ``maps`` sensitivity maps of ``points`` plane points each,
+    with Sobol weights of ``base_samples`` Saltelli base samples (0: unweighted maps)."""
+    return maps * points * (MAP_POINT_SECONDS + base_samples * SOBOL_SAMPLE_SECONDS)
+
+
 def variants_seconds(robot: Robot, count: int) -> float:
     """Rough time [s] of writing ``count`` URDF variants in this process (a plain URDF's joint
     origins are edited in its text: no expansion)."""
@@ -269,7 +308,7 @@ def variants_seconds(robot: Robot, count: int) -> float:
 @contextlib.contextmanager
 def cluster(
     robot: Robot,
-    spec: ToleranceSpec,
+    spec: ToleranceSpec | None,
     seconds: float,
     workers: int | None = None,
     in_process: bool = False,
@@ -278,9 +317,10 @@ def cluster(
     """What runs the analysis's chunks: ``None`` (this process) or a :class:`DaskChunks`.
 
     Args:
-        robot, spec: the analysis's robot and tolerances (the workers rebuild their model).
+        robot, spec: the analysis's robot and tolerances (the workers rebuild their model; no
+            spec for tasks on the robot alone).
         seconds: the job's rough time in this process, for the size rule (``analysis_seconds``,
-            ``variants_seconds``).
+            ``allocation_seconds``, ``variants_seconds``, ``design_seconds``).
         workers: worker processes of a local cluster (default: one per core).
         in_process: no cluster, whatever the size.
         scheduler: address of an existing cluster's scheduler (default: ``DELTATOL_SCHEDULER``).

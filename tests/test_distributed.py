@@ -213,6 +213,34 @@ def test_variants_through_scheduler_are_the_in_process_files(cluster: Cluster, t
     assert sorted(read.values()) == [1, 1]  # both workers read the description and expanded some
 
 
+def test_design_sweep_through_scheduler_is_the_in_process_one(cluster: Cluster) -> None:
+    """The sensitivity study's design sweep: its maps on two workers' own robots (rebuilt from
+    the recipe, no spec) give the in-process curves bit for bit."""
+    from deltatol.studies import sensitivity as ss
+
+    delta = deltatol.load("delta_revolute")
+    kwargs = {"steps": 3, "n": 6}
+    local = ss.design_sweep(delta, **kwargs)
+    with distributed.cluster(delta, None, 0, scheduler=cluster.address) as chunks:
+        assert chunks is not None
+        remote = ss.design_sweep(delta, **kwargs, map_chunks=chunks)
+    assert np.isfinite(local.mean).all() and np.ptp(local.mean[0, 0]) > 0  # curves that can differ
+    for field in ("factors", "std", "mean"):
+        np.testing.assert_array_equal(getattr(remote, field), getattr(local, field))
+    assert remote.links == local.links
+    with Client(cluster.address, timeout=30) as client:
+        built = client.run(lambda: len(distributed._ROBOTS))
+    assert sorted(built.values()) == [1, 1]  # both workers built the robot and ran maps
+
+
+def test_sensitivity_study_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
+    common = ["study", "sensitivity", "--robot", "delta_revolute", "--grid-plane", "6", "--quiet"]
+    assert main([*common, "--in-process", "--out", str(tmp_path / "here")]) == 0
+    assert main([*common, "--scheduler", cluster.address, "--out", str(tmp_path / "there")]) == 0
+    for name in ("design_sweep.csv", "claims_by_direction_height.csv", "paper_claims.csv"):
+        assert (tmp_path / "there" / name).read_bytes() == (tmp_path / "here" / name).read_bytes(), name
+
+
 def test_scheduler_from_the_environment(
     cluster: Cluster, robot: deltatol.Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -240,7 +268,9 @@ def _plain_urdf(robot: deltatol.Robot, folder: Path) -> deltatol.Robot:
     return deltatol.load(str(path))
 
 
-def test_size_rule_and_flags(robot: deltatol.Robot, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_size_rule_and_flags(
+    robot: deltatol.Robot, monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     monkeypatch.delenv(distributed.SCHEDULER_VARIABLE, raising=False)
     small = distributed.analysis_seconds(100, 100, 5)
     assert small == pytest.approx(100 * (100 + 2 * 16) * distributed.SOLVE_SECONDS)  # 16 corners at most, twice
@@ -253,6 +283,15 @@ def test_size_rule_and_flags(robot: deltatol.Robot, monkeypatch: pytest.MonkeyPa
     assert distributed.variants_seconds(_plain_urdf(robot, tmp_path), 10**6) == 0.0
     assert distributed.distribute(small, 2, False, None) and distributed.distribute(small, None, False, "tcp://x:1")
     assert not distributed.distribute(10**12, None, True, None)
+    # the sensitivity preset's sweeps: 22 weighted maps and 48 unweighted ones of 400 points
+    from deltatol.studies import sensitivity as ss
+
+    preset = ss.PRESETS["delta_revolute"]
+    sweep = ss.sweep_seconds(deltatol.load("delta_revolute"), preset)
+    assert sweep == pytest.approx(distributed.design_seconds(22, 400, 256) + distributed.design_seconds(48, 400, 0))
+    assert not distributed.distribute(sweep, None, False, None)  # a few seconds: in this process
+    assert main(["study", "delta-tolerance", "--workers", "2", "--out", str(tmp_path / "no")]) == 2  # not its option
+    assert "delta-tolerance does not use --workers (it is for sensitivity)" in capsys.readouterr().err
     before = psutil.Process().children(recursive=True)
     with distributed.cluster(robot, SPEC, small) as chunks:  # small: no cluster is started
         assert chunks is None

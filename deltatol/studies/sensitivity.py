@@ -22,8 +22,11 @@ heights (:class:`ClaimTable`). Pure computation: ``deltatol.study_files`` writes
 
 from __future__ import annotations
 
+import functools
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import optimize
@@ -34,6 +37,9 @@ from ..errors import InvalidParameterError
 from ..robot import Robot, load
 from . import papers
 from ._progress import Bar, no_bar
+
+if TYPE_CHECKING:
+    from ..distributed import DaskChunks
 
 INDICES = ("manipulability", "manipulability_det", "dexterity", "kinematic_sensitivity", "weighted_sensitivity")
 #: forward: joint rates -> platform velocity (dp/dq); inverse: platform velocity -> joint rates (dq/dp)
@@ -379,27 +385,57 @@ def design_sweep(
     half: float | None = None,
     direction: str = "forward",
     weighted: bool = True,
+    map_chunks: DaskChunks | None = None,
 ) -> DesignSweep:
     """Standard deviation and mean over the plane of each index as one link length varies by
     +-``span`` (the paper's Figs. 5 and 6): the paper's two links of the robot's kind of Delta
-    unless ``links`` are given."""
+    unless ``links`` are given. ``map_chunks`` runs the maps on a Dask cluster (each map is a
+    pure function of the robot and its lengths: the same bits as in this process)."""
     geom0 = robot.closed_form()
     links = links or papers.DESIGN_LINKS[geom0.kind]
     factors = np.linspace(1 - span, 1 + span, steps)
     std = np.zeros((len(links), len(INDICES), steps))
     mean = np.zeros_like(std)
-    for li, link in enumerate(links):
-        for s, f in enumerate(factors):
-            geom = _scaled(robot, (link,), np.array([robot.parameters[link] * f]))
-            m = sensitivity_map(
-                robot, n=n, z=z, half=half, base_samples=256, geom=geom, direction=direction, weighted=weighted
-            )
-            for ii, idx in enumerate(INDICES):
-                values = m.values[idx]
-                std[li, ii, s] = float(np.nanstd(values)) if np.isfinite(values).any() else np.nan
-                mean[li, ii, s] = float(np.nanmean(values)) if np.isfinite(values).any() else np.nan
+    tasks = [(li, s, link, float(f)) for li, link in enumerate(links) for s, f in enumerate(factors)]
+    fn = functools.partial(_sweep_maps, n=n, z=z, half=half, direction=direction, weighted=weighted)
+    if map_chunks is None:
+        done: Iterable[tuple[int, list[tuple[int, int, np.ndarray, np.ndarray]]]] = [(0, fn(robot, tasks))]
+    else:
+        step = max(1, -(-len(tasks) // map_chunks.parts))
+        done = map_chunks.on_robot(fn, [tasks[i : i + step] for i in range(0, len(tasks), step)])
+    for _, rows in done:
+        for li, s, std_i, mean_i in rows:
+            std[li, :, s], mean[li, :, s] = std_i, mean_i
     plane_z = KIND_PRESETS[geom0.kind].z if z is None else z
     return DesignSweep(tuple(links), factors, std, mean, plane_z, direction)
+
+
+def _sweep_maps(
+    robot: Robot,
+    tasks: list[tuple[int, int, str, float]],
+    n: int,
+    z: float | None,
+    half: float | None,
+    direction: str,
+    weighted: bool,
+) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+    """The design sweep's maps of ``tasks`` (link index, step, link, length factor): per task,
+    the (I,) standard deviations and means over the plane of :data:`INDICES` (NaN where no
+    point is usable)."""
+    out = []
+    for li, s, link, factor in tasks:
+        geom = _scaled(robot, (link,), np.array([robot.parameters[link] * factor]))
+        m = sensitivity_map(
+            robot, n=n, z=z, half=half, base_samples=256, geom=geom, direction=direction, weighted=weighted
+        )
+        std = np.full(len(INDICES), np.nan)
+        mean = np.full(len(INDICES), np.nan)
+        for ii, idx in enumerate(INDICES):
+            values = m.values[idx]
+            if np.isfinite(values).any():
+                std[ii], mean[ii] = float(np.nanstd(values)), float(np.nanmean(values))
+        out.append((li, s, std, mean))
+    return out
 
 
 @dataclass(frozen=True)
@@ -606,8 +642,22 @@ class SensitivityResult:
         return out
 
 
-def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
-    """Run the study of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
+def sweep_seconds(robot: Robot, preset: SensitivityPreset) -> float:
+    """Rough time [s] in this process of the study's design sweeps (``distributed``'s size rule):
+    the main sweep's weighted maps and each direction and height's two unweighted ends."""
+    from .. import distributed
+
+    links = len(papers.DESIGN_LINKS[robot.closed_form().kind])
+    points = preset.design_grid**2
+    claims = len(DIRECTIONS) * len(preset.heights) * links * 2
+    return distributed.design_seconds(links * preset.design_steps, points, 256) + distributed.design_seconds(
+        claims, points, 0
+    )
+
+
+def run(preset: SensitivityPreset, bar: Bar = no_bar, map_chunks: DaskChunks | None = None) -> SensitivityResult:
+    """Run the study of ``preset``; ``bar(description, total, unit)`` makes progress bars;
+    ``map_chunks`` runs the design sweeps' maps on a Dask cluster (the same bits)."""
     started = time.perf_counter()
     robot = load(preset.robot)
     geom = robot.closed_form()
@@ -637,7 +687,9 @@ def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
         )
     trends = {idx: radial_trend(main.points, main.values[idx]) for idx in INDICES}
     with bar("design sweep", 1, "sweep") as update:
-        sweep = design_sweep(robot, span=preset.design_span, steps=preset.design_steps, n=preset.design_grid)
+        sweep = design_sweep(
+            robot, span=preset.design_span, steps=preset.design_steps, n=preset.design_grid, map_chunks=map_chunks
+        )
         update(1)
     planes: dict[tuple[str, float], SensitivityMap] = {}
     sweeps: dict[tuple[str, float], DesignSweep] = {}
@@ -654,7 +706,7 @@ def run(preset: SensitivityPreset, bar: Bar = no_bar) -> SensitivityResult:
                 # the design claims need only the sweep's ends (the same lengths as the full sweep's)
                 sweeps[direction, z] = design_sweep(
                     robot, span=preset.design_span, steps=2, n=preset.design_grid, z=z, half=preset.half,
-                    direction=direction, weighted=False,
+                    direction=direction, weighted=False, map_chunks=map_chunks,
                 )  # fmt: skip
                 update(1)
     claims = claim_table(geom.kind, planes, sweeps)
