@@ -617,6 +617,57 @@ class _BoundedWriter:
             self.sandbox.check_time()
 
 
+#: (lexer's patterns, text) -> (tokens, the text left where no pattern matched, or None)
+_TOKENS: dict[tuple[int, str], tuple[tuple[tuple[int, str], ...], str | None]] = {}
+#: texts whose tokens are kept (the cache is emptied when it is full)
+_TOKENS_KEPT = 100_000
+
+
+def _tokens(patterns: list[re.Pattern[str]], text: str) -> tuple[tuple[tuple[int, str], ...], str | None]:
+    """xacro's tokens of ``text``: the first of ``patterns`` that matches, repeatedly."""
+    found = []
+    while text:
+        for i, pattern in enumerate(patterns):
+            match = pattern.match(text)
+            if match:
+                found.append((i, match.group(0)))
+                text = text[match.end() :]
+                break
+        else:
+            return tuple(found), text
+    return tuple(found), None
+
+
+class _CachedLexer(xacro.QuickLexer):  # type: ignore[misc]
+    """xacro's lexer with each text's tokens kept: the same tokens, and the same error at the
+    same step, as ``QuickLexer`` (which matches its patterns again at every step: a fifth of
+    an expansion of the bundled Deltas, whose macros evaluate the same texts again and again)."""
+
+    def lex(self, text: str) -> None:
+        key = (id(self.res), text)
+        entry = _TOKENS.get(key)
+        if entry is None:
+            if len(_TOKENS) >= _TOKENS_KEPT:
+                _TOKENS.clear()
+            entry = _TOKENS[key] = _tokens(self.res, text)
+        self._found, self._left = entry
+        self._at = -1
+        self.top: tuple[int, str] | None = None
+        self.next()
+
+    def next(self) -> tuple[int, str] | None:
+        result = self.top
+        self._at += 1
+        if self._at < len(self._found):
+            self.top = self._found[self._at]
+        elif self._left is not None:
+            self.top = None
+            raise xacro.XacroException("invalid expression: " + self._left)
+        else:
+            self.top = None
+        return result
+
+
 class Sandbox:
     """The hooks of one xacro expansion, installed on ``__enter__`` and removed on ``__exit__``.
 
@@ -654,6 +705,7 @@ class Sandbox:
             (xacro, "eval_all", self._counted_eval_all(xacro.eval_all)),
             (xacro, "eval_text", self._counted_eval_text(xacro.eval_text)),
             (xacro, "replace_node", self._counted_replace_node),
+            (xacro, "QuickLexer", _CachedLexer),
             (substitution_args, "_eval_find", self.find),
         ]
         if not self.trusted:

@@ -562,3 +562,52 @@ def test_the_expansion_takes_about_as_long_as_xacros(capsys: pytest.CaptureFixtu
         times[trusted] = (time.perf_counter() - start) / 3
     print(f"bundled models, one expansion each: default {times[False]:.3f} s, trusted {times[True]:.3f} s")
     assert times[False] < 3 * times[True]
+
+
+def _drive(lexer_class: type, text: str) -> tuple[list[tuple[int, str]], str | None]:
+    """The tokens eval_text's loop would see from ``lexer_class(xacro.LEXER)``, and the error
+    that stops it (None if none), in the order the loop meets them."""
+    seen: list[tuple[int, str]] = []
+    try:
+        lex = lexer_class(xacro.LEXER)
+        lex.lex(text)
+        while lex.peek():
+            seen.append(lex.next())
+    except xacro.XacroException as exc:
+        return seen, str(exc)
+    return seen, None
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "",
+        "plain text",
+        "${a * 2}",
+        "0 0 ${-length / 2}",
+        "$(arg x) and ${y}",
+        "$${literal} $$(also)",
+        "trailing $",
+        "cost $5 and ${x}",
+        "${unclosed",
+        "ok ${a} then ${broken",
+        "$(find pkg)/urdf/${name}.xacro",
+    ],
+)
+def test_the_cached_lexer_gives_xacros_tokens_and_errors(text: str) -> None:
+    """Token for token and error for error, at the same step, as xacro's own QuickLexer; and
+    again from the cache (the second time the text is lexed)."""
+    expected = _drive(xacro.QuickLexer, text)
+    assert _drive(xacro_sandbox._CachedLexer, text) == expected
+    assert _drive(xacro_sandbox._CachedLexer, text) == expected  # from the cache
+
+
+def test_the_cached_lexer_leaves_expansions_unchanged(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every bundled xacro expands to the same text with xacro's own lexer."""
+    from deltatol._bundled import bundled_robots
+
+    cached = {name: deltatol.load(name).description.urdf({}) for name in bundled_robots()}
+    monkeypatch.setattr(xacro_sandbox, "_CachedLexer", xacro.QuickLexer)
+    for name in bundled_robots():
+        fresh = description.describe(description.resolve(name), [])
+        assert fresh.urdf({}) == cached[name], name
