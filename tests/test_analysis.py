@@ -60,6 +60,22 @@ def test_worst_case_is_the_brute_force_maximum(k: int, asymmetric: bool) -> None
     assert np.all(result.error >= np.linalg.norm(result.vector, axis=1) - 1e-15)
 
 
+def test_moments_kernel_against_numpy() -> None:
+    """The compiled moments (mean, covariance, variance shares) equal numpy's products of the
+    point rows of a (N, 6, k) Jacobian, with asymmetric bounds (a nonzero mean)."""
+    rng = np.random.default_rng(8)
+    k = 7
+    spec = ToleranceSpec(tuple(Tolerance(f"p{i}", -rng.uniform(1, 3), rng.uniform(1, 3)) for i in range(k)))
+    g = rng.normal(size=(50, 6, k))
+    mom = statistics.moments(g, spec)
+    point = g[:, :3]
+    var = np.array([statistics.variance(t) for t in spec.tolerances])
+    np.testing.assert_allclose(mom.mean, np.einsum("ndk,k->nd", point, spec.centre), rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(mom.covariance, np.einsum("ndk,k,nek->nde", point, var, point), rtol=1e-13)
+    np.testing.assert_allclose(mom.parts, (point**2).sum(axis=1) * var, rtol=1e-13)
+    assert np.abs(mom.mean).min() > 0
+
+
 def test_moments_and_monte_carlo_against_closed_forms() -> None:
     """One uniform parameter, e = a d: P(|e| <= r) = min(1, r / (|a| w)); RSS = |a| w / sqrt(3)."""
     n, w, r = 200, 0.1, 0.05

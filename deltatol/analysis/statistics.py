@@ -57,13 +57,40 @@ class Moments:
 
 def moments(g: np.ndarray, spec: ToleranceSpec) -> Moments:
     """Moments of ``e = G d`` with independent deviations ``d`` of the spec (``g``: (N, 3, k))."""
-    g = g[:, :3]
     var = np.array([variance(t) for t in spec.tolerances])
-    mean = g @ spec.centre
-    covariance = (g * var) @ g.transpose(0, 2, 1)  # sum_k g_dk var_k g_ek, batched (einsum's three operands are slower)
-    parts = (g**2).sum(axis=1) * var[None, :]
+    mean, covariance, parts = _moments(np.asarray(g, dtype=float), np.asarray(spec.centre, dtype=float), var)
     rss = np.sqrt((mean**2).sum(axis=1) + parts.sum(axis=1))
     return Moments(mean, covariance, rss, parts)
+
+
+@numba.njit(parallel=True, cache=True)
+def _moments(
+    g: np.ndarray, centre: np.ndarray, var: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Per pose of ``g`` (N, >= 3, k), its point rows: ``G c`` (N, 3), ``G diag(var) G^T``
+    (N, 3, 3) and ``|G_i|^2 var_i`` (N, k), in one pass (no (N, 3, k) temporaries)."""
+    n, _, k = g.shape
+    mean = np.zeros((n, 3))
+    covariance = np.zeros((n, 3, 3))
+    parts = np.zeros((n, k))
+    for p in numba.prange(n):
+        for i in range(k):
+            a, b, c = g[p, 0, i], g[p, 1, i], g[p, 2, i]
+            v = var[i]
+            mean[p, 0] += a * centre[i]
+            mean[p, 1] += b * centre[i]
+            mean[p, 2] += c * centre[i]
+            covariance[p, 0, 0] += a * a * v
+            covariance[p, 0, 1] += a * b * v
+            covariance[p, 0, 2] += a * c * v
+            covariance[p, 1, 1] += b * b * v
+            covariance[p, 1, 2] += b * c * v
+            covariance[p, 2, 2] += c * c * v
+            parts[p, i] = (a * a + b * b + c * c) * v
+        covariance[p, 1, 0] = covariance[p, 0, 1]
+        covariance[p, 2, 0] = covariance[p, 0, 2]
+        covariance[p, 2, 1] = covariance[p, 1, 2]
+    return mean, covariance, parts
 
 
 @dataclass(frozen=True)
