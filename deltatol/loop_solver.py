@@ -85,6 +85,7 @@ class LoopSolver:
         self.data = model.createData()
         self.constraints = constraints
         self.constraint_datas = [c.createData() for c in constraints]  # type: ignore[attr-defined]
+        self._stacked = self._stacked_jacobian(constraints)
         self.tool_frame = int(tool_frame)
         self._closure_cache: tuple[bytes, tuple[np.ndarray, np.ndarray] | None] = (b"", None)
         names = list(model.names)
@@ -125,12 +126,47 @@ class LoopSolver:
         self._closure_cache = (key, result)
         return result
 
+    def _stacked_jacobian(self, constraints: list[object]) -> tuple[object, object] | None:
+        """Pinocchio's generic constraint vectors for one ``getConstraintsJacobian`` call over all
+        closures (a third of the time of one ``jacobian`` call per closure), with
+        ``constraint_datas`` made the generic datas' own (``calc`` on them updates what that call
+        reads). None where Pinocchio cannot stack these closures (the per-closure calls are used)."""
+        if not constraints:
+            return None
+        try:
+            models = pin.StdVec_ConstraintModel()
+            datas = pin.StdVec_ConstraintData()
+            for c in constraints:
+                models.append(pin.ConstraintModel(c))
+            for c in models:
+                datas.append(c.createData())
+            own = [d.extract() for d in datas]
+            q = pin.neutral(self.model)
+            pin.computeJointJacobians(self.model, self.data, q)
+            rows = []
+            for cm, cd in zip(constraints, own, strict=True):
+                cm.calc(self.model, self.data, cd)  # type: ignore[attr-defined]
+                rows.append(cm.jacobian(self.model, self.data, cd))  # type: ignore[attr-defined]
+            stacked = pin.getConstraintsJacobian(self.model, self.data, models, datas)
+            if not np.array_equal(stacked, np.vstack(rows)):
+                return None
+        except (ArithmeticError, RuntimeError, TypeError, ValueError):
+            return None
+        self.constraint_datas = own
+        return models, datas
+
     def _closure_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
         if not self.constraints:
             return np.zeros(0), np.zeros((0, self.model.nv))
         r = np.empty(self.n_rows)
-        jac = np.empty((self.n_rows, self.model.nv))
         row = 0
+        if self._stacked is not None:
+            for cm, cd, size in zip(self.constraints, self.constraint_datas, self._sizes, strict=True):
+                cm.calc(self.model, self.data, cd)  # type: ignore[attr-defined]
+                r[row : row + size] = cd.constraint_position_error
+                row += size
+            return r, pin.getConstraintsJacobian(self.model, self.data, *self._stacked)
+        jac = np.empty((self.n_rows, self.model.nv))
         for cm, cd, size in zip(self.constraints, self.constraint_datas, self._sizes, strict=True):
             cm.calc(self.model, self.data, cd)  # type: ignore[attr-defined]
             r[row : row + size] = cd.constraint_position_error
@@ -218,7 +254,7 @@ class LoopSolver:
         """
         full, report = self.assemble(q)
         if report.ok and self.passive_idx.size:
-            moved = float(np.max(np.abs(full[self.passive_idx] - q[self.passive_idx])))
+            moved = float(np.abs(full[self.passive_idx] - q[self.passive_idx]).max())
             if moved > largest:
                 return full, SolveReport(
                     False, f"Newton moved a passive joint {moved:.3g} from the start", report.iterations
@@ -266,7 +302,7 @@ class LoopSolver:
             return out, SolveReport(True)
         delta = qa - q[self.actuated_idx]
         # a retry (depth > 0) is of one failed step: cut it in two at least
-        n_steps = max(1 if depth == 0 else 2, int(np.ceil(np.max(np.abs(delta) / self.max_step))))
+        n_steps = max(1 if depth == 0 else 2, int(np.ceil((np.abs(delta) / self.max_step).max())))
         current = q.copy()
         for k in range(1, n_steps + 1):
             target = q[self.actuated_idx] + delta * (k / n_steps)
@@ -293,7 +329,7 @@ class LoopSolver:
             dqp = -_solve(jc[:, self.passive_idx], jc[:, self.actuated_idx] @ dqa)
         except np.linalg.LinAlgError:
             return q, SolveReport(False, "singular closure Jacobian")
-        predicted_change = float(np.max(np.abs(dqp))) if dqp.size else 0.0
+        predicted_change = float(np.abs(dqp).max()) if dqp.size else 0.0
         if predicted_change > _MAX_PASSIVE_STEP:
             reason = f"passive joints move {predicted_change:.3g} in one step (near a singular pose)"
             return q, SolveReport(False, reason)
@@ -301,7 +337,7 @@ class LoopSolver:
         trial[self.actuated_idx] = qa
         trial[self.passive_idx] += dqp
         corrected, report = self.assemble(trial)
-        correction = float(np.max(np.abs(corrected - trial)))
+        correction = float(np.abs(corrected - trial).max())
         if report.ok and correction > 0.25 * predicted_change + _CORRECTION_FLOOR:
             return q, SolveReport(False, f"Newton correction {correction:.3g} too large: possible branch jump")
         return corrected, report
@@ -324,7 +360,7 @@ class LoopSolver:
                 break
             jac = self.loop_jacobian(current)[:3]
             step = np.linalg.lstsq(jac, error, rcond=None)[0]
-            biggest = float(np.max(np.abs(step)))
+            biggest = float(np.abs(step).max())
             if biggest > max_step:
                 step *= max_step / biggest
             for _ in range(8):
@@ -387,7 +423,7 @@ def _damped_newton(
         if norm < tolerance:
             return q, SolveReport(True, iterations=it)
         step = _least_squares_step(jac, r)
-        biggest = float(np.max(np.abs(step)))
+        biggest = float(np.abs(step).max())
         if biggest > max_step:  # stay in the basin of the current assembly mode or IK branch
             step *= max_step / biggest
         for _ in range(10):

@@ -300,8 +300,8 @@ class Robot:
             full[solver.actuated_idx] = qa
             return full, SolveReport(True), solver.tool_placement(full).translation.copy()
         home_qa = self.home[solver.actuated_idx]
-        from_warm = float(np.max(np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step))
-        from_home = float(np.max(np.abs(qa - home_qa) / solver.max_step))
+        from_warm = float((np.abs(qa - self._warm[solver.actuated_idx]) / solver.max_step).max())
+        from_home = float((np.abs(qa - home_qa) / solver.max_step).max())
         # the nearer of the last solved pose (grids, paths) and home: a long way from a random
         # earlier pose passes near more singular poses, where branches meet
         starts = [self._warm, self.home] if from_warm <= max(from_home, _WARM_STEPS) else [self.home, self._warm]
@@ -369,7 +369,7 @@ class Robot:
         if self._translational_variant:
             report, tool, _ = self._checked(alt)
             return alt, report, tool
-        gap = float(np.max(np.abs(alt - full)))
+        gap = float(np.abs(alt - full).max())
         if gap > _SAME_ASSEMBLY_TOL:
             reason = (
                 f"two assemblies {gap:.3g} apart in the passive joints (near a singular pose): the one "

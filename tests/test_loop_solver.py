@@ -58,3 +58,25 @@ def test_solve_fk_near_the_nominal_assembly_equals_the_continuation() -> None:
         found = variant.solve_fk(q, near=guess)
         assert np.array_equal(found.ok, reference.ok)
         assert np.allclose(found.value[found.ok], reference.value[reference.ok], atol=1e-12, rtol=0)
+
+
+def test_stacked_closure_jacobian_is_the_per_closure_one() -> None:
+    """One getConstraintsJacobian call over every closure (the fast path, taken for both
+    bundled Deltas) gives the residuals and Jacobian of one call per closure, bit for bit, at
+    random unassembled configurations (not only where the loops close)."""
+    rng = np.random.default_rng(6)
+    for name in ("delta_revolute", "delta_prismatic"):
+        solver = deltatol.load(name).solver
+        assert solver._stacked is not None
+        for _ in range(5):
+            q = rng.uniform(-1.0, 1.0, solver.model.nq)
+            solver._closure_cache = (b"", None)
+            fast = solver.closure(q)
+            stacked, solver._stacked = solver._stacked, None
+            try:
+                solver._closure_cache = (b"", None)
+                plain = solver.closure(q)
+            finally:
+                solver._stacked = stacked
+            assert np.abs(plain[0]).max() > 1e-3  # open loops: residuals that can differ
+            assert np.array_equal(fast[0], plain[0]) and np.array_equal(fast[1], plain[1])
