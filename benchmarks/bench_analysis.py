@@ -137,7 +137,7 @@ def fifteen_lengths() -> None:
     elapsed = time.perf_counter() - t0
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(
-        f"15 lengths, {len(q)} poses: {elapsed:.1f} s ({_stages(result.timings)}), "
+        f"15 lengths, {len(q)} poses: {elapsed:.2f} s ({_stages(result.timings)}), "
         f"peak memory {peak / 1024:.0f} MB (was {before / 1024:.0f}); {result.worst.proven.mean():.1%} proven; "
         f"worst {np.nanmax(result.worst.error) * 1e6:.2f} um"
     )
@@ -187,7 +187,7 @@ def serial_arm() -> None:
 
 
 def _stages(timings: dict[str, float]) -> str:
-    return ", ".join(f"{k} {v:.1f} s" for k, v in timings.items())
+    return ", ".join(f"{k} {v:.2f} s" for k, v in timings.items())
 
 
 if __name__ == "__main__":
