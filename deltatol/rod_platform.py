@@ -1060,10 +1060,12 @@ class ParameterRates:
 
 def parameter_rates(robot: Robot, names: list[str] | None = None) -> ParameterRates:
     """Rates of the geometry vector w.r.t. description parameters, from the geometry re-extracted
-    from models built at stepped values: forward differences and one probe of all parameters at
-    once where they enter affinely (the rates are then exact; the bundled lengths all do), else
-    each parameter's central differences and a second difference telling which are affine.
-    Computed once per robot and parameter."""
+    from models built at stepped values: where they enter affinely (the rates are then exact;
+    the bundled lengths all do), for 10 or more parameters that each move few entries a sparse
+    recovery from 5 probes that move them all (``_sparse_rates``), else forward differences,
+    each followed by one probe of all parameters at once that must land on the affine
+    prediction; else each parameter's central differences and a second difference telling
+    which are affine. Computed once per robot and parameter."""
     geom = extract(robot)
     if geom is None:
         raise ModelError(f"{robot.name}: not a rod-platform model ({why_not(robot)})")
@@ -1072,10 +1074,90 @@ def parameter_rates(robot: Robot, names: list[str] | None = None) -> ParameterRa
     assert isinstance(known, dict)
     missing = [name for name in dict.fromkeys(names) if name not in known]
     if missing:
-        known.update(_affine_rates(robot, geom, missing) or {n: _parameter_rate(robot, geom, n) for n in missing})
+        known.update(
+            _sparse_rates(robot, geom, missing)
+            or _affine_rates(robot, geom, missing)
+            or {n: _parameter_rate(robot, geom, n) for n in missing}
+        )
     cols, affine, curv = zip(*(known[name] for name in names), strict=True) if names else ((), (), ())
     matrix = np.array(cols).T.reshape(geom.size, len(names))
     return ParameterRates(tuple(names), matrix, np.array(affine, dtype=bool), np.array(curv, dtype=float))
+
+
+#: the sparse recovery is tried from this many parameters (below, it would save little)
+SPARSE_FROM = 10
+#: random probes of the sparse recovery: every geometry entry moved by at most
+#: ``SPARSE_SUPPORT`` = (probes - 1) // 2 parameters is then determined
+SPARSE_PROBES = 5
+SPARSE_SUPPORT = (SPARSE_PROBES - 1) // 2
+
+
+def _sparse_rates(
+    robot: Robot, geom: RodPlatform, names: list[str]
+) -> dict[str, tuple[np.ndarray, bool, float]] | None:
+    """The rates from ``SPARSE_PROBES`` expansions that move every parameter at once (random
+    signs and sizes), where each geometry entry depends on at most ``SPARSE_SUPPORT`` of them
+    (a Delta's leg lengths move their own leg: at most 2 of 15 per entry), then one more probe
+    that must land on the affine prediction (to ``_AFFINE_TOL``), as ``_affine_rates``'s does:
+    6 expansions instead of k + 1. None (the caller takes ``_affine_rates``) for fewer than
+    ``SPARSE_FROM`` parameters, denser entries, or a probe off the prediction."""
+    if len(names) < SPARSE_FROM:
+        return None
+    steps = np.array([_RATE_STEP[robot.description.kind(n)] for n in names])
+    values = np.array([robot.parameters[n] for n in names])
+    rng = np.random.default_rng(len(names) + 1)
+
+    def probe() -> np.ndarray:
+        return rng.uniform(0.5, 1.0, len(names)) * steps * rng.choice([-1.0, 1.0], len(names))
+
+    def at(delta: np.ndarray) -> np.ndarray:
+        changes = {n: float(v + d) for n, v, d in zip(names, values, delta, strict=True)}
+        urdf = robot.description.urdf({**robot.overrides, **changes})
+        return _difference(geometry_of(robot, build_model(urdf, robot.lock).model), geom)
+
+    deltas = np.array([probe() for _ in range(SPARSE_PROBES)])
+    moved = np.array([at(d) for d in deltas]).T  # (m, P)
+    rates = sparse_rows(deltas, moved, SPARSE_SUPPORT, _AFFINE_TOL)
+    if rates is None:
+        return None
+    check = probe()
+    if np.abs(at(check) - rates @ check).max() > _AFFINE_TOL:
+        return None
+    return {n: (rates[:, j].copy(), True, 0.0) for j, n in enumerate(names)}
+
+
+def sparse_rows(deltas: np.ndarray, moved: np.ndarray, support: int, tol: float) -> np.ndarray | None:
+    """The (m, k) matrix ``G`` with ``moved = G deltas^T`` whose every row has at most
+    ``support`` nonzeros, from P probes ``deltas`` (P, k) and their effects ``moved`` (m, P);
+    None where a row has no such fit within ``tol`` or more than one of its smallest size
+    (P >= 2 support + 1 random probes make the fit unique). Pure math."""
+    import itertools
+
+    m, k = moved.shape[0], deltas.shape[1]
+    found = np.zeros((m, k))
+    size = np.full(m, -1)  # support size of each row's fit (-1: none yet)
+    fits = np.zeros(m, dtype=int)  # fits of that size
+    for count in range(support + 1):
+        open_rows = size < 0
+        if not open_rows.any():
+            break
+        for cols in itertools.combinations(range(k), count):
+            if count == 0:
+                residual = np.abs(moved).max(axis=1)
+                x = np.zeros((0, m))
+            else:
+                a = deltas[:, cols]  # (P, count)
+                x = np.linalg.lstsq(a, moved.T, rcond=None)[0]  # (count, m)
+                residual = np.abs(a @ x - moved.T).max(axis=0)
+            ok = open_rows & (residual <= tol)
+            fits[ok] += 1
+            first = ok & (fits == 1)
+            if count:
+                found[np.ix_(np.flatnonzero(first), np.array(cols))] = x[:, first].T
+        size[open_rows & (fits > 0)] = count
+    if (size < 0).any() or (fits > 1).any():
+        return None
+    return found
 
 
 def _affine_rates(

@@ -253,6 +253,79 @@ def test_parameter_rates_carry_no_rounding() -> None:
     assert magnitudes.min() > 1e-9
 
 
+FIFTEEN = [f"{n}_{i}" for n in ("base_radius", "platform_radius", "upper_arm") for i in (1, 2, 3)] + [
+    f"lower_arm_{i}{r}" for i in (1, 2, 3) for r in "ab"
+]
+
+
+def test_sparse_rates_equal_forward_differences_and_the_expanded_geometry() -> None:
+    """The 15 independent lengths: the sparse recovery from 5 all-parameter probes (6
+    expansions) gives the forward differences' rates (16 expansions) and their pattern, and
+    the rates times combined deviations give the geometry re-extracted from the expanded,
+    perturbed description."""
+    robot = deltatol.load("delta_revolute")
+    geom = robot.rod_platform
+    assert geom is not None
+    sparse = rod_platform._sparse_rates(robot, geom, FIFTEEN)
+    forward = rod_platform._affine_rates(robot, geom, FIFTEEN)
+    assert sparse is not None and forward is not None
+    a = np.array([sparse[n][0] for n in FIFTEEN]).T
+    b = np.array([forward[n][0] for n in FIFTEEN]).T
+    assert np.array_equal(a != 0, b != 0)
+    assert np.abs(a - b).max() < 1e-11 * np.abs(b).max()
+    rates = rod_platform.parameter_rates(robot, FIFTEEN)
+    rng = np.random.default_rng(9)
+    for _ in range(2):
+        dev = rng.uniform(-3e-4, 3e-4, len(FIFTEEN))
+        changed = {n: robot.parameters[n] + d for n, d in zip(FIFTEEN, dev, strict=True)}
+        exact = deltatol.load("delta_revolute", **changed).rod_platform
+        assert exact is not None
+        built = rod_platform.perturbed(geom, rates, dev)
+        np.testing.assert_allclose(
+            rod_platform.geometry_vector(built)[0], rod_platform.geometry_vector(exact), rtol=0, atol=1e-12
+        )
+
+
+def test_sparse_rows_recovers_sparse_rows_and_refuses_dense_ones() -> None:
+    """Rows of up to 2 nonzeros among 12 parameters from 5 random probes, exactly; a row of 3
+    nonzeros, or too few probes to tell two fits apart, gives None."""
+    rng = np.random.default_rng(4)
+    k, m = 12, 30
+    g = np.zeros((m, k))
+    for i in range(m):
+        cols = rng.choice(k, size=i % 3, replace=False)  # 0, 1 or 2 nonzeros
+        g[i, cols] = rng.uniform(-2.0, 2.0, len(cols))
+    deltas = rng.uniform(-1.0, 1.0, (5, k))
+    found = rod_platform.sparse_rows(deltas, g @ deltas.T, 2, 1e-12)
+    assert found is not None and np.array_equal(found != 0, g != 0)
+    assert np.abs(found - g).max() < 1e-13
+    dense = g.copy()
+    dense[0, :3] = (1.0, 2.0, 3.0)
+    assert rod_platform.sparse_rows(deltas, dense @ deltas.T, 2, 1e-12) is None
+    two = rng.uniform(-1.0, 1.0, (2, k))  # 2 probes cannot tell a 1-entry row from another
+    assert rod_platform.sparse_rows(two, g @ two.T, 1, 1e-12) is None
+
+
+def test_rates_fall_back_when_the_recovery_refuses(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With no support allowed the sparse recovery refuses, and parameter_rates takes the
+    forward differences: the same rates."""
+    robot = deltatol.load("delta_revolute")
+    sparse = rod_platform.parameter_rates(robot, FIFTEEN).matrix
+    rod_platform._cache(robot).pop("parameter_rates")
+    monkeypatch.setattr(rod_platform, "SPARSE_SUPPORT", 0)
+    calls = []
+    forward = rod_platform._affine_rates
+
+    def counted(*args: object) -> object:
+        calls.append(1)
+        return forward(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(rod_platform, "_affine_rates", counted)
+    fallback = rod_platform.parameter_rates(robot, FIFTEEN).matrix
+    assert calls == [1]
+    assert np.abs(fallback - sparse).max() < 1e-11
+
+
 def test_renamed_copy_has_the_same_closed_form(tmp_path: Path, delta_revolute: deltatol.Robot) -> None:
     """The closed form comes from the structure: a renamed copy of delta_revolute gives the same numbers."""
     text = (ROBOTS / "delta_revolute" / "delta_revolute.urdf.xacro").read_text()
