@@ -34,7 +34,7 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -139,49 +139,39 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-#: each worker process's error models, by recipe (the last few)
+T = TypeVar("T")
+#: how many of each kind of thing a worker process keeps (its last few)
+_KEPT = 4
+#: each worker process's error models (by recipe), descriptions (by source, digest and package
+#: paths) and robots (by description, overrides, tool and held joints)
 _MODELS: dict[ModelRecipe, ErrorModel] = {}
-_MODELS_KEPT = 4
-
-
-def _worker_model(recipe: ModelRecipe) -> ErrorModel:
-    """This process's error model of ``recipe``, built on first use."""
-    model = _MODELS.get(recipe)
-    if model is None:
-        while len(_MODELS) >= _MODELS_KEPT:
-            _MODELS.pop(next(iter(_MODELS)))
-        model = _MODELS[recipe] = recipe.model()
-    return model
-
-
-#: each worker process's descriptions, by (source, digest, package paths)
-_DESCRIPTIONS: dict[tuple[str, str, tuple[str, ...]], Description] = {}
-
-
-def _worker_description(recipe: ModelRecipe) -> Description:
-    """This process's description of ``recipe``, read on first use."""
-    key = (recipe.source, recipe.digest, recipe.package_paths)
-    description = _DESCRIPTIONS.get(key)
-    if description is None:
-        while len(_DESCRIPTIONS) >= _MODELS_KEPT:
-            _DESCRIPTIONS.pop(next(iter(_DESCRIPTIONS)))
-        description = _DESCRIPTIONS[key] = recipe.description()
-    return description
-
-
-#: each worker process's robots, by (description, overrides, tool, held joints)
+_DESCRIPTIONS: dict[tuple[object, ...], Description] = {}
 _ROBOTS: dict[tuple[object, ...], Robot] = {}
 
 
+def _kept(cache: dict[Any, T], key: object, build: Callable[[], T]) -> T:
+    """``cache[key]``, built on first use; the oldest entry is dropped past ``_KEPT``."""
+    if key not in cache:
+        while len(cache) >= _KEPT:
+            cache.pop(next(iter(cache)))
+        cache[key] = build()
+    return cache[key]
+
+
+def _worker_model(recipe: ModelRecipe) -> ErrorModel:
+    """This process's error model of ``recipe``."""
+    return _kept(_MODELS, recipe, recipe.model)
+
+
+def _worker_description(recipe: ModelRecipe) -> Description:
+    """This process's description of ``recipe``."""
+    return _kept(_DESCRIPTIONS, (recipe.source, recipe.digest, recipe.package_paths), recipe.description)
+
+
 def _worker_robot(recipe: ModelRecipe) -> Robot:
-    """This process's robot of ``recipe``, built on first use."""
+    """This process's robot of ``recipe``."""
     key = (recipe.source, recipe.digest, recipe.package_paths, recipe.overrides, recipe.tool, recipe.lock)
-    robot = _ROBOTS.get(key)
-    if robot is None:
-        while len(_ROBOTS) >= _MODELS_KEPT:
-            _ROBOTS.pop(next(iter(_ROBOTS)))
-        robot = _ROBOTS[key] = recipe.robot()
-    return robot
+    return _kept(_ROBOTS, key, recipe.robot)
 
 
 def _run_on_robot(recipe: ModelRecipe, fn: Callable[[Robot, Any], Any], chunk: Any) -> Any:

@@ -19,6 +19,7 @@ Pure numpy (Pinocchio only to read the model); SI units; no I/O.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -1084,6 +1085,13 @@ def parameter_rates(robot: Robot, names: list[str] | None = None) -> ParameterRa
     return ParameterRates(tuple(names), matrix, np.array(affine, dtype=bool), np.array(curv, dtype=float))
 
 
+def _moved(robot: Robot, geom: RodPlatform, changes: dict[str, float]) -> np.ndarray:
+    """Geometry-vector change from ``geom`` of the robot's description expanded with ``changes``
+    [m or rad] on top of its overrides."""
+    urdf = robot.description.urdf({**robot.overrides, **changes})
+    return _difference(geometry_of(robot, build_model(urdf, robot.lock).model), geom)
+
+
 #: the sparse recovery is tried from this many parameters (below, it would save little)
 SPARSE_FROM = 10
 #: random probes of the sparse recovery: every geometry entry moved by at most
@@ -1111,9 +1119,7 @@ def _sparse_rates(
         return rng.uniform(0.5, 1.0, len(names)) * steps * rng.choice([-1.0, 1.0], len(names))
 
     def at(delta: np.ndarray) -> np.ndarray:
-        changes = {n: float(v + d) for n, v, d in zip(names, values, delta, strict=True)}
-        urdf = robot.description.urdf({**robot.overrides, **changes})
-        return _difference(geometry_of(robot, build_model(urdf, robot.lock).model), geom)
+        return _moved(robot, geom, {n: float(v + d) for n, v, d in zip(names, values, delta, strict=True)})
 
     deltas = np.array([probe() for _ in range(SPARSE_PROBES)])
     moved = np.array([at(d) for d in deltas]).T  # (m, P)
@@ -1131,8 +1137,6 @@ def sparse_rows(deltas: np.ndarray, moved: np.ndarray, support: int, tol: float)
     ``support`` nonzeros, from P probes ``deltas`` (P, k) and their effects ``moved`` (m, P);
     None where a row has no such fit within ``tol`` or more than one of its smallest size
     (P >= 2 support + 1 random probes make the fit unique). Pure math."""
-    import itertools
-
     m, k = moved.shape[0], deltas.shape[1]
     found = np.zeros((m, k))
     size = np.full(m, -1)  # support size of each row's fit (-1: none yet)
@@ -1142,18 +1146,15 @@ def sparse_rows(deltas: np.ndarray, moved: np.ndarray, support: int, tol: float)
         if not open_rows.any():
             break
         for cols in itertools.combinations(range(k), count):
-            if count == 0:
-                residual = np.abs(moved).max(axis=1)
-                x = np.zeros((0, m))
-            else:
-                a = deltas[:, cols]  # (P, count)
-                x = np.linalg.lstsq(a, moved.T, rcond=None)[0]  # (count, m)
-                residual = np.abs(a @ x - moved.T).max(axis=0)
-            ok = open_rows & (residual <= tol)
+            if not cols:  # the rows no parameter moves
+                fits[open_rows & (np.abs(moved).max(axis=1) <= tol)] += 1
+                continue
+            a = deltas[:, cols]  # (P, count)
+            x = np.linalg.lstsq(a, moved.T, rcond=None)[0]  # (count, m)
+            ok = open_rows & (np.abs(a @ x - moved.T).max(axis=0) <= tol)
             fits[ok] += 1
             first = ok & (fits == 1)
-            if count:
-                found[np.ix_(np.flatnonzero(first), np.array(cols))] = x[:, first].T
+            found[np.ix_(np.flatnonzero(first), np.array(cols))] = x[:, first].T
         size[open_rows & (fits > 0)] = count
     if (size < 0).any() or (fits > 1).any():
         return None
@@ -1171,8 +1172,7 @@ def _affine_rates(
     values = np.array([robot.parameters[n] for n in names])
 
     def at(changes: dict[str, float]) -> np.ndarray:
-        urdf = robot.description.urdf({**robot.overrides, **changes})
-        return _difference(geometry_of(robot, build_model(urdf, robot.lock).model), geom)
+        return _moved(robot, geom, changes)
 
     cols = [at({n: v + h}) / h for n, v, h in zip(names, values, steps, strict=True)]
     rng = np.random.default_rng(len(names))
