@@ -640,8 +640,8 @@ def _tokens(patterns: list[re.Pattern[str]], text: str) -> tuple[tuple[tuple[int
 
 class _CachedLexer(xacro.QuickLexer):  # type: ignore[misc]
     """xacro's lexer with each text's tokens kept: the same tokens, and the same error at the
-    same step, as ``QuickLexer`` (which matches its patterns again at every step: a fifth of
-    an expansion of the bundled Deltas, whose macros evaluate the same texts again and again)."""
+    same step, as ``QuickLexer``, which matches its patterns again at every step; the bundled
+    Deltas' macros evaluate the same texts again and again (measured: 5-10 % of an expansion)."""
 
     def lex(self, text: str) -> None:
         key = (id(self.res), text)
