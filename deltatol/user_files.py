@@ -81,9 +81,7 @@ def read_bytes(path: str | os.PathLike[str], what: str, limit: int = MAX_TEXT_BY
         os.close(fd)
 
 
-def read_text(
-    path: str | os.PathLike[str], what: str, limit: int = MAX_TEXT_BYTES, encoding: str = "utf-8-sig"
-) -> str:
+def read_text(path: str | os.PathLike[str], what: str, limit: int = MAX_TEXT_BYTES, encoding: str = "utf-8-sig") -> str:
     """The text of the regular file ``path`` (see :func:`read_bytes`); a UTF-8 byte-order mark is
     dropped. Raises :class:`InputFileError` if it is not text in ``encoding``."""
     data = read_bytes(path, what, limit)
