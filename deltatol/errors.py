@@ -159,6 +159,17 @@ class ModelError(DeltatolError):
     """A robot description deltatol cannot use (bad URDF, unsupported joint, bad closure)."""
 
 
+class PackageReferenceError(ModelError):
+    """A reference to a ROS package a description may not make: a name that is not a ROS package
+    name (``$(find ../x)``, ``package:///etc``), or a path inside a package that leads out of it
+    (``package://pkg/../../x``, a symlink). Names the reference (``reference``) and why."""
+
+    def __init__(self, reference: str, reason: str) -> None:
+        self.reference = reference
+        self.reason = reason
+        super().__init__(f"{reference!r}: {reason}")
+
+
 def _short(rows: Sequence[object], most: int = 10) -> str:
     text = ", ".join(str(r) for r in rows[:most])
     return text + (f", ... ({len(rows)} in all)" if len(rows) > most else "")
