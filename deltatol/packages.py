@@ -4,6 +4,12 @@ A URDF names its meshes as ``package://PKG/REL``, ``file:///ABS`` or a path rela
 URDF. ROS resolves ``PKG`` through its package index; here a package is a folder found in a
 list of search paths: the folders the caller gives, then each entry of ``ROS_PACKAGE_PATH``,
 then ``<prefix>/share`` for each entry of ``AMENT_PREFIX_PATH`` (ROS 2's install layout).
+
+A description is untrusted input, so the names it gives are held to one rule here, the only
+place a package name reaches the file system (``$(find NAME)`` in the xacro sandbox, the read
+roots it adds, ``package://NAME/REL`` meshes): NAME is a ROS package name
+(:data:`PACKAGE_NAME`: no ``/``, no ``..``), a package is a folder under a search path that
+holds a package.xml, and REL must stay inside that folder once symlinks are resolved.
 """
 
 from __future__ import annotations
@@ -14,12 +20,34 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from urllib.parse import unquote
 
-from .errors import PackageNotFoundError
+from .errors import DeltatolError, PackageNotFoundError, PackageReferenceError
+from .user_files import read_text
 
 #: how deep below a search path ``find_package`` looks for a package.xml
 MAX_DEPTH = 3
 
 _NAME = re.compile(r"<name>\s*([^<\s]+)\s*</name>")
+#: a ROS package name (REP 144, with capitals and ``-`` as found in the wild): a letter, then
+#: letters, digits, ``_`` or ``-``; so never a path (no ``/``, ``.``, ``..`` or ``~``)
+PACKAGE_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]{0,199}")
+#: [bytes] the largest package.xml read for its ``<name>`` (real manifests are a few kB)
+MAX_MANIFEST_BYTES = 2**20
+
+
+def check_package_name(name: object) -> str:
+    """``name`` if it is a ROS package name (:data:`PACKAGE_NAME`), else PackageReferenceError."""
+    if not isinstance(name, str) or PACKAGE_NAME.fullmatch(name) is None:
+        raise PackageReferenceError(
+            str(name),
+            "not a ROS package name (a letter, then letters, digits, '_' or '-'; "
+            "a package is found by its name, never by a path)",
+        )
+    return name
+
+
+def is_package(folder: Path) -> bool:
+    """True if ``folder`` is a ROS package: a folder holding a package.xml file."""
+    return folder.is_dir() and (folder / "package.xml").is_file()
 
 
 def search_paths(extra: Sequence[str | Path] = ()) -> list[Path]:
@@ -41,9 +69,11 @@ def search_paths(extra: Sequence[str | Path] = ()) -> list[Path]:
 def _declared_name(folder: Path) -> str | None:
     """The ``<name>`` a folder's package.xml declares, or None."""
     manifest = folder / "package.xml"
-    try:
-        text = manifest.read_text(errors="replace")
-    except OSError:
+    if not manifest.is_file():
+        return None
+    try:  # read_text refuses a FIFO or a huge file named package.xml instead of blocking on it
+        text = read_text(manifest, "package.xml", MAX_MANIFEST_BYTES, encoding="latin-1")
+    except DeltatolError:
         return None
     match = _NAME.search(text)
     return match.group(1) if match else None
@@ -67,18 +97,20 @@ def _subfolders(folder: Path, depth: int) -> Iterator[Path]:
 def find_package(name: str, paths: Sequence[Path]) -> Path:
     """The folder of ROS package ``name``.
 
-    In each search path in turn: a folder named ``name`` directly in it or one level below,
-    else any folder whose package.xml declares ``<name>name</name>``, at most three levels
-    deep. Raises PackageNotFoundError naming the package and the folders searched.
+    In each search path in turn: a package (a folder with a package.xml) named ``name``
+    directly in it or one level below, else any folder whose package.xml declares
+    ``<name>name</name>``, at most three levels deep. Raises PackageReferenceError if ``name``
+    is not a ROS package name, PackageNotFoundError naming the package and the folders searched.
     """
+    check_package_name(name)
     for root in paths:
         root = Path(root)
         if not root.is_dir():
             continue
-        if (root / name).is_dir():
+        if is_package(root / name):
             return root / name
         for child in _subfolders(root, 1):
-            if (child / name).is_dir():
+            if is_package(child / name):
                 return child / name
         if _declared_name(root) == name:
             return root
@@ -88,12 +120,23 @@ def find_package(name: str, paths: Sequence[Path]) -> Path:
     raise PackageNotFoundError(name, [Path(p) for p in paths])
 
 
+def inside_package(folder: Path, rel: str, reference: str) -> Path:
+    """``folder / rel``, refused with PackageReferenceError (naming ``reference``) if it resolves,
+    symlinks followed, outside the package ``folder``."""
+    root = os.path.realpath(folder)
+    full = os.path.realpath(os.path.join(root, rel))
+    if os.path.commonpath([full, root]) != root:
+        raise PackageReferenceError(reference, f"it leads out of package folder {root}")
+    return Path(folder) / rel
+
+
 def resolve_uri(uri: str, base_dir: Path, paths: Sequence[Path]) -> Path | None:
     """The file a URDF's ``filename`` points to, or None if there is none.
 
     ``package://PKG/REL`` is REL inside the folder of package PKG (see ``find_package``),
     ``file:///ABS`` (or ``file://ABS``) is that absolute path, and anything else is a path,
-    relative to ``base_dir`` unless absolute.
+    relative to ``base_dir`` unless absolute. Raises PackageReferenceError for a PKG that is not
+    a package name and for a REL that leads out of its package (``..``, a symlink).
     """
     if uri.startswith("package://"):
         pkg, _, rel = uri[len("package://") :].partition("/")
@@ -101,7 +144,7 @@ def resolve_uri(uri: str, base_dir: Path, paths: Sequence[Path]) -> Path | None:
             folder = find_package(pkg, paths)
         except PackageNotFoundError:
             return None
-        path = folder / unquote(rel)
+        path = inside_package(folder, unquote(rel), uri)
     else:
         if uri.startswith("file://"):
             rest = uri[len("file://") :]

@@ -43,7 +43,7 @@ from typing import Any, Protocol
 import xacro
 from xacro import substitution_args
 
-from .errors import DeltatolError, ExpansionLimitError, UnsafeDescriptionError
+from .errors import DeltatolError, ExpansionLimitError, PackageReferenceError, UnsafeDescriptionError
 
 #: nodes one expansion may handle: every element evaluated counts once, and every node a macro
 #: call, include or block puts in place counts once more (a node in a macro nested k deep is
@@ -800,6 +800,8 @@ class Sandbox:
         """``$(find package)``; the folder found becomes a place reads may happen in."""
         try:
             folder = self._find(package)
+        except PackageReferenceError as exc:  # the name checked by packages.find_package
+            raise self.fail(PackageReferenceError(f"$(find {package})", f"in {self.where()}: {exc.reason}")) from None
         except DeltatolError as exc:
             raise self.fail(exc) from None
         self.roots.append(os.path.realpath(folder))
