@@ -200,7 +200,8 @@ def test_reads_inside_the_tree_and_the_package_folders_are_allowed(tmp_path: Pat
     (pkg / "package.xml").unlink()
     with pytest.raises(UnsafeDescriptionError, match=r"\.\./config/arm\.yaml"):
         _expand(path, trusted=False)
-    # a package folder given to deltatol may be read through $(find)
+    # a package folder given to deltatol may be read through $(find) (a package holds a package.xml)
+    (pkg / "package.xml").write_text("<package><name>my_pkg</name></package>")
     elsewhere = _write(
         tmp_path / "mine" / "arm.urdf.xacro",
         '<xacro:property name="cfg" value="${xacro.load_yaml(\'$(find my_pkg)/config/arm.yaml\')}"/>',
