@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import threading
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
@@ -13,6 +14,7 @@ from pathlib import Path
 import xacro
 
 # robots_dir and bundled_robots live in a module without xacro (the CLI help lists the names)
+from . import _arguments
 from ._bundled import bundled_robots as bundled_robots
 from ._bundled import robots_dir as robots_dir
 from .arrays import three_numbers
@@ -32,9 +34,9 @@ BUNDLED_PACKAGE = "deltatol"
 _XACRO_LOCK = threading.Lock()  # xacro keeps its state in module globals
 
 
-def resolve(name_or_path: str | Path) -> Path:
+def resolve(name_or_path: str | os.PathLike[str]) -> Path:
     """Path of a bundled model by name, or of a user's ``.urdf`` / ``.xacro`` file."""
-    text = str(name_or_path)
+    text = os.fspath(name_or_path)
     if text in bundled_robots():
         return robots_dir() / text / f"{text}.urdf.xacro"
     path = Path(text).expanduser()
@@ -191,8 +193,9 @@ def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = (),
     reads only inside the description's folder and the package folders; ``trusted=True``
     (``--trust``) uses xacro's own evaluator and unrestricted reads (``deltatol.xacro_sandbox``).
     """
-    path = resolve(name_or_path)
-    paths = tuple(Path(p).expanduser().resolve() for p in package_paths)
+    path = resolve(_arguments.description_name(name_or_path))
+    paths = tuple(p.expanduser().resolve() for p in _arguments.path_list(package_paths))
+    trusted = _arguments.flag(trusted, "trusted")
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -323,7 +326,8 @@ def expand(
     from .xacro_sandbox import Sandbox
 
     mappings = {k: repr(v) for k, v in (arguments or {}).items()}
-    paths = tuple(Path(p) for p in package_paths)
+    paths = _arguments.path_list(package_paths)
+    trusted = _arguments.flag(trusted, "trusted")
 
     def find(package: str) -> str:
         if package == BUNDLED_PACKAGE:  # the installed deltatol's robots folder, with common/

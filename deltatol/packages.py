@@ -20,6 +20,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from urllib.parse import unquote
 
+from ._arguments import path_list
 from .errors import DeltatolError, PackageNotFoundError, PackageReferenceError
 from .user_files import read_text
 
@@ -55,8 +56,9 @@ def search_paths(extra: Sequence[str | Path] = ()) -> list[Path]:
 
     ``extra`` first, then each entry of ``ROS_PACKAGE_PATH``, then ``<prefix>/share`` for each
     entry of ``AMENT_PREFIX_PATH`` (both ``os.pathsep``-separated; empty entries are skipped).
+    ``extra`` is a list or tuple of paths (a bare string is refused, not read per character).
     """
-    found: list[Path] = [Path(p).expanduser() for p in extra]
+    found: list[Path] = [p.expanduser() for p in path_list(extra, "package_paths")]
     found += [Path(p).expanduser() for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
     found += [Path(p).expanduser() / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     unique: list[Path] = []

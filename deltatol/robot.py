@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import closed_form, rod_platform
+from . import _arguments, closed_form, rod_platform
 from .arrays import as_rows, real_array
 from .assembly import GeometryPath, continue_geometry, rotation_angle, same_structure
 from .description import Description, describe
@@ -740,5 +740,16 @@ def load(
             descriptions you trust); by default expressions are restricted and reads stay in
             the description's folder and the package folders (``deltatol.xacro_sandbox``).
         overrides: parameter name -> value [m or rad].
+
+    Raises:
+        InvalidParameterError: an argument of the wrong type (``package_paths="/tmp"``,
+            ``trusted="false"``, a tool frame that is not a str, a lock that is not a mapping
+            of joint names to values), before anything is read.
     """
+    tool_frame, lock = _check_load_arguments(tool_frame, lock)
     return Robot(describe(name_or_path, package_paths, trusted), overrides, tool_frame, lock)
+
+
+def _check_load_arguments(tool_frame: object, lock: object) -> tuple[str | None, dict[str, float | str]]:
+    """``load``'s own arguments, type-checked (``describe`` checks the description's)."""
+    return _arguments.tool_frame(tool_frame), _arguments.lock(lock)

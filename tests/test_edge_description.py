@@ -12,7 +12,14 @@ import pytest
 import deltatol
 from deltatol import packages
 from deltatol.cli import main
-from deltatol.errors import DeltatolError, PackageNotFoundError, PackageReferenceError
+from deltatol.description import describe, expand
+from deltatol.errors import (
+    DeltatolError,
+    InvalidParameterError,
+    PackageNotFoundError,
+    PackageReferenceError,
+    UnknownRobotError,
+)
 
 #: the content of a file outside every allowed tree: it must never reach output or errors
 CANARY = "CANARY_b7e1c94d"
@@ -161,3 +168,74 @@ def test_package_uris_inside_their_package_resolve(tree: Path) -> None:
     got = packages.resolve_uri("package://good/meshes/part.stl", tree / "desc", [tree / "pkgs"])
     assert got is not None and os.path.samefile(got, tree / "pkgs" / "good" / "meshes" / "part.stl")
     assert packages.resolve_uri("package://good/meshes/none.stl", tree / "desc", [tree / "pkgs"]) is None
+
+
+# --- 2. API arguments of the wrong type -----------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("arguments", "named"),
+    [
+        ({"package_paths": "/tmp"}, "package_paths"),
+        ({"package_paths": b"/tmp"}, "package_paths"),
+        ({"package_paths": Path("/tmp")}, "package_paths"),
+        ({"package_paths": 3}, "package_paths"),
+        ({"package_paths": [b"/tmp"]}, "package_paths"),
+        ({"package_paths": [None]}, "package_paths"),
+        ({"package_paths": [""]}, "package_paths"),
+        ({"trusted": "false"}, "trusted"),
+        ({"trusted": 0}, "trusted"),
+        ({"trusted": None}, "trusted"),
+        ({"tool_frame": 3}, "tool_frame"),
+        ({"tool_frame": b"tool0"}, "tool_frame"),
+        ({"lock": ["j1"]}, "lock"),
+        ({"lock": "j1=0"}, "lock"),
+        ({"lock": {1: 0.0}}, "lock"),
+        ({"lock": {"j1": True}}, "j1"),
+        ({"lock": {"j1": None}}, "j1"),
+    ],
+)
+def test_load_checks_its_argument_types(tmp_path: Path, arguments: dict[str, object], named: str) -> None:
+    """A wrong type is refused at the edge with the argument named, not taken literally."""
+    path = tmp_path / "two_link.urdf"
+    path.write_text(TWO_LINK)
+    with pytest.raises(InvalidParameterError, match=f"parameter '{named}'"):
+        deltatol.load(path, **arguments)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("name", [b"delta", 3, None, ["delta"]])
+def test_load_checks_the_description_type(name: object) -> None:
+    with pytest.raises(UnknownRobotError, match="bundled models are"):
+        deltatol.load(name)  # type: ignore[arg-type]
+
+
+def test_package_paths_as_a_string_never_makes_root_a_package_folder(tree: Path) -> None:
+    """The breach of a per-character iteration: '/' would become a package folder."""
+    path = tree / "desc" / "r.urdf.xacro"
+    path.write_text(_xacro_reading(f"{tree}/secret/data.yaml"))
+    for entry in (describe, deltatol.load):
+        with pytest.raises(InvalidParameterError, match="package_paths") as info:
+            entry(path, package_paths=str(tree / "pkgs"))  # type: ignore[operator]
+        assert CANARY not in str(info.value)
+
+
+def test_trusted_must_be_a_bool_before_any_expansion(tree: Path) -> None:
+    """``trusted="false"`` would run xacro's own evaluator: refused by describe and expand."""
+    path = tree / "desc" / "r.urdf.xacro"
+    path.write_text(_xacro_reading(f"{tree}/secret/data.yaml"))
+    with pytest.raises(InvalidParameterError, match="trusted"):
+        describe(path, trusted="false")  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match="trusted"):
+        expand(path, trusted="false")  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match="package_paths"):
+        expand(path, package_paths="/")  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match="package_paths"):
+        packages.search_paths("/")  # type: ignore[arg-type]
+
+
+def test_right_types_still_load(tmp_path: Path) -> None:
+    path = tmp_path / "two_link.urdf"
+    path.write_text(TWO_LINK)
+    robot = deltatol.load(str(path), tool_frame="tool0", lock={"j2": 0.5}, package_paths=(tmp_path,), trusted=False)
+    assert robot.actuated == ["j1"]
+    assert deltatol.load(path, lock={"j2": "30deg"}, package_paths=[str(tmp_path)]).n_actuated == 1
