@@ -20,6 +20,7 @@ from ._bundled import robots_dir as robots_dir
 from .arrays import three_numbers
 from .errors import DeltatolError, InvalidParameterError, ModelError, UnknownParameterError, UnknownRobotError
 from .packages import find_package, search_paths
+from .urdf_checks import read_description
 
 PARAMETER_KINDS = ("length", "offset", "angle")
 #: what a parameter is: ``geometry`` (a dimension of a part: it can be toleranced) or ``limit``
@@ -40,7 +41,9 @@ def resolve(name_or_path: str | os.PathLike[str]) -> Path:
     if text in bundled_robots():
         return robots_dir() / text / f"{text}.urdf.xacro"
     path = Path(text).expanduser()
-    if path.is_file() and (path.suffix in (".urdf", ".xacro")):
+    # a FIFO or a device named like a description is found here, and refused with what it is
+    # when read (``user_files.read_bytes``)
+    if path.suffix in (".urdf", ".xacro") and path.exists() and not path.is_dir():
         return path.resolve()
     raise UnknownRobotError(text, bundled_robots())
 
@@ -174,7 +177,7 @@ class Description:
     def source_urdf(self) -> str:
         """The URDF as the file gives it (a xacro expanded with its default arguments)."""
         if self.path.suffix == ".urdf":
-            return self.path.read_text()
+            return read_description(self.path)
         return self._expand({})
 
     def _expand(self, arguments: dict[str, float]) -> str:
@@ -197,7 +200,7 @@ def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = (),
     paths = tuple(p.expanduser().resolve() for p in _arguments.path_list(package_paths))
     trusted = _arguments.flag(trusted, "trusted")
     try:
-        root = ET.parse(path).getroot()
+        root = ET.fromstring(read_description(path))
     except ET.ParseError as exc:
         raise ModelError(f"{path}: not valid XML ({exc})") from None
     if path.suffix == ".urdf":

@@ -11,16 +11,94 @@ within the joint's limits.
 
 from __future__ import annotations
 
+import codecs
 import math
+import os
+import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
-from .errors import InvalidParameterError, ModelError
+from .errors import InvalidParameterError, ModelError, TooLargeError
 from .units import parse_quantity
+from .user_files import MAX_DESCRIPTION_BYTES, read_bytes
 
 #: [m] largest joint origin coordinate accepted
 MAX_COORDINATE = 1.0e3
+#: movable joints (revolute, continuous, prismatic) a description may have. Real arms have
+#: fewer than 100 (the bundled Deltas 18), and Pinocchio's ``Data`` holds second-order
+#: derivative tensors of nv^3 entries (four of 8 nv^3 bytes: 67 MB at 128, 32 GB at 1,000 joints)
+MAX_MOVABLE_JOINTS = 128
+#: joints of any type a description may have (fixed ones add frames, not nv): the checks and the
+#: six origin parameters per joint grow with them; real descriptions have at most a few hundred
+MAX_JOINTS = 4096
 _MOVABLE = ("revolute", "continuous", "prismatic")
+
+
+#: byte-order marks and the encodings they mean, longest first (UTF-32's starts like UTF-16's)
+_BOMS = (
+    (codecs.BOM_UTF32_LE, "utf-32-le"),
+    (codecs.BOM_UTF32_BE, "utf-32-be"),
+    (codecs.BOM_UTF8, "utf-8"),
+    (codecs.BOM_UTF16_LE, "utf-16-le"),
+    (codecs.BOM_UTF16_BE, "utf-16-be"),
+)
+#: the first characters of a document without a byte-order mark, as the XML specification's
+#: appendix F detects its encoding family (``<?`` in UTF-16 without a mark)
+_UNMARKED = ((b"<\x00?\x00", "utf-16-le"), (b"\x00<\x00?", "utf-16-be"))
+_DECLARED = re.compile(rb"""^\s*<\?xml\s[^>]*?encoding\s*=\s*["']([A-Za-z][A-Za-z0-9._-]*)["']""")
+_DECLARATION = re.compile(r"^\s*<\?xml\s[^>]*\?>")
+
+
+def decode_xml(data: bytes, where: object) -> str:
+    """The text of an XML document's bytes, decoded as an XML parser would: by its byte-order
+    mark, else by the encoding its declaration names, else as UTF-8. The XML declaration is
+    dropped (the text is Unicode now: a declared ``encoding`` would no longer be true). Raises
+    ModelError naming the file and the encoding for an unknown encoding or bytes not in it."""
+    encoding, start = "utf-8", 0
+    for mark, name in _BOMS:
+        if data.startswith(mark):
+            encoding, start = name, len(mark)
+            break
+    else:
+        for head, name in _UNMARKED:
+            if data.startswith(head):
+                encoding = name
+                break
+        else:
+            declared = _DECLARED.match(data[:1024])
+            if declared is not None:
+                encoding = declared.group(1).decode("ascii")
+    try:
+        info = codecs.lookup(encoding)
+        if not getattr(info, "_is_text_encoding", True):  # rot13, base64: not a text encoding
+            raise LookupError(encoding)
+    except LookupError:
+        raise ModelError(f"{where}: the XML declaration names encoding {encoding!r}, which is unknown") from None
+    if info.name.startswith(("utf-16", "utf-32")) and declared_only(data):
+        raise ModelError(
+            f"{where}: the XML declaration names encoding {encoding!r}, but the file is written in "
+            "single bytes (no byte-order mark); declare the encoding it is written in, or save it as UTF-8"
+        )
+    try:
+        text = data[start:].decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise ModelError(
+            f"{where}: not {encoding} text ({exc.reason} at byte {exc.start + start}); "
+            "save it as UTF-8 or declare its encoding (<?xml version='1.0' encoding='...'?>)"
+        ) from None
+    return _DECLARATION.sub("", text, count=1)
+
+
+def declared_only(data: bytes) -> bool:
+    """True if ``data`` starts with an XML declaration in single bytes (so not in UTF-16/32)."""
+    return _DECLARED.match(data[:1024]) is not None
+
+
+def read_description(path: str | os.PathLike[str], what: str = "robot description") -> str:
+    """The text of a description file (URDF or xacro, the top-level file or an include): read
+    through ``user_files.read_bytes`` (a regular file of at most ``MAX_DESCRIPTION_BYTES``,
+    refused before reading otherwise), decoded by :func:`decode_xml`."""
+    return decode_xml(read_bytes(path, what, MAX_DESCRIPTION_BYTES), path)
 
 
 def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None = None) -> None:
@@ -32,6 +110,7 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
         return  # the description layer reports XML errors with their line
     links = {el.attrib.get("name", "") for el in root.findall("link")}
     joints = root.findall("joint")
+    _check_size(joints, where)
     names: set[str] = set()
     parent_of: dict[str, str] = {}
     for el in joints:
@@ -68,16 +147,35 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
         parent, child = el.find("parent"), el.find("child")
         if parent is not None and child is not None:
             child_to_parent[child.attrib.get("link", "")] = parent.attrib.get("link", "")
+    done: set[str] = set()  # links whose way up to a root is known to end (each walked once)
     for start in child_to_parent:
         seen = {start}
         link = start
-        while link in child_to_parent:
+        while link in child_to_parent and link not in done:
             link = child_to_parent[link]
             if link in seen:
                 raise ModelError(f"{where}: the joints form a cycle through link {link!r}; a URDF is a tree")
             seen.add(link)
+        done |= seen
     for name, value in (lock or {}).items():
         _check_lock(root, name, value, where)
+
+
+def _check_size(joints: list[ET.Element], where: object) -> None:
+    """Refuse more joints than :data:`MAX_JOINTS` or movable joints than :data:`MAX_MOVABLE_JOINTS`."""
+    movable = sum(el.attrib.get("type") in _MOVABLE for el in joints)
+    for count, limit, what, constant in (
+        (len(joints), MAX_JOINTS, "joints", "MAX_JOINTS"),
+        (movable, MAX_MOVABLE_JOINTS, "movable joints", "MAX_MOVABLE_JOINTS"),
+    ):
+        if count > limit:
+            raise TooLargeError(
+                f"{where}: {count:,} {what}, more than the {limit:,} deltatol models "
+                f"(deltatol.urdf_checks.{constant}; real arms have fewer than 100)",
+                count,
+                limit,
+                what,
+            )
 
 
 def _check_triple(el: ET.Element | None, key: str, label: str, largest: float | None) -> list[float] | None:

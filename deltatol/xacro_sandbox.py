@@ -44,6 +44,8 @@ import xacro
 from xacro import substitution_args
 
 from .errors import DeltatolError, ExpansionLimitError, PackageReferenceError, UnsafeDescriptionError
+from .urdf_checks import read_description
+from .user_files import MAX_TEXT_BYTES, read_text
 
 #: nodes one expansion may handle: every element evaluated counts once, and every node a macro
 #: call, include or block puts in place counts once more (a node in a macro nested k deep is
@@ -708,10 +710,10 @@ class Sandbox:
             (xacro, "QuickLexer", _CachedLexer),
             (substitution_args, "_eval_find", self.find),
         ]
+        hooks.append((xacro, "parse", self._checked_parse(xacro.parse)))
         if not self.trusted:
             hooks += [
                 (xacro, "safe_eval", self._safe_eval),
-                (xacro, "parse", self._confined_parse(xacro.parse)),
                 (xacro, "process_include", self._named_include(xacro.process_include)),
                 (substitution_args, "_eval", self._substitution_eval),
                 (substitution_args, "_eval_env", self._refuse_env("env")),
@@ -832,12 +834,21 @@ class Sandbox:
 
         return process_include
 
-    def _confined_parse(self, original: Callable[..., Any]) -> Callable[..., Any]:
+    def _checked_parse(self, original: Callable[..., Any]) -> Callable[..., Any]:
+        """xacro's ``parse`` of a file (the description, an include): the read confined to the
+        roots (unless trusted), and in every mode the bytes read by ``read_description`` (a
+        regular file within the size limit, checked before reading; decoded by its declaration)."""
+
         def parse(inp: Any, filename: str | None = None) -> Any:
             if inp is None and filename is not None:
                 spec = self._includes[-1] if self._includes else filename
                 what = f"xacro:include filename={spec!r}" + (f" ({filename})" if spec != filename else "")
-                self.check_read(filename, what, self.where(2))
+                if not self.trusted:
+                    self.check_read(filename, what, self.where(2))
+                try:
+                    inp = read_description(os.path.join(xacro.root_dir, filename), what)
+                except DeltatolError as exc:
+                    raise self.fail(exc) from None
             return original(inp, filename)
 
         return parse
@@ -845,8 +856,23 @@ class Sandbox:
     def _load_yaml(self, filename: Any) -> Any:
         if not isinstance(filename, str):
             raise TypeError(f"xacro.load_yaml takes a file name, not {type(filename).__name__}")
-        self.check_read(xacro.abs_filename_spec(filename), f"xacro.load_yaml({filename!r})", self.where())
-        return _checked(xacro.load_yaml(filename))
+        what = f"xacro.load_yaml({filename!r})"
+        full = xacro.abs_filename_spec(filename)
+        self.check_read(full, what, self.where())
+        try:  # read as user_files reads: a FIFO or a huge file is refused, not read
+            text = read_text(os.path.join(xacro.root_dir, full), what, MAX_TEXT_BYTES)
+        except DeltatolError as exc:
+            raise self.fail(exc) from None
+        import yaml
+
+        for unit in xacro.ConstructUnits:  # as xacro.load_yaml does: the units' tags (!degrees ...)
+            yaml.SafeLoader.add_constructor(unit.value.tag, unit.constructor)
+        xacro.filestack.append(full)
+        try:
+            return _checked(xacro.YamlListWrapper.wrap(yaml.safe_load(text)))
+        finally:
+            xacro.filestack.pop()
+            xacro.all_includes.append(full)
 
     def _refuse_env(self, command: str) -> Callable[..., str]:
         def refuse(name: str, default: str = "") -> str:

@@ -16,10 +16,14 @@ from deltatol.description import describe, expand
 from deltatol.errors import (
     DeltatolError,
     InvalidParameterError,
+    ModelError,
     PackageNotFoundError,
     PackageReferenceError,
+    TooLargeError,
     UnknownRobotError,
 )
+from deltatol.urdf_checks import MAX_JOINTS, MAX_MOVABLE_JOINTS
+from deltatol.user_files import InputFileError
 
 #: the content of a file outside every allowed tree: it must never reach output or errors
 CANARY = "CANARY_b7e1c94d"
@@ -239,3 +243,166 @@ def test_right_types_still_load(tmp_path: Path) -> None:
     robot = deltatol.load(str(path), tool_frame="tool0", lock={"j2": 0.5}, package_paths=(tmp_path,), trusted=False)
     assert robot.actuated == ["j1"]
     assert deltatol.load(path, lock={"j2": "30deg"}, package_paths=[str(tmp_path)]).n_actuated == 1
+
+
+# --- 3. description files that crash or hang ------------------------------------------------
+
+_XACRO_NS = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
+#: the two-link arm with a non-ASCII robot name (so that a wrong decoding would show)
+_ACCENTED = TWO_LINK.replace('name="two_link"', 'name="bras_\u00e9l\u00e9gant"')
+
+
+def _reference(tmp_path: Path) -> deltatol.Robot:
+    """The same model written in UTF-8: the independent reference for the other encodings."""
+    path = tmp_path / "reference.urdf"
+    path.write_text(_ACCENTED, encoding="utf-8")
+    return deltatol.load(path)
+
+
+@pytest.mark.parametrize(
+    ("encoding", "declared"),
+    [
+        ("utf-16", "UTF-16"),  # with a byte-order mark
+        ("utf-16-le", "UTF-16"),  # without one: found from '<?' as XML parsers do
+        ("utf-16-be", "UTF-16"),
+        ("utf-8-sig", "UTF-8"),
+        ("latin-1", "ISO-8859-1"),
+        ("cp1252", "windows-1252"),
+        ("utf-32", "UTF-32"),
+    ],
+)
+@pytest.mark.parametrize("suffix", [".urdf", ".urdf.xacro"])
+def test_declared_encodings_load(tmp_path: Path, encoding: str, declared: str, suffix: str) -> None:
+    """A description in another encoding, as its XML declaration or byte-order mark says, gives
+    the same model as its UTF-8 copy."""
+    text = _ACCENTED if suffix == ".urdf" else _ACCENTED.replace("<robot ", f"<robot {_XACRO_NS} ")
+    path = tmp_path / f"arm{suffix}"
+    path.write_bytes(f'<?xml version="1.0" encoding="{declared}"?>\n{text}'.encode(encoding))
+    robot = deltatol.load(path)
+    reference = _reference(tmp_path)
+    assert robot.parameters == reference.parameters
+    q = [[0.3, -0.7]]
+    assert robot.fk(q).tolist() == reference.fk(q).tolist()
+
+
+def test_an_include_in_another_encoding_loads(tmp_path: Path) -> None:
+    part = f'<?xml version="1.0" encoding="UTF-16"?><robot {_XACRO_NS}><xacro:property name="r" value="0.5"/></robot>'
+    (tmp_path / "part.xacro").write_bytes(part.encode("utf-16"))
+    path = tmp_path / "arm.urdf.xacro"
+    body = TWO_LINK.replace("<robot ", f"<robot {_XACRO_NS} ").replace('xyz="0.5 0 0"', 'xyz="${r} 0 0"')
+    body = body.replace("<link ", '<xacro:include filename="part.xacro"/><!-- d\u00e9mo --><link ', 1)
+    path.write_bytes(('<?xml version="1.0" encoding="ISO-8859-1"?>' + body).encode("latin-1"))
+    assert deltatol.load(path).parameters["j2.x"] == 0.5
+
+
+@pytest.mark.parametrize(
+    ("data", "named"),
+    [
+        (f'<?xml version="1.0" encoding="klingon"?>{TWO_LINK}'.encode(), "'klingon'"),
+        (f'<?xml version="1.0" encoding="rot13"?>{TWO_LINK}'.encode(), "'rot13'"),
+        (f'<?xml version="1.0" encoding="UTF-16"?>{TWO_LINK}'.encode(), "'UTF-16'"),  # a false declaration
+        (_ACCENTED.encode("latin-1"), "utf-8"),  # undeclared, not UTF-8
+        (f'<?xml version="1.0" encoding="ascii"?>{_ACCENTED}'.encode(), "ascii"),
+    ],
+)
+@pytest.mark.parametrize("suffix", [".urdf", ".urdf.xacro"])
+def test_undecodable_descriptions_are_refused_clearly(
+    tmp_path: Path, data: bytes, named: str, suffix: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / f"arm{suffix}"
+    path.write_bytes(data)
+    with pytest.raises(ModelError, match=named) as info:
+        deltatol.load(path)
+    assert str(path) in str(info.value)
+    assert main(["info", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("deltatol: error: ") and err.count("\n") == 1 and named in err, err
+
+
+def test_an_oversized_description_is_refused_by_size_before_any_parse(tmp_path: Path) -> None:
+    """A 200 MB (sparse) xacro and a 200 MB include: refused from their size, not parsed."""
+    big = tmp_path / "big.urdf.xacro"
+    with big.open("wb") as f:
+        f.truncate(200 * 2**20)
+    with pytest.raises(InputFileError, match=r"200\.0 MiB, more than the 64\.0 MiB"):
+        deltatol.load(big)
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(f'<robot {_XACRO_NS} name="a"><xacro:include filename="big.urdf.xacro"/></robot>')
+    with pytest.raises(InputFileError, match=r"200\.0 MiB"):
+        deltatol.load(path)
+
+
+_NO_HANG = """
+import os, sys
+from pathlib import Path
+import deltatol
+folder = Path(sys.argv[1])
+os.mkfifo(folder / "fifo.urdf")
+os.mkfifo(folder / "fifo.xacro")
+os.mkfifo(folder / "fifo.yaml")
+ns = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
+(folder / "inc.urdf.xacro").write_text(f'<robot {ns} name="a"><xacro:include filename="fifo.xacro"/></robot>')
+(folder / "yaml.urdf.xacro").write_text(sys.argv[2])
+(folder / "dev.urdf").symlink_to("/dev/zero")
+for name in ("fifo.urdf", "inc.urdf.xacro", "yaml.urdf.xacro", "dev.urdf"):
+    try:
+        deltatol.load(folder / name)
+    except deltatol.DeltatolError as exc:
+        print(type(exc).__name__, exc)
+"""
+
+
+def test_fifos_and_devices_are_refused_without_blocking(tmp_path: Path) -> None:
+    """A FIFO as the description, as an include and as a YAML file: refused, never read (a read
+    would block until a writer comes)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-P", "-c", _NO_HANG, str(tmp_path), _xacro_reading("fifo.yaml")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len(lines) == 4, done.stdout
+    assert all(line.startswith("InputFileError") for line in lines), done.stdout
+    assert sum("FIFO" in line for line in lines) == 3 and "a device" in lines[3], done.stdout
+
+
+def _chain(n: int, kind: str = "revolute") -> str:
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1))
+    joints = "".join(
+        f'<joint name="j{i}" type="{kind}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        '<origin xyz="0.01 0 0.01"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>'
+        for i in range(n)
+    )
+    return f'<robot name="chain">{links}{joints}</robot>'
+
+
+@pytest.mark.parametrize("n", [MAX_MOVABLE_JOINTS + 1, 1000, 3000])
+def test_long_chains_are_refused_up_front(tmp_path: Path, n: int) -> None:
+    """Pinocchio's Data grows as nv^3 (1,000 joints took 22 GB): refused before it is built."""
+    import time
+
+    path = tmp_path / "chain.urdf"
+    path.write_text(_chain(n))
+    start = time.monotonic()
+    with pytest.raises(TooLargeError, match=f"{n:,} movable joints, more than the {MAX_MOVABLE_JOINTS}") as info:
+        deltatol.load(path)
+    assert time.monotonic() - start < 20.0
+    assert info.value.estimate == n and info.value.limit == MAX_MOVABLE_JOINTS
+
+
+def test_too_many_joints_of_any_type_are_refused(tmp_path: Path) -> None:
+    path = tmp_path / "chain.urdf"
+    path.write_text(_chain(MAX_JOINTS + 1, "fixed"))
+    with pytest.raises(TooLargeError, match=f"{MAX_JOINTS + 1:,} joints"):
+        deltatol.load(path)
+
+
+def test_a_chain_at_the_limit_loads(tmp_path: Path) -> None:
+    path = tmp_path / "chain.urdf"
+    path.write_text(_chain(MAX_MOVABLE_JOINTS))
+    assert deltatol.load(path).n_actuated == MAX_MOVABLE_JOINTS
