@@ -15,10 +15,12 @@ import codecs
 import math
 import os
 import re
+import sys
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 
-from .errors import InvalidParameterError, ModelError, TooLargeError
+from .errors import DeltatolWarning, InvalidParameterError, ModelError, TooLargeError
 from .units import parse_quantity
 from .user_files import MAX_DESCRIPTION_BYTES, read_bytes
 
@@ -28,6 +30,11 @@ MAX_COORDINATE = 1.0e3
 #: fewer than 100 (the bundled Deltas 18), and Pinocchio's ``Data`` holds second-order
 #: derivative tensors of nv^3 entries (four of 8 nv^3 bytes: 67 MB at 128, 32 GB at 1,000 joints)
 MAX_MOVABLE_JOINTS = 128
+#: [rad] largest revolute joint limit accepted: the range a continuous joint stands in for
+#: (``structure.CONTINUOUS_LIMIT``); a wider one is a placeholder (1e300) or a unit slip
+MAX_ANGLE_LIMIT = 1.0e6
+#: [m] largest prismatic joint limit accepted (as origins: no manipulator spans a kilometre)
+MAX_LENGTH_LIMIT = MAX_COORDINATE
 #: joints of any type a description may have (fixed ones add frames, not nv): the checks and the
 #: six origin parameters per joint grow with them; real descriptions have at most a few hundred
 MAX_JOINTS = 4096
@@ -140,8 +147,11 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
             axis = _check_triple(el.find("axis"), "xyz", label + " <axis>", None)
             if axis is not None and not any(axis):
                 raise ModelError(f"{label}: axis xyz='0 0 0' has no direction; give a non-zero axis")
+            if axis is not None:
+                _check_normalisable(axis, el.find("axis"), label)
         if kind in ("revolute", "prismatic"):
-            _check_limit(el.find("limit"), label)
+            _check_limit(el.find("limit"), label, MAX_LENGTH_LIMIT if kind == "prismatic" else MAX_ANGLE_LIMIT)
+    _warn_gazebo_joints(root, where)
     child_to_parent = {}
     for el in joints:
         parent, child = el.find("parent"), el.find("child")
@@ -200,7 +210,20 @@ def _check_triple(el: ET.Element | None, key: str, label: str, largest: float | 
     return values
 
 
-def _check_limit(el: ET.Element | None, label: str) -> None:
+def _check_normalisable(axis: list[float], el: ET.Element | None, label: str) -> None:
+    """Refuse an axis whose squared length under- or overflows: normalising it (``v / |v|``, as
+    Pinocchio and deltatol do) would give NaN, zero or a rounded direction."""
+    squared = sum(v * v for v in axis)  # plain float sums: an overflow is inf, not an exception
+    if not sys.float_info.min <= squared < math.inf:
+        text = el.attrib.get("xyz", "") if el is not None else ""
+        way = "overflows" if squared == math.inf else "underflows"
+        raise ModelError(
+            f"{label}: <axis xyz={text!r}> cannot be normalised (its squared length {way} a double); "
+            "give a unit vector, such as '0 0 1'"
+        )
+
+
+def _check_limit(el: ET.Element | None, label: str, largest: float) -> None:
     if el is None:
         return
     bounds = {}
@@ -212,9 +235,34 @@ def _check_limit(el: ET.Element | None, label: str) -> None:
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not a number") from None
             if not math.isfinite(bounds[key]):
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not finite")
+            if abs(bounds[key]) > largest:
+                unit = "m" if largest == MAX_LENGTH_LIMIT else "rad"
+                raise ModelError(
+                    f"{label}: <limit {key}={el.attrib[key]!r}> is beyond +-{largest:g} {unit}, no joint's range "
+                    "(a unit slip or a placeholder; URDF limits are metres and radians)"
+                )
     if "lower" in bounds and "upper" in bounds and bounds["lower"] > bounds["upper"]:
         raise ModelError(
             f"{label}: <limit lower={el.attrib['lower']!r} upper={el.attrib['upper']!r}> has lower above upper"
+        )
+
+
+def _warn_gazebo_joints(root: ET.Element, where: object) -> None:
+    """Warn that joints defined inside ``<gazebo>`` blocks (a simulator's loop closures) are
+    ignored: only the ``<joint>`` children of ``<robot>`` and deltatol's loop closures count."""
+    ignored = [
+        joint.attrib["name"]
+        for block in root.iter("gazebo")
+        for joint in block.iter("joint")
+        if "name" in joint.attrib and (joint.find("parent") is not None or joint.find("child") is not None)
+    ]
+    if ignored:
+        warnings.warn(
+            f"{where}: joint(s) {', '.join(repr(n) for n in ignored)} inside <gazebo> blocks are ignored (a "
+            "simulator's loop closures): the model is read without them, as an open chain unless it declares "
+            "deltatol's <loop_closure> elements or closedloop<N>_A/_B frame pairs",
+            DeltatolWarning,
+            stacklevel=3,
         )
 
 

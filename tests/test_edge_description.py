@@ -15,6 +15,7 @@ from deltatol.cli import main
 from deltatol.description import describe, expand
 from deltatol.errors import (
     DeltatolError,
+    DeltatolWarning,
     InvalidParameterError,
     ModelError,
     PackageNotFoundError,
@@ -406,3 +407,91 @@ def test_a_chain_at_the_limit_loads(tmp_path: Path) -> None:
     path = tmp_path / "chain.urdf"
     path.write_text(_chain(MAX_MOVABLE_JOINTS))
     assert deltatol.load(path).n_actuated == MAX_MOVABLE_JOINTS
+
+
+# --- 4. silent wrong values from a description ----------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("axis", "way"),
+    [
+        ("1e-320 0 0", "underflows"),  # a subnormal: its square is 0, the direction NaN
+        ("1e-160 1e-160 0", "underflows"),  # a subnormal squared length: a rounded direction
+        ("1e308 1e308 0", "overflows"),  # squares overflow: the normalised axis would be 0
+        ("0 1e200 0", "overflows"),
+    ],
+)
+@pytest.mark.parametrize("kind", ["revolute", "prismatic", "continuous"])
+def test_axes_that_cannot_be_normalised_are_refused(tmp_path: Path, axis: str, way: str, kind: str) -> None:
+    text = TWO_LINK.replace('<axis xyz="0 0 1"/>', f'<axis xyz="{axis}"/>', 1)
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace('type="revolute"', f'type="{kind}"', 1))
+    with pytest.raises(ModelError, match=f"joint 'j1': <axis xyz='{axis}'> cannot be normalised.*{way}"):
+        deltatol.load(path)
+
+
+@pytest.mark.parametrize("axis", ["1e-150 0 0", "1e150 0 0", "0 0 2.5", "1e-3 1e-3 0"])
+def test_axes_that_normalise_exactly_still_load(tmp_path: Path, axis: str) -> None:
+    """The rule refuses only what cannot be normalised: the tool points are those of the same arm
+    with the unit axis written out."""
+    unit = [float(v) for v in axis.split()]
+    norm = sum(v * v for v in unit) ** 0.5
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK.replace('<axis xyz="0 0 1"/>', f'<axis xyz="{axis}"/>'))
+    robot = deltatol.load(path)
+    reference = tmp_path / "unit.urdf"
+    reference.write_text(
+        TWO_LINK.replace('<axis xyz="0 0 1"/>', f'<axis xyz="{" ".join(repr(v / norm) for v in unit)}"/>')
+    )
+    q = [[0.4, -1.1]]
+    assert robot.fk(q) == pytest.approx(deltatol.load(reference).fk(q), abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kind", "lower", "upper", "shown"),
+    [
+        ("revolute", "-1e300", "1e300", "lower='-1e300'"),
+        ("revolute", "0", "1e300", "upper='1e300'"),
+        ("revolute", "-3", "2e6", "upper='2e6'"),
+        ("prismatic", "-1e300", "0.1", "lower='-1e300'"),
+        ("prismatic", "0", "5000", "upper='5000'"),
+    ],
+)
+def test_joint_limits_beyond_any_range_are_refused(
+    tmp_path: Path, kind: str, lower: str, upper: str, shown: str
+) -> None:
+    text = TWO_LINK.replace('lower="-3" upper="3"', f'lower="{lower}" upper="{upper}"', 1)
+    path = tmp_path / "arm.urdf"
+    path.write_text(text.replace('type="revolute"', f'type="{kind}"', 1))
+    with pytest.raises(ModelError, match=f"joint 'j1': <limit {shown}> is beyond"):
+        deltatol.load(path)
+
+
+_GAZEBO_LOOP = (
+    '<gazebo><joint name="loop_a" type="revolute"><parent>tool0</parent><child>base_link</child>'
+    "<axis><xyz>0 0 1</xyz></axis></joint></gazebo>"
+    '<gazebo reference="l1"><plugin name="m"><joint>j1</joint></plugin></gazebo>'
+    '<gazebo><physics><joint name="loop_b" type="ball"><parent>l1</parent><child>tool0</child></joint>'
+    "</physics></gazebo>"
+)
+
+
+def test_loop_joints_in_gazebo_blocks_are_named_as_ignored(tmp_path: Path) -> None:
+    """The model is still the open chain, but the user is told which joints were left out (a
+    plugin's joint reference is not a joint and is not named)."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK.replace("</robot>", _GAZEBO_LOOP + "</robot>"))
+    with pytest.warns(DeltatolWarning, match=r"'loop_a', 'loop_b' inside <gazebo> blocks are ignored") as record:
+        robot = deltatol.load(path)
+    assert not robot.is_closed_loop and robot.actuated == ["j1", "j2"]
+    assert not any("'j1'" in str(w.message) for w in record)
+
+
+def test_no_gazebo_warning_without_gazebo_joints(tmp_path: Path) -> None:
+    import warnings
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK.replace("</robot>", '<gazebo reference="l1"><material>Red</material></gazebo></robot>'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeltatolWarning)
+        deltatol.load(path)
