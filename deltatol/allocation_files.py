@@ -278,7 +278,7 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
     names = allocation.names
     asym = _asymmetric(design)
     req = allocation.requirement
-    with atomic_dir(out_dir) as folder:
+    with atomic_dir(out_dir, "summary.json") as folder:
         bounds = ["lower_um", "upper_um"] if asym else ["tolerance_um"]
         write_csv(
             folder / "allocation.csv",

@@ -891,10 +891,17 @@ def _join_negative_values(parser: argparse.ArgumentParser, argv: Sequence[str]) 
 
 
 def _check_paths(args: argparse.Namespace) -> None:
-    """Refuse output paths that would replace a user's file or folder, and unusable seeds, before any work."""
+    """Refuse output paths that would replace a user's file or folder, and unusable seeds, before any work.
+
+    The rule is output's (``check_dir``, ``check_file``), applied again when the files are written.
+    """
+    from .output import check_dir, check_file
+
     out = getattr(args, "out", None)
     if out is not None and os.path.exists(out) and not os.path.isdir(out):
         raise InvalidParameterError("--out", out, "is an existing file, not a folder; name a folder to write into")
+    if out is not None:
+        check_dir(out)
     html = getattr(args, "html", None)
     if html is not None:
         if os.path.isdir(html):
@@ -902,6 +909,7 @@ def _check_paths(args: argparse.Namespace) -> None:
         parent = os.path.dirname(os.path.abspath(html))
         if not os.path.isdir(parent):
             raise InvalidParameterError("--html", html, f"its folder {parent} does not exist")
+        check_file(html)
     seed = getattr(args, "seed", None)
     if seed is not None and seed < 0:
         raise InvalidParameterError("--seed", seed, "a seed is a whole number >= 0")

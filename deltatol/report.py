@@ -19,7 +19,17 @@ import numpy as np
 
 from . import study_files
 from ._format import fixed, length, seconds
-from .output import FIGURE_DPI, clean_leftovers, figure_dpi, lock_dir, write_text
+from .output import (
+    FIGURE_DPI,
+    GENERATOR_META,
+    check_file,
+    clean_leftovers,
+    figure_dpi,
+    lock_dir,
+    open_dir,
+    remove_file,
+    write_text,
+)
 from .robot import load
 from .studies import calibration, papers
 from .studies import delta_tolerance as dt
@@ -80,11 +90,14 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
     """Run every study into ``out_dir`` and write ``index.html`` and ``report.md``; returns the index path.
 
     ``quick`` shrinks every grid (a smoke run of the whole pipeline, not the papers' numbers) and
-    saves the figures at a coarser resolution.
+    saves the figures at a coarser resolution. ``out_dir`` must be new, empty or a folder deltatol
+    made (:func:`deltatol.output.open_dir`); the report's files in it must be deltatol's.
     """
     with figure_dpi(QUICK_DPI if quick else FIGURE_DPI), lock_dir(out_dir) as out:
-        out.mkdir(exist_ok=True)
+        open_dir(out)
         clean_leftovers(out)  # what killed runs left inside: half-built study folders, temporary files
+        for name in REPORT_FILES:  # refused before the studies run, not after
+            check_file(out / name)
         return _reproduce(out, xlsx, progress, quick)
 
 
@@ -122,7 +135,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
 
     def retire_report() -> None:
         for name in reversed(REPORT_FILES):  # the index first
-            (out / name).unlink(missing_ok=True)
+            remove_file(out / name)
 
     def delta_study() -> dt.DeltaToleranceResult:
         result = dt.run(replace(dt.PRESET, **small["delta"]), bar)
@@ -595,7 +608,8 @@ def _html(
     body.append(_html_table(["setting", "value"], [[k, v] for k, v in settings.items()]))
     body.append(_html_table(["step", "time"], [[k, seconds(v)] for k, v in timings.items()]))
     return (
-        "<!doctype html><html><head><meta charset='utf-8'><title>deltatol: the three papers reproduced</title>"
+        f"<!doctype html><html><head><meta charset='utf-8'>{GENERATOR_META}"
+        "<title>deltatol: the three papers reproduced</title>"
         f"<style>{STYLE}</style></head><body>" + "".join(body) + "</body></html>\n"
     )
 

@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from . import packages
 from .errors import DeltatolError
-from .output import write_text
+from .output import GENERATOR_META, write_text
 from .robot import Robot
 
 #: edge of the box drawn in place of a mesh that cannot be found and has no collision shape [m]
@@ -312,7 +312,7 @@ class Scene:
         """The scene as one self-contained HTML page (three.js inlined), with the colour scales."""
         page = str(self.viewer.static_html())
         overlay = "".join(self._legends)
-        head = f"<title>{html_lib.escape(title)}</title>"
+        head = f"{GENERATOR_META}<title>{html_lib.escape(title)}</title>"  # the generator: deltatol's page
         page = page.replace("<head>", f"<head>{head}", 1)
         return page.replace(
             "</body>",
@@ -322,6 +322,8 @@ class Scene:
         )
 
     def save_html(self, path: str | Path, title: str = "deltatol scene") -> Path:
+        """Write :meth:`html` to ``path`` whole; an existing ``path`` must be a page deltatol wrote
+        (:func:`deltatol.output.check_file`: never a user's file, a link, a device or a FIFO)."""
         return write_text(path, self.html(title))
 
     def close(self) -> None:
