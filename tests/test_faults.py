@@ -209,6 +209,10 @@ def test_reproduce_output_is_locked_and_cleaned(tmp_path: Path, monkeypatch: pyt
     results = tmp_path / "results"
     (results / ".delta_tolerance.a1b2c3d4.partial").mkdir(parents=True)
     (results / ".index.html.e5f6g7h8.tmp").write_text("<html>half")
+    from deltatol.output import mark
+
+    for made in (".delta_tolerance.a1b2c3d4.partial", ".index.html.e5f6g7h8.tmp"):
+        mark(results / made)  # deltatol's own: marked when it made them
     seen: list[list[str]] = []
 
     def first_study(out: Path, *args: object) -> Path:

@@ -74,6 +74,8 @@ def test_a_folder_moved_aside_by_a_kill_is_put_back(tmp_path: Path) -> None:
     aside.mkdir(parents=True)
     (aside / "summary.json").write_text("{}")
     (tmp_path / ".run.z9x8c7v6.partial").mkdir()  # the new folder, never swapped in
+    for made in (aside.parent, aside, tmp_path / ".run.z9x8c7v6.partial"):
+        output.mark(made)  # deltatol's own: marked when it made them
     with lock_dir(tmp_path / "run"):
         assert tree(tmp_path / "run") == {"summary.json": b"{}"}
         assert hidden(tmp_path) == [".run.lock"]
@@ -115,6 +117,8 @@ def test_leftovers_of_killed_runs_go_and_those_of_live_writers_stay(tmp_path: Pa
     busy.write_text("being written")
     other = hold_lock_in_child(tmp_path / "other")
     (tmp_path / ".other.m3n4o5p6.partial").mkdir()  # another folder's build, its writer alive
+    for made in [*dead, busy.name, ".other.m3n4o5p6.partial"]:
+        output.mark(tmp_path / made)  # deltatol's own: marked when it made them
     try:
         code = f"import fcntl, os, sys\nfd = os.open({str(busy)!r}, os.O_RDONLY)\n"
         code += "fcntl.flock(fd, fcntl.LOCK_EX)\nprint('held', flush=True)\nsys.stdin.read()\n"
