@@ -2,8 +2,9 @@
 result written to a folder (all or nothing).
 
 Free parameters: ``PATTERN=TIGHTEST:LOOSEST`` items (``upper_arm_?=5um:100um``; a pattern as
-in ``deltatol.tolerance``, the values with units of the parameter's kind; a bare number is SI),
-or a TOML file::
+in ``deltatol.tolerance``, the values with units of the parameter's kind; a bare number is SI in
+the Python API, refused from the command line: ``parse_free(..., typed=True)``), or a TOML file,
+which a person writes (every value with its unit, ``units.typed_quantity``; only 0 may be bare)::
 
     [defaults]                       # optional
     distribution = "uniform"         # uniform | normal (statistical requirements)
@@ -35,7 +36,7 @@ from .description import Description
 from .errors import DeltatolError, InvalidParameterError, ToleranceFileError
 from .output import atomic_dir, save_figure, write_csv, write_text
 from .tolerance import _expand, _read_toml, parse_quantity
-from .units import is_number
+from .units import is_number, typed_quantity
 
 UM = 1e6
 MM = 1e3
@@ -57,24 +58,33 @@ _FILE_EXAMPLE = '[free]\n"upper_arm_?" = "5um:100um"\n"lower_arm_1a" = { tightes
 
 
 def parse_free(
-    items: Sequence[str], description: Description, distribution: str = "uniform", cost: CostModel | None = None
+    items: Sequence[str],
+    description: Description,
+    distribution: str = "uniform",
+    cost: CostModel | None = None,
+    typed: bool = False,
 ) -> list[FreeParameter]:
-    """Free parameters from ``PATTERN=TIGHTEST:LOOSEST`` items (half-widths with units)."""
+    """Free parameters from ``PATTERN=TIGHTEST:LOOSEST`` items (half-widths [m or rad], or with
+    units); ``typed``: a person typed them (``--free``), every value needs its unit."""
     out: list[FreeParameter] = []
     for item in items:
         pattern, sep, rest = item.partition("=")
         if not sep or ":" not in rest or not pattern.strip():
             raise InvalidParameterError("--free", item, f"write {_ITEM}")
         tightest, _, loosest = rest.partition(":")
-        out += _free(pattern.strip(), tightest.strip(), loosest.strip(), description, distribution, cost or CostModel())
+        where = f"--free {item}" if typed else None
+        out += _free(
+            pattern.strip(), tightest.strip(), loosest.strip(), description, distribution, cost or CostModel(), where
+        )
     return _unique(out, "--free")
 
 
 def read_free(path: str | Path, description: Description) -> list[FreeParameter]:
-    """Free parameters from a TOML file (see the module docstring); every unusable entry is a
+    """Free parameters from a TOML file (see the module docstring; read through
+    ``user_files.read_text``, its values with units); every unusable entry is a
     ``ToleranceFileError`` naming the file, the entry and the valid choices."""
     file = Path(path)
-    doc = _read_toml(file)
+    doc = _read_toml(file, "free-range file")
     for key in doc:
         if key not in _TOP_KEYS:
             raise ToleranceFileError(file, f"[{key}]", "unknown table; valid ones are [defaults], [free]")
@@ -102,7 +112,7 @@ def read_free(path: str | Path, description: Description) -> list[FreeParameter]
                 tightest, sep, loosest = value.partition(":")
                 if not sep:
                     raise InvalidParameterError(key, value, 'write "TIGHTEST:LOOSEST", e.g. "5um:100um"')
-                out += _free(key, tightest.strip(), loosest.strip(), description, distribution, base)
+                out += _free(key, tightest.strip(), loosest.strip(), description, distribution, base, "")
                 continue
             if not isinstance(value, dict):
                 raise InvalidParameterError(
@@ -114,16 +124,19 @@ def read_free(path: str | Path, description: Description) -> list[FreeParameter]
             if "range" in value:
                 if "tightest" in value or "loosest" in value:
                     raise InvalidParameterError(key, value, "give range or tightest and loosest, not both")
-                tightest, sep, loosest = str(value["range"]).partition(":")
+                if not isinstance(value["range"], str):
+                    raise InvalidParameterError(key, value["range"], 'write range = "TIGHTEST:LOOSEST" with units')
+                tightest, sep, loosest = value["range"].partition(":")
                 if not sep:
                     raise InvalidParameterError(key, value["range"], 'write range = "TIGHTEST:LOOSEST"')
+                tightest, loosest = tightest.strip(), loosest.strip()
             elif "tightest" in value and "loosest" in value:
                 tightest, loosest = value["tightest"], value["loosest"]
             else:
                 raise InvalidParameterError(key, value, "give tightest and loosest (or range)")
             cost = _cost({c: value[c] for c in _COST_KEYS if c in value}, base)
             dist = _distribution(value.get("distribution", distribution))
-            out += _free(key, tightest, loosest, description, dist, cost)
+            out += _free(key, tightest, loosest, description, dist, cost, "")
         except DeltatolError as exc:
             raise ToleranceFileError(file, label, str(exc), exc) from None
     return _unique(out, str(file))
@@ -136,12 +149,19 @@ def _free(
     description: Description,
     distribution: str,
     cost: CostModel,
+    where: str | None = None,
 ) -> list[FreeParameter]:
+    """The free parameters ``pattern`` names; ``where`` (the option, or "" in a file whose entry the
+    error names): a person typed the values, they need units; None: SI numbers allowed (the API)."""
     out = []
     for name in _expand(pattern, description):
         kind = description.kind(name)
-        low = parse_quantity(tightest, kind, name)
-        high = parse_quantity(loosest, kind, name)
+        if where is None:
+            low = parse_quantity(tightest, kind, name)
+            high = parse_quantity(loosest, kind, name)
+        else:
+            low = typed_quantity(tightest, kind, where or "tightest", name)
+            high = typed_quantity(loosest, kind, where or "loosest", name)
         if not (math.isfinite(low) and math.isfinite(high) and 0 < low <= high):
             raise InvalidParameterError(
                 name, f"{tightest}:{loosest}", "TIGHTEST:LOOSEST are half-widths with 0 < TIGHTEST <= LOOSEST"

@@ -59,8 +59,11 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_robot(args: argparse.Namespace) -> Robot:
-    """The robot named by ROBOT, --set, --tool, --lock, --package-path and --trust."""
+    """The robot named by ROBOT, --set, --tool, --lock, --package-path and --trust; every --set and
+    --lock value needs its unit (``units.typed_quantity``: a bare 80 would be 80 rad)."""
+    from .description import describe
     from .robot import load
+    from .units import typed_quantity
 
     lock: dict[str, float | str] = {}
     for item in args.lock:
@@ -69,7 +72,7 @@ def _load_robot(args: argparse.Namespace) -> Robot:
             raise InvalidParameterError("--lock", item, "write JOINT=VALUE, e.g. panda_finger_joint1=0mm")
         if name.strip() in lock:
             raise InvalidParameterError("--lock", item, f"{name.strip()!r} is locked twice")
-        lock[name.strip()] = value.strip()  # parsed against the joint's kind when the model is read
+        lock[name.strip()] = value.strip()
     settings: dict[str, str] = {}
     for item in getattr(args, "set", []):
         name, sep, value = item.partition("=")
@@ -77,12 +80,27 @@ def _load_robot(args: argparse.Namespace) -> Robot:
             raise InvalidParameterError("--set", item, "write NAME=VALUE with a unit, e.g. upper_arm=0.35m")
         if name.strip() in settings:
             raise InvalidParameterError("--set", item, f"{name.strip()!r} is set twice")
-        settings[name.strip()] = value.strip()  # parsed against the parameter's kind by load()
+        settings[name.strip()] = value.strip()
     for folder in args.package_path:
         if not os.path.isdir(os.path.expanduser(folder)):
             warnings.warn(
                 f"--package-path {folder}: not a folder; nothing is found there", DeltatolWarning, stacklevel=2
             )
+    if settings or lock:
+        # checked here with the kinds the description gives, passed on as typed (load() converts them
+        # the same way, and its messages then show the text); unknown names are left to load()
+        description = describe(args.robot, args.package_path, args.trust)
+        for name, value in settings.items():
+            if name in description.defaults:
+                typed_quantity(value, description.kind(name), f"--set {name}={value}", name)
+        if lock:
+            from .structure import parse_joints
+
+            types = {j.name: j.type for j in parse_joints(description.urdf({}))}
+            for name, value in lock.items():
+                if types.get(name) in ("revolute", "continuous", "prismatic"):
+                    kind = "length" if types[name] == "prismatic" else "angle"
+                    typed_quantity(value, kind, f"--lock {name}={value}", name, "locked joint")
     return load(
         args.robot, tool_frame=args.tool, lock=lock, package_paths=args.package_path, trusted=args.trust, **settings
     )
@@ -158,7 +176,7 @@ def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
             raise InvalidParameterError("--tol", args.tol, "give --tol items or a --tol-file, not both")
         spec = ToleranceSpec.from_toml(args.tol_file, robot.description)
     elif args.tol:
-        spec = ToleranceSpec.parse(args.tol, robot.description, args.distribution, args.sigma)
+        spec = ToleranceSpec.parse(args.tol, robot.description, args.distribution, args.sigma, typed=True)
     else:
         raise InvalidParameterError(
             "--tol", None, "name the tolerances: --tol PATTERN=BOUND ... or --tol-file FILE.toml"
@@ -169,10 +187,18 @@ def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
 def _add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     ws = parser.add_argument_group("workspace (default: a joint grid over the limits, 31 values per joint)")
     ws.add_argument("--grid", type=int, help="values per actuated joint of the joint grid")
-    ws.add_argument("--joint-range", action="append", default=[], metavar="JOINT=LO:HI[:COUNT]", help="with units")
+    ws.add_argument(
+        "--joint-range",
+        action="append",
+        default=[],
+        metavar="JOINT=LO:HI[:COUNT]",
+        help="one joint's range of the joint grid, with units (motor_1=0deg:60deg:13); repeatable",
+    )
     ws.add_argument("--box", metavar="X0:X1,Y0:Y1,Z0:Z1", help="a Cartesian box of tool points (with units), by IK")
-    ws.add_argument("--plane", metavar="Z", help="a horizontal plane of tool points at height Z (with --xy), by IK")
-    ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle")
+    ws.add_argument(
+        "--plane", metavar="Z", help="a horizontal plane of tool points at height Z with a unit (with --xy), by IK"
+    )
+    ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle (with units)")
     ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
     ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
     ws.add_argument(
@@ -224,13 +250,15 @@ def _add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True)
         metavar="PATTERN=BOUND",
         help="tolerance: PATTERN=30um (+-30 um) or PATTERN=-20um:40um, optionally @normal or "
         "@truncnormal(10um); PATTERN is a parameter or a glob (upper_arm_?); lengths take length "
-        "units, angles angle units (0.01deg); a bare number is SI; repeatable",
+        "units, angles angle units (0.01deg); only 0 may be bare; repeatable",
     )
     if file:
         parser.add_argument("--tol-file", metavar="FILE.toml", help="tolerances from a TOML file (see the README)")
     parser.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform", help="default distribution")
     parser.add_argument(
-        "--sigma", default=None, help="standard deviation of normal distributions, in the parameter's unit"
+        "--sigma",
+        default=None,
+        help="standard deviation of normal distributions, with a unit of the parameters' kind (10um, 0.002deg)",
     )
 
 
@@ -295,7 +323,7 @@ def _analyze(args: argparse.Namespace) -> None:
 
     from . import analysis_files
     from .analysis.engine import analyze
-    from .units import parse_quantity
+    from .units import typed_quantity
 
     if args.seed < 0:
         raise InvalidParameterError("--seed", args.seed, "a seed is a whole number >= 0")
@@ -304,7 +332,7 @@ def _analyze(args: argparse.Namespace) -> None:
     robot = _load_robot(args)
     spec = _spec(args, robot)
     q = _workspace(args, robot)
-    requirement = parse_quantity(args.require, "length", "--require") if args.require else None
+    requirement = typed_quantity(args.require, "length", "--require") if args.require else None
     from . import distributed
 
     seconds = distributed.analysis_seconds(len(q), args.samples, len(spec))
@@ -339,7 +367,7 @@ def _allocate(args: argparse.Namespace) -> None:
 
     from . import allocation_files
     from .analysis.allocation import STATISTICAL, WORST_CASE, CostModel, Requirement, allocate
-    from .units import parse_quantity
+    from .units import typed_quantity
 
     if args.samples < 100:
         raise InvalidParameterError("--samples", args.samples, "at least 100 Monte Carlo samples per pose")
@@ -349,7 +377,8 @@ def _allocate(args: argparse.Namespace) -> None:
     if args.tol_file:
         free = allocation_files.read_free(args.tol_file, robot.description)
     elif args.free:
-        free = allocation_files.parse_free(args.free, robot.description, args.distribution, CostModel(k=args.cost_k))
+        cost = CostModel(k=args.cost_k)
+        free = allocation_files.parse_free(args.free, robot.description, args.distribution, cost, typed=True)
     else:
         raise InvalidParameterError("--free", None, "name the free parameters: --free PATTERN=TIGHTEST:LOOSEST ...")
     directions = None
@@ -362,7 +391,7 @@ def _allocate(args: argparse.Namespace) -> None:
         unit = np.eye(3)["xyz".index(letter)]
         directions = np.array([unit, -unit]) if axis == letter else np.array([sign * unit])
     requirement = Requirement(
-        limit=parse_quantity(args.require, "length", "--require"),
+        limit=typed_quantity(args.require, "length", "--require"),
         kind=STATISTICAL if args.probability is not None else WORST_CASE,
         probability=args.probability,
         directions=directions,
@@ -405,15 +434,21 @@ def _allocate(args: argparse.Namespace) -> None:
 
 
 def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
-    """As-built parameter values from a CSV: ``parameter,value`` (values with units) or the
-    ``identified_parameters.csv`` that ``deltatol calibrate`` writes (``identified_m``)."""
+    """As-built parameter values [m or rad] from a CSV: ``parameter,value`` (values with units,
+    ``units.typed_quantity``) or the ``identified_parameters.csv`` that ``deltatol calibrate``
+    writes (``identified_m``: the header gives the unit). Read through ``user_files.read_text``."""
     import csv
+    import io
+
+    from .units import parse_number, reason, typed_quantity
+    from .user_files import MAX_TABLE_BYTES, InputFileError, read_text
 
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            reader = csv.DictReader(fh)
-            numbered = [(reader.line_num, row) for row in reader]  # row numbers as a spreadsheet shows them
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        reader = csv.DictReader(io.StringIO(read_text(path, "--as-built", MAX_TABLE_BYTES), newline=""))
+        numbered = [(reader.line_num, row) for row in reader]  # row numbers as a spreadsheet shows them
+    except InputFileError as exc:
+        raise InvalidParameterError("--as-built", path, f"cannot read it as a CSV file ({reason(exc)})") from None
+    except csv.Error as exc:
         raise InvalidParameterError("--as-built", path, f"cannot read it as a CSV file ({exc})") from None
     rows = [row for _, row in numbered]
     if not rows or "parameter" not in rows[0] or not ({"value", "identified_m"} & set(rows[0])):
@@ -426,6 +461,7 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
         )
     column = "value" if "value" in rows[0] else "identified_m"
     limits = set(robot.description.limits)
+    kinds = {name: robot.description.kind(name) for name in robot.description.defaults}
     values: dict[str, float | str] = {}
     for number, row in numbered:
         where = f"{path} row {number}"
@@ -441,15 +477,18 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
             raise InvalidParameterError(
                 "--as-built", where, f"{name!r} is a joint-range (limit) parameter, not a manufactured dimension"
             )
-        if column == "value":
-            values[name] = cell.strip()
-            continue
-        try:
-            values[name] = float(cell)
-        except ValueError:
-            raise InvalidParameterError(
-                "--as-built", where, f"identified_m = {cell!r} is not a number [m or rad]"
-            ) from None
+        if name not in kinds:
+            values[name] = cell.strip()  # refused by the model with its parameters listed
+        elif column == "value":
+            values[name] = cell.strip()  # checked here, converted by the model as typed
+            typed_quantity(values[name], kinds[name], f"--as-built {where}, column 'value'", name)
+        else:
+            try:
+                values[name] = parse_number(cell, where)
+            except InvalidParameterError:
+                raise InvalidParameterError(
+                    "--as-built", where, f"identified_m = {cell!r} is not a number [m or rad]"
+                ) from None
     return values
 
 
@@ -459,6 +498,7 @@ def _compensate(args: argparse.Namespace) -> None:
     from . import analysis_files
     from ._format import length
     from .analysis.compensation import compensate
+    from .units import typed_quantity
 
     nominal = _load_robot(args)
     built_values: dict[str, float | str] = {}
@@ -481,7 +521,12 @@ def _compensate(args: argparse.Namespace) -> None:
                     else " by another --as-built-set"
                 ),
             )
-        built_values[name.strip()] = value.strip()
+        key, text = name.strip(), value.strip()
+        described = nominal.description
+        # a name the model lacks is left for variant() to refuse with the parameters listed
+        if key in described.defaults:
+            typed_quantity(text, described.kind(key), f"--as-built-set {item}", key)  # converted by variant()
+        built_values[key] = text
     if not built_values:
         raise InvalidParameterError(
             "--as-built", None, "give the as-built robot: --as-built FILE.csv or --as-built-set NAME=VALUE"
@@ -650,7 +695,7 @@ def _view(args: argparse.Namespace) -> None:
     import numpy as np
 
     from . import scenes
-    from .units import joint_kinds, parse_quantity
+    from .units import joint_kinds, typed_quantity
 
     robot = _load_robot(args)
     q = None
@@ -664,7 +709,10 @@ def _view(args: argparse.Namespace) -> None:
             )
         kinds = joint_kinds(robot.solver.prismatic)
         q = np.array(
-            [parse_quantity(v, k, j, what="joint") for v, k, j in zip(values, kinds, robot.actuated, strict=True)]
+            [
+                typed_quantity(v, k, f"--q {args.q}", j, "joint")
+                for v, k, j in zip(values, kinds, robot.actuated, strict=True)
+            ]
         )
         robot.fk(q)  # refuses a pose outside the limits or one that does not assemble before a server starts
     from .visualization import is_loopback
@@ -790,9 +838,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_robot_arguments(comp)
     comp.add_argument(
-        "--as-built", metavar="FILE.csv", help="as-built parameters: parameter,value or calibrate's output"
+        "--as-built",
+        metavar="FILE.csv",
+        help="as-built parameters: parameter,value (values with units) or calibrate's output",
     )
-    comp.add_argument("--as-built-set", action="append", default=[], metavar="NAME=VALUE", help="an as-built value")
+    comp.add_argument(
+        "--as-built-set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an as-built value with a unit (lower_arm_2=1.0001m); repeatable",
+    )
     _add_workspace_arguments(comp)
     comp.add_argument("--seed", type=int, default=0, help="workspace-sampling seed")
     comp.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
@@ -830,7 +886,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument(
         "--q",
         help="actuated joints, comma separated, with units: angles for revolute joints (20deg,30deg,40deg), "
-        "lengths for prismatic ones (120mm); bare = SI",
+        "lengths for prismatic ones (120mm); only 0 may be bare",
     )
     view.add_argument(
         "--study",

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import csv
-import math
+import io
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import DeltatolError, DeltatolWarning, InvalidParameterError, UnitError
-from .units import describe_unit, dimension, unit_dimension, unit_factor
+from .units import describe_unit, dimension, parse_number, reason, unit_dimension, unit_factor
+from .user_files import MAX_TABLE_BYTES, InputFileError, read_text
 
 #: the units a column may carry: a revolute joint's (angle), a prismatic joint's (length), the tool point's
 JOINT_UNITS = {"angle": ("rad", "deg"), "length": ("m", "mm")}
@@ -92,19 +93,23 @@ def read_table(
     path: str | Path, error: type[DeltatolError] = MeasurementError
 ) -> tuple[Path, list[str], list[tuple[int, dict[str, str]]]]:
     """A CSV file's header and its rows, each with its row number as a spreadsheet shows it (the
-    header is row 1; blank lines count). A UTF-8 byte-order mark (Excel) is dropped."""
+    header is row 1; blank lines count). A UTF-8 byte-order mark (Excel) is dropped. Read through
+    ``user_files.read_text``: a folder, FIFO, device or a file over ``MAX_TABLE_BYTES`` is refused
+    before a byte is read."""
     file = Path(path)
     try:
-        handle = open(file, newline="", encoding="utf-8-sig")  # noqa: SIM115
-    except OSError as exc:
-        raise error(f"cannot read {file}: {exc.strerror or exc}") from None
+        text = read_text(file, str(file), MAX_TABLE_BYTES)
+    except InputFileError as exc:
+        why = reason(exc)
+        if "text" in why:  # read_text's refusals of the content (NUL bytes, not UTF-8), not of the file
+            raise error(f"{file}: not a CSV text file ({why})") from None
+        raise error(f"cannot read {file}: {why}") from None
     try:
-        with handle:
-            reader = csv.DictReader(handle)
-            header = [h.strip() for h in (reader.fieldnames or [])]
-            reader.fieldnames = header
-            rows = [(reader.line_num, row) for row in reader]
-    except (UnicodeDecodeError, csv.Error) as exc:
+        reader = csv.DictReader(io.StringIO(text, newline=""))
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        reader.fieldnames = header
+        rows = [(reader.line_num, row) for row in reader]
+    except csv.Error as exc:
         raise error(f"{file}: not a CSV text file ({exc})") from None
     if any("\x00" in h for h in header):
         raise error(f"{file}: not a CSV text file (binary data)")
@@ -153,8 +158,9 @@ def column_values(
     columns: Sequence[tuple[str, float]],
     error: type[DeltatolError] = MeasurementError,
 ) -> np.ndarray:
-    """(M, k) values [SI] of ``columns`` (name, SI factor); an empty cell, a non-number, NaN or
-    infinity is an ``error`` naming its row (header = row 1) and column."""
+    """(M, k) values [SI] of ``columns`` (name, SI factor); an empty cell, anything but a number in
+    the one grammar (``units.NUMBER``: no ``1_0``, ``inf``, ``nan``, ``0x10``) or a value that
+    overflows is an ``error`` naming its row (header = row 1) and column."""
     data = np.empty((len(rows), len(columns)))
     for i, (number, row) in enumerate(rows):
         for j, (col, scale) in enumerate(columns):
@@ -163,11 +169,9 @@ def column_values(
                 raise error(f"{file}: row {number} is shorter than the header: no cell for column {col!r}")
             text = cell.strip()
             try:
-                value = float(text)
-            except ValueError:
-                raise error(f"{file}: row {number}, column {col!r}: {text!r} is not a number") from None
-            if not math.isfinite(value):
-                raise error(f"{file}: row {number}, column {col!r} is {text!r}")
+                value = parse_number(text, f"row {number}, column {col!r}")
+            except InvalidParameterError as exc:
+                raise error(f"{file}: row {number}, column {col!r}: {text!r} is {reason(exc)}") from None
             data[i, j] = value * scale
     return data
 

@@ -11,11 +11,14 @@ or a TOML file (``ToleranceSpec.from_toml``):
   parameters only (never the joint-range ones, see below); a pattern that matches nothing is
   an ``UnknownParameterError`` listing the parameters.
 - ``BOUND`` is ``30um`` (symmetric, +-30 um; must be positive) or ``-20um:40um`` (asymmetric,
-  ``LOWER:UPPER``, ``LOWER <= UPPER``); each value is parsed by ``units.parse_quantity``
-  against the parameter's kind (a length, an offset or an angle; a bare number is SI).
+  ``LOWER:UPPER``, ``LOWER <= UPPER``); each value is parsed against the parameter's kind (a
+  length, an offset or an angle): in the Python API by ``units.parse_quantity`` (a bare number
+  is SI), from the command line (``parse(..., typed=True)``) and in a TOML file by
+  ``units.typed_quantity`` (a person writes the unit; only 0 may be bare).
 - ``@DISTRIBUTION`` (optional) overrides the default distribution for that item: ``@uniform``,
   ``@normal``, ``@truncnormal``, with an optional standard deviation ``@truncnormal(10um)``;
-  without one, sigma is the spec-wide ``sigma`` or a sixth of the width.
+  without one, sigma is the spec-wide ``sigma`` or a sixth of the width. A sigma over
+  ``MAX_SIGMA_RATIO`` times the bounds' half-width is refused (a typo: 1000 m against 30 um).
 
 Rules (``check``):
 
@@ -56,13 +59,17 @@ from .errors import (
     ToleranceFileError,
     UnknownParameterError,
 )
-from .units import is_number
+from .units import is_number, reason, typed_quantity
 from .units import parse_quantity as parse_quantity  # re-exported: the one unit layer is deltatol.units
+from .user_files import MAX_TEXT_BYTES, InputFileError, read_text
 
 #: a bound at least this fraction of a length's nominal value is refused as absurd
 ABSURD_LENGTH_FRACTION = 0.1
 #: an angular bound at least this large [rad] is refused as absurd (about 5.7 deg)
 ABSURD_ANGLE = 0.1
+#: a normal's or truncated normal's sigma over this many half-widths of its bounds is refused as a
+#: typo (the bounds are usually +-3 sigma; a truncated normal that wide is the uniform distribution)
+MAX_SIGMA_RATIO = 10.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +114,14 @@ class Tolerance:
                 (self.lower, self.upper),
                 "a truncated normal needs lower < upper: zero-width bounds leave it nothing to spread over "
                 "(use uniform for a fixed deviation)",
+            )
+        if self.sigma is not None and self.upper > self.lower and self.sigma > MAX_SIGMA_RATIO * self.half_width:
+            raise InvalidParameterError(
+                self.name,
+                self.sigma,
+                f"sigma {self.sigma:g} is over {MAX_SIGMA_RATIO:g} times the half-width {self.half_width:g} of the "
+                f"bounds [{self.lower:g}, {self.upper:g}] (SI: m or rad): a unit slip? (bounds of +-3 sigma: "
+                f"sigma = {self.half_width / 3:g})",
             )
         if self.lower == self.upper and self.distribution == "normal" and self.sigma is None:
             raise InvalidParameterError(
@@ -224,13 +239,16 @@ class ToleranceSpec:
         description: Description,
         distribution: str = "uniform",
         sigma: str | float | None = None,
+        typed: bool = False,
     ) -> ToleranceSpec:
         """Tolerances from CLI items ``PATTERN=BOUND[@DISTRIBUTION[(SIGMA)]]`` (see the module's
         docstring): ``["upper_arm_?=30um", "lower_arm_1a=-20um:40um@truncnormal(10um)"]``.
 
         ``distribution`` and ``sigma`` (a quantity of each parameter's dimension, or SI) apply
-        to the items that do not give their own. The result is validated as ``check`` does
-        (against the model's nominal values), each error naming its item.
+        to the items that do not give their own. ``typed``: the items and sigma are what a person
+        typed (``--tol``, ``--sigma``): every value needs its unit (``units.typed_quantity``).
+        The result is validated as ``check`` does (against the model's nominal values), each
+        error naming its item.
         """
         if isinstance(items, str):
             items = [items]
@@ -245,6 +263,7 @@ class ToleranceSpec:
             if not sep or not pattern.strip() or not rest.strip():
                 raise InvalidParameterError("--tol", item, f"write {_ITEM_SYNTAX}")
             bound, dist, item_sigma = _split_distribution(rest, item)
+            where = f"--tol {item}"
             entries.append(
                 _Entry(
                     label=repr(item),
@@ -252,6 +271,8 @@ class ToleranceSpec:
                     bound=bound,
                     distribution=dist or distribution,
                     sigma=item_sigma if item_sigma is not None else sigma,
+                    where=(where,) * len(bound) if typed else None,
+                    sigma_where=where if item_sigma is not None else "--sigma",
                 )
             )
         return cls._from_entries(entries, description, None)
@@ -267,10 +288,12 @@ class ToleranceSpec:
             "upper_arm_?" = "30um"          # the CLI's BOUND[@DISTRIBUTION[(SIGMA)]]
             "lower_arm_1a" = { lower = "-20um", upper = "40um", distribution = "truncnormal", sigma = "10um" }
             "platform_radius" = { bound = "-5um:5um" }
-            "base_radius_1" = 2e-5          # a bare number is SI (+-20 um)
+            "base_radius_1" = "20um"        # a bare number would be SI: only 0 may be bare
 
         Keys are patterns as in ``parse`` (quote them: a dotted bare key such as ``j2.x`` is a
-        nested table in TOML). Every unusable entry is a ``ToleranceFileError`` naming the file,
+        nested table in TOML). A person writes the file: every length and angle needs its unit
+        (``units.typed_quantity``). The file is read through ``user_files.read_text`` (a regular
+        file of at most ``MAX_TEXT_BYTES``). Every unusable entry is a ``ToleranceFileError`` naming the file,
         the entry and the valid choices; a parameter given by two entries, or with one whose
         default it follows, a ``ParameterConflictError`` naming both entries.
         """
@@ -313,19 +336,23 @@ class ToleranceSpec:
                 raise ToleranceFileError(file, label, str(exc), exc) from None
         return cls._from_entries(entries, description, file)
 
-    def to_toml(self) -> str:
-        """The spec as a TOML file ``from_toml`` reads back exactly: bounds and sigma as bare SI
-        numbers [m or rad], one inline table per parameter."""
+    def to_toml(self, description: Description | None = None) -> str:
+        """The spec as a TOML file ``from_toml`` reads back exactly: bounds and sigma as SI numbers
+        with their unit (``"-3e-05 m"``, ``"0.0001 rad"``: a unit of factor 1 keeps every bit), one
+        inline table per parameter. The unit is each parameter's kind in ``description``; without
+        one, every bound is written in metres (``from_toml`` refuses that on an angle)."""
         lines = ["# deltatol tolerance specification; bounds are deviations from nominal in SI (m or rad)", ""]
         lines += ["[tolerances]"]
         for tol in self.tolerances:
+            angle = description is not None and description.kind(tol.name) == "angle"
+            si = "rad" if angle else "m"
             fields = [
-                f"lower = {tol.lower!r}",
-                f"upper = {tol.upper!r}",
+                f'lower = "{tol.lower!r} {si}"',
+                f'upper = "{tol.upper!r} {si}"',
                 f"distribution = {json.dumps(tol.distribution)}",
             ]
             if tol.sigma is not None:
-                fields.append(f"sigma = {tol.sigma!r}")
+                fields.append(f'sigma = "{tol.sigma!r} {si}"')
             lines.append(f"{json.dumps(tol.name)} = {{ {', '.join(fields)} }}")
         return "\n".join(lines) + "\n"
 
@@ -384,13 +411,23 @@ class _Entry:
     bound: tuple[Value, ...]  # (half,) symmetric or (lower, upper)
     distribution: str
     sigma: Value | None
+    #: what gave each bound value when a person typed it (an option, a file's field): the values
+    #: then need their units; None: the Python API, where a bare number is SI
+    where: tuple[str, ...] | None = None
+    sigma_where: str = "sigma"
+
+    def _value(self, value: Value, kind: str, name: str, where: str) -> float:
+        if self.where is None:
+            return parse_quantity(value, kind, name)
+        return typed_quantity(value, kind, where, name)
 
     def tolerances(self, description: Description) -> list[Tolerance]:
         out = []
+        wheres = self.where or ("",) * len(self.bound)
         for name in _expand(self.pattern, description):
             kind = description.kind(name)
             if len(self.bound) == 1:
-                half = parse_quantity(self.bound[0], kind, name)
+                half = self._value(self.bound[0], kind, name, wheres[0])
                 _check_finite(name, self.bound[0], half)
                 if not half > 0:
                     raise InvalidParameterError(
@@ -400,7 +437,7 @@ class _Entry:
                     )
                 lower, upper = -half, half
             else:
-                lower, upper = (parse_quantity(v, kind, name) for v in self.bound)
+                lower, upper = (self._value(v, kind, name, w) for v, w in zip(self.bound, wheres, strict=True))
                 _check_finite(name, self.bound[0], lower)
                 _check_finite(name, self.bound[1], upper)
                 if lower > upper:
@@ -409,7 +446,9 @@ class _Entry:
                     )
             # a spec-wide sigma applies to the normal distributions only
             sigma = (
-                None if self.sigma is None or self.distribution == "uniform" else parse_quantity(self.sigma, kind, name)
+                None
+                if self.sigma is None or self.distribution == "uniform"
+                else self._value(self.sigma, kind, name, self.sigma_where)
             )
             tol = Tolerance(name, lower, upper, self.distribution, sigma)
             _check_size(tol, kind, description.defaults[name])
@@ -549,23 +588,24 @@ def _check_distribution(value: object, label: str) -> None:
 def _check_value_type(value: object, label: str) -> None:
     if isinstance(value, bool) or not (isinstance(value, str) or is_number(value)):
         raise InvalidParameterError(
-            label, value, 'write a quantity as a string with a unit ("30um", "0.01deg") or a number in SI (m or rad)'
+            label,
+            value,
+            'write a quantity as a string with a unit ("30um", "0.01deg"), not a number in SI: only 0 may be bare',
         )
 
 
-def _read_toml(file: Path) -> dict[str, object]:
+def _read_toml(file: Path, what: str = "tolerance file") -> dict[str, object]:
+    """The TOML document of the file a person gave, read through ``user_files.read_text`` (a regular
+    file of at most ``MAX_TEXT_BYTES``: a FIFO, a device or a huge file is refused before reading)."""
     try:
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise ToleranceFileError(file, "", f"cannot read the tolerance file: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = "\x00"
-    if "\x00" in text:
-        raise ToleranceFileError(
-            file, "", f"not a text file (binary or not UTF-8); a tolerance file is TOML, e.g.\n{_FILE_EXAMPLE}"
-        )
+        text = read_text(file, what, MAX_TEXT_BYTES)
+    except InputFileError as exc:
+        why = reason(exc)
+        if "text" in why:  # read_text's refusals of the content (NUL bytes, not UTF-8), not of the file
+            raise ToleranceFileError(
+                file, "", f"not a text file ({why}); a {what} is TOML, e.g.\n{_FILE_EXAMPLE}"
+            ) from None
+        raise ToleranceFileError(file, "", f"cannot read the {what}: {why}") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -576,16 +616,23 @@ def _read_toml(file: Path) -> dict[str, object]:
 
 
 def _toml_entry(key: str, value: object, label: str, distribution: str, sigma: Value | None) -> _Entry:
+    """One ``[tolerances]`` entry; its values need units (a person wrote them), each named by its
+    field (``bound``, ``lower``, ``upper``, ``sigma``, or ``[defaults] sigma`` when inherited)."""
+    inherited = "[defaults] sigma"
     if isinstance(value, str):
         bound, dist, item_sigma = _split_distribution(value, label)
-        return _Entry(label, key, bound, dist or distribution, item_sigma if item_sigma is not None else sigma)
+        own = item_sigma is not None
+        return _Entry(
+            label, key, bound, dist or distribution, item_sigma if own else sigma,
+            ("bound",) * len(bound), "bound" if own else inherited,
+        )  # fmt: skip
     if is_number(value):
-        return _Entry(label, key, (float(value),), distribution, sigma)  # type: ignore[arg-type]
+        return _Entry(label, key, (value,), distribution, sigma, ("bound",), inherited)  # type: ignore[arg-type]
     if not isinstance(value, dict):
         raise InvalidParameterError(
             key,
             value,
-            'write a string ("30um", "-20um:40um", "30um@normal(10um)"), a number in SI, or a table '
+            'write a string with units ("30um", "-20um:40um", "30um@normal(10um)") or a table '
             '{ lower = "-20um", upper = "40um", distribution = "truncnormal", sigma = "10um" }',
         )
     for field_name in value:
@@ -607,6 +654,7 @@ def _toml_entry(key: str, value: object, label: str, distribution: str, sigma: V
             key, value["sigma"], "a uniform distribution takes no sigma (normal, truncnormal do)"
         )
     item_sigma = value.get("sigma", sigma)
+    sigma_where = "sigma" if "sigma" in value else inherited
     if "bound" in value:
         if "lower" in value or "upper" in value:
             raise InvalidParameterError(key, value, "give either bound or lower and upper, not both")
@@ -616,9 +664,9 @@ def _toml_entry(key: str, value: object, label: str, distribution: str, sigma: V
                 raise InvalidParameterError(key, raw, "in a table, give the distribution as its own key")
             bound, _, _ = _split_distribution(raw, label)
         else:
-            bound = (float(raw),)
-        return _Entry(label, key, bound, dist, item_sigma)
+            bound = (raw,)
+        return _Entry(label, key, bound, dist, item_sigma, ("bound",) * len(bound), sigma_where)
     if "lower" not in value or "upper" not in value:
         missing = "upper" if "lower" in value else "lower"
         raise InvalidParameterError(key, value, f"no {missing!r}: give lower and upper, or bound")
-    return _Entry(label, key, (value["lower"], value["upper"]), dist, item_sigma)
+    return _Entry(label, key, (value["lower"], value["upper"]), dist, item_sigma, ("lower", "upper"), sigma_where)

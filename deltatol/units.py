@@ -2,9 +2,18 @@
 
 ``parse_quantity("50um", "length") -> 5e-05`` [m]; ``parse_quantity("0.01deg", "angle")`` [rad].
 A length (kinds ``length`` and ``offset``, and prismatic joints) takes only length units, an
-angle (and revolute joints) only angle units; a bare number is already SI (m or rad); a bool
-is never a number. Conversion factors come from pint's unit definitions, read exactly (decimal)
-so that ``50um`` is the float ``5e-05`` and ``1in`` is ``0.0254``.
+angle (and revolute joints) only angle units; in the Python API a bare number is already SI (m
+or rad); a bool is never a number. Conversion factors come from pint's unit definitions, read
+exactly (decimal) so that ``50um`` is the float ``5e-05`` and ``1in`` is ``0.0254``.
+
+What a person types (a CLI option's value, an entry or cell of a file a person writes) goes
+through ``typed_quantity``: there a length or an angle needs its unit (``--set motor_upper=80``
+would be 80 rad), a bare 0 may pass, and a non-finite or absurdly large value is refused.
+
+One number grammar (``NUMBER``) for every CSV cell and every quantity: an optional sign, digits
+with an optional decimal point, an optional exponent (``12``, ``-0.5``, ``.5``, ``1e-5``), with
+any whitespace around it. Python's own float syntax is wider and not a CSV number: ``1_0``,
+``inf``, ``nan``, ``infinity``, ``0x10`` are refused (``parse_number``).
 
 pint takes about half a second to import and set up: it is imported on the first quantity that
 carries a unit, never at import time of deltatol, and its registry is built once.
@@ -13,6 +22,7 @@ carries a unit, never at import time of deltatol, and its registry is built once
 from __future__ import annotations
 
 import functools
+import math
 import re
 from collections.abc import Iterable
 from decimal import Decimal
@@ -33,7 +43,14 @@ UNITS = {"length": LENGTH_UNITS, "angle": ANGLE_UNITS}
 SI = {"length": "m", "angle": "rad"}
 _ROOT = {"length": "meter", "angle": "radian"}
 
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*((?:[^\W\d]|°)*)\s*$")
+#: a number as written in a CSV cell or before a unit (ASCII digits only: float() would also take
+#: other scripts' digits, underscores, inf and nan)
+NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+_NUMBER = re.compile(rf"^\s*({NUMBER})\s*$")
+_QUANTITY = re.compile(rf"^\s*({NUMBER})\s*((?:[^\W\d]|°)*)\s*$")
+#: [m, rad] the largest magnitude of a length or an angle a person may type: beyond it the value
+#: is a slip (a kilometre-long arm, a joint range of a hundred turns), not a robot's
+MAX_TYPED = {"length": 1e3, "angle": 200 * math.pi}
 
 
 def dimension(kind: str) -> str:
@@ -84,6 +101,73 @@ def parse_quantity(value: str | float, kind: str, name: str | None = None, what:
     if not unit:
         return float(number)
     return float(Decimal(number) * _factor(unit, kind, name, value, what))
+
+
+def parse_number(text: str, where: str = "value") -> float:
+    """The value of ``text`` written in the one number grammar (``NUMBER``; whitespace around it is
+    fine), a finite float. ``InvalidParameterError`` naming ``where`` (a file's row and column) for
+    anything else: ``1_0``, ``inf``, ``nan``, ``0x10``, ``1e999`` (overflows), text."""
+    match = _NUMBER.match(text) if isinstance(text, str) else None
+    if not match:
+        raise InvalidParameterError(
+            where,
+            text,
+            "not a number: write digits with an optional sign, decimal point and exponent, e.g. 12, -0.5, "
+            "1.5e-3 (not inf, nan, 1_000 or 0x10)",
+        )
+    value = float(match.group(1))
+    if not math.isfinite(value):
+        raise InvalidParameterError(where, text, "not a finite number: it overflows (beyond 1.8e308)")
+    return value
+
+
+def typed_quantity(value: object, kind: str, where: str, name: str | None = None, what: str = "parameter") -> float:
+    """A length or an angle a person typed (``where``: the option or file and row that gave it) -> SI.
+
+    The rule for every value a person writes (CLI options, tolerance and free-range files, the
+    as-built CSV's values): a string with a unit of ``kind``'s dimension (``0.35m``, ``75deg``), or a
+    bare 0; a bare number would be read as SI (80 as 80 rad), so it is refused. Then the value
+    must be finite and at most ``MAX_TYPED`` [m or rad] in magnitude. Raises ``UnitError`` for a
+    bare number, a wrong or unknown unit; ``InvalidParameterError`` for a non-finite or absurd value.
+    """
+    dim = dimension(kind)
+    if is_number(value):
+        bare: float | None = float(value)  # type: ignore[arg-type]
+    else:
+        match = _QUANTITY.match(value) if isinstance(value, str) else None
+        bare = float(match.group(1)) if match and not match.group(2) else None
+    if bare is not None and bare != 0.0:
+        of = "" if kind == dim else f"(a {dim}) "
+        subject = f"{what} {name!r} = " if name else ""
+        raise UnitError(
+            f"{where}: {subject}{value!r} has no unit: write units, e.g. {_example(dim)} ({_article(kind)} {kind} "
+            f"{of}takes {', '.join(UNITS[dim])}; only 0 may be bare, a bare number would be read as {SI[dim]})",
+            name=name or where,
+            value=value,
+            kind=kind,
+            accepted=UNITS[dim],
+        )
+    try:
+        si = parse_quantity(value, kind, name, f"{where}: {what}")  # type: ignore[arg-type]
+    except UnitError:
+        raise
+    except InvalidParameterError as exc:  # a malformed quantity: say which option or row gave it
+        raise InvalidParameterError(where, value, reason(exc)) from None
+    if not math.isfinite(si) or abs(si) > MAX_TYPED[dim]:
+        raise InvalidParameterError(
+            name or where,
+            value,
+            f"{where}: {value!r} is {si:g} {SI[dim]}; {_article(dim)} {dim} typed here is finite and at most "
+            f"{MAX_TYPED[dim]:g} {SI[dim]} in magnitude (a unit slip?)",
+        )
+    return si
+
+
+def reason(exc: InvalidParameterError) -> str:
+    """The reason of an ``InvalidParameterError`` without its "invalid value ... for parameter ...: " opening."""
+    opening = f"invalid value {exc.value!r} for parameter {exc.name!r}: "
+    text = str(exc)
+    return text[len(opening) :] if text.startswith(opening) else text
 
 
 def is_number(value: object) -> bool:

@@ -13,10 +13,14 @@ Intended CLI flags (for ``deltatol analyze``; ``parse_workspace`` reads them):
 - ``--joint-range JOINT=LO:HI[:COUNT]`` (repeatable; units of the joint's kind: ``motor_1=0deg:60deg:13``):
   the range (and count) of one joint of the joint grid, the others keep the limits;
 - ``--box X0:X1,Y0:Y1,Z0:Z1 [--counts NX,NY,NZ]``: a Cartesian box of tool points (lengths with units,
-  ``-100mm:100mm,-100mm:100mm,-1.2:-1.0``; a bare number is metres), solved by IK;
+  ``-100mm:100mm,-100mm:100mm,-1.2m:-1.0m``), solved by IK;
 - ``--plane Z --xy X0:X1,Y0:Y1 [--counts NX,NY]``: a grid of tool points in the plane z = Z;
 - ``--poses FILE.csv``: a pose file, joint columns ``<joint>_deg|_rad`` (``_mm|_m`` for prismatic
   joints) for every actuated joint, or tool point columns ``x_mm,y_mm,z_mm`` (or ``_m``, ``_um``).
+
+A person types these: every length and angle of ``--joint-range``, ``--box``, ``--plane`` and
+``--xy`` needs its unit (``units.typed_quantity``; only 0 may be bare). The Python constructors
+(``joint_grid``, ``cartesian_grid``) take SI numbers or strings with units.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ from .measurements import (
     read_table,
 )
 from .robot import Robot
-from .units import joint_kinds, parse_quantity
+from .units import joint_kinds, parse_quantity, typed_quantity
 
 #: a grid with more poses than this is refused before anything is allocated
 MAX_POSES = 5_000_000
@@ -485,17 +489,21 @@ def parse_workspace(
     if poses is not None:
         return from_csv(poses, robot)
     if box is not None:
-        ranges = _split_ranges(box, 3, "--box", "X0:X1,Y0:Y1,Z0:Z1")
+        ranges = _typed_ranges(_split_ranges(box, 3, "--box", "X0:X1,Y0:Y1,Z0:Z1"), f"--box {box}")
         return cartesian_grid(
             robot, box=([r[0] for r in ranges], [r[1] for r in ranges]), counts=_parse_counts(counts, "--counts")
         )
     if plane is not None:
         if xy is None:
             raise InvalidParameterError("--plane", plane, "give the rectangle too: --xy X0:X1,Y0:Y1")
-        ranges = _split_ranges(xy, 2, "--xy", "X0:X1,Y0:Y1")
+        ranges = _typed_ranges(_split_ranges(xy, 2, "--xy", "X0:X1,Y0:Y1"), f"--xy {xy}")
         return cartesian_grid(
             robot,
-            plane=(plane, [r[0] for r in ranges], [r[1] for r in ranges]),
+            plane=(
+                _typed_ranges([(plane, plane)], f"--plane {plane}")[0][0],
+                [r[0] for r in ranges],
+                [r[1] for r in ranges],
+            ),
             counts=_parse_counts(counts, "--counts"),
         )
     names = list(robot.actuated)
@@ -511,6 +519,9 @@ def parse_workspace(
             raise UnknownParameterError(name, names, robot.name)
         if name in ranges_by_joint:
             raise InvalidParameterError("--joint-range", item, f"{name!r} is given twice")
+        kind = joint_kinds([robot.solver.prismatic[names.index(name)]])[0]
+        for part in parts[:2]:  # checked here, converted by joint_grid (its messages show the text)
+            typed_quantity(part, kind, f"--joint-range {item}", name, "joint")
         ranges_by_joint[name] = (parts[0], parts[1])
         if len(parts) == 3:
             counts_by_joint[name] = _parse_counts(parts[2], "--joint-range COUNT")  # type: ignore[assignment]
@@ -533,8 +544,17 @@ def _split_ranges(text: str, n: int, flag: str, syntax: str) -> list[tuple[str, 
             break
         out.append((low.strip(), high.strip()))
     if len(out) != n:
-        raise InvalidParameterError(flag, text, f"write {syntax} (lengths with units, a bare number is metres)")
+        raise InvalidParameterError(flag, text, f"write {syntax} (lengths with units, e.g. -100mm:100mm)")
     return out
+
+
+def _typed_ranges(ranges: list[tuple[str, str]], where: str) -> list[tuple[str, str]]:
+    """``--box``/``--xy`` ranges checked to carry their units (``units.typed_quantity``); passed on as
+    typed, ``cartesian_grid`` converts them the same way."""
+    for pair in ranges:
+        for text in pair:
+            typed_quantity(text, "offset", where)
+    return ranges
 
 
 def _parse_counts(text: str | None, flag: str) -> int | list[int] | None:

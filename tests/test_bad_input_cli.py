@@ -101,7 +101,7 @@ CASES = [
     ("set infinite", ["info", D, "--set", "upper_arm_1=1e400mm"], "'1e400mm'"),
     ("set unknown", ["info", D, "--set", "ghost=1m"], "'ghost'"),
     ("set negative length", ["info", D, "--set", "upper_arm_1=-0.4m"], "'-0.4m'"),
-    ("lock twice", ["info", "{f}/two_link.urdf", "--lock", "j1=0", "--lock", "j1=1"], "'j1' is locked twice"),
+    ("lock twice", ["info", "{f}/two_link.urdf", "--lock", "j1=0", "--lock", "j1=1deg"], "'j1' is locked twice"),
     ("lock outside limits", ["info", "{f}/two_link.urdf", "--lock", "j1=200deg"], "'200deg'"),
     ("lock length on revolute", ["info", "{f}/two_link.urdf", "--lock", "j1=10mm"], "'10mm'"),
     ("tool unknown", ["info", D, "--tool", "ghost"], "'ghost'"),
@@ -217,7 +217,7 @@ CASES = [
     ("box of two ranges", ["analyze", D, *TOL, "--box", "0:1,0:1", "--out", "{out}"], "'0:1,0:1'"),
     (
         "box counts huge",
-        ["analyze", D, *TOL, "--box", "0:0.1,0:0.1,-1.2:-1.0", "--counts", "100000", "--out", "{out}"],
+        ["analyze", D, *TOL, "--box", "0m:0.1m,0m:0.1m,-1.2m:-1.0m", "--counts", "100000", "--out", "{out}"],
         "poses",
     ),
     ("plane below zero without xy", ["analyze", D, *TOL, "--plane", "-1200mm", "--out", "{out}"], "'-1200mm'"),
@@ -232,7 +232,17 @@ CASES = [
     ("joint range unknown", ["analyze", D, *TOL, "--joint-range", "ghost=0deg:10deg", "--out", "{out}"], "'ghost'"),
     (
         "joint range twice",
-        ["analyze", D, *TOL, "--joint-range", "motor_1=0:0.1", "--joint-range", "motor_1=0:0.2", "--out", "{out}"],
+        [
+            "analyze",
+            D,
+            *TOL,
+            "--joint-range",
+            "motor_1=0deg:5deg",
+            "--joint-range",
+            "motor_1=0deg:10deg",
+            "--out",
+            "{out}",
+        ],
         "'motor_1'",
     ),
     (

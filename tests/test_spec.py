@@ -149,7 +149,7 @@ def test_toml_file_and_round_trip(revolute: deltatol.description.Description, tm
         '"upper_arm_?" = "30um"\n'
         '"lower_arm_1a" = { lower = "-20um", upper = "40um", distribution = "truncnormal", sigma = "10um" }\n'
         '"lower_arm_1b" = { bound = "-5um:15um", distribution = "uniform" }\n'
-        '"base_radius_2" = 2e-5\n'
+        '"base_radius_2" = "20um"\n'
         '"platform_radius_1" = "10um@uniform"\n'
     )
     spec = ToleranceSpec.from_toml(file, revolute)

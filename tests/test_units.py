@@ -187,7 +187,7 @@ def test_cli_view_q_takes_each_joints_dimension(tmp_path: Path, capsys: pytest.C
     assert main(["view", "delta_revolute", "--q", "20mm,30deg,40deg", "--html", str(html)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("deltatol: error: ") and "'motor_1' is an angle" in err and "'mm'" in err
-    assert main(["view", "delta_prismatic", "--q", "100mm,0.1,10deg", "--html", str(html)]) == 2
+    assert main(["view", "delta_prismatic", "--q", "100mm,0.1m,10deg", "--html", str(html)]) == 2
     err = capsys.readouterr().err
     assert "'slider_3' is a length" in err and "'deg'" in err
     assert main(["view", "delta_revolute", "--q", "20deg,30deg", "--html", str(html)]) == 2

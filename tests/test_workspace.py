@@ -171,9 +171,9 @@ def test_parse_workspace_flags(delta_revolute: deltatol.Robot, tmp_path: Path) -
     ws = parse_workspace(delta_revolute, grid=5, joint_range=["motor_2=0deg:60deg:7"])
     assert ws.shape == (5, 7, 5) and ws.q[:, 1].max() == pytest.approx(math.radians(60), abs=1e-15)
     assert len(parse_workspace(delta_revolute)) == 31**3
-    box = parse_workspace(delta_revolute, box="-100mm:100mm,-100mm:100mm,-1.1:-1.0", counts="2,2,2")
+    box = parse_workspace(delta_revolute, box="-100mm:100mm,-100mm:100mm,-1.1m:-1.0m", counts="2,2,2")
     assert box.shape == (2, 2, 2) and box.ok.all()
-    plane = parse_workspace(delta_revolute, plane="-1.05", xy="-0.1:0.1,-0.1:0.1", counts="3")
+    plane = parse_workspace(delta_revolute, plane="-1.05m", xy="-0.1m:0.1m,-0.1m:0.1m", counts="3")
     assert plane.shape == (3, 3) and plane.ok.all()
     with pytest.raises(deltatol.InvalidParameterError, match="give one workspace"):
         parse_workspace(delta_revolute, grid=5, poses=tmp_path / "p.csv")
