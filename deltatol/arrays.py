@@ -9,14 +9,26 @@ from numbers import Real
 import numpy as np
 
 from .errors import InvalidParameterError, ModelError, NonFiniteError, NotNumbersError, ShapeError
+from .limits import FLOAT, check_rows
+
+#: floats per row a batched call keeps besides its input (results, temporaries) when it does not
+#: say: an upper estimate for the light per-row results (a point, a configuration)
+ROW_FLOATS = 64
 
 
-def as_rows(values: object, width: int, what: str) -> tuple[np.ndarray, bool]:
+def as_rows(
+    values: object, width: int, what: str, *, row_bytes: float | None = None, row_seconds: float = 0.0
+) -> tuple[np.ndarray, bool]:
     """``values`` as a float (N, width) array, and whether a single (width,) row was given.
+
+    The batch's size is checked before any work (:func:`check_batch`): ``row_bytes`` [bytes] of
+    arrays (default :data:`ROW_FLOATS` floats and the row itself) and ``row_seconds`` [s] of work
+    per row.
 
     Raises ``NotNumbersError`` (naming the value) for what is not real numbers: a string, bools,
     complex values, None or other objects, rows of different lengths; ``ShapeError`` for another
-    shape; ``NonFiniteError`` naming the rows with NaN or infinity.
+    shape; ``NonFiniteError`` naming the rows with NaN or infinity; ``TooLargeError`` for a batch
+    over the limits (``deltatol.limits``).
     """
     arr = real_array(values, what, f"({width},) or (N, {width})")
     original = tuple(arr.shape)
@@ -25,10 +37,20 @@ def as_rows(values: object, width: int, what: str) -> tuple[np.ndarray, bool]:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width or arr.shape[0] == 0:
         raise ShapeError(what, original, f"({width},) or (N, {width}) with N >= 1")
+    check_batch(arr.shape[0], width, what, row_bytes, row_seconds)
     bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
     if bad.size:
         raise NonFiniteError(what, bad.tolist())
     return arr, single
+
+
+def check_batch(rows: int, width: int, what: str, row_bytes: float | None = None, row_seconds: float = 0.0) -> None:
+    """Refuse (``TooLargeError``, with the estimate and the limit) a batch of ``rows`` rows of
+    ``width`` numbers whose arrays, ``row_bytes`` [bytes] per row (default :data:`ROW_FLOATS`
+    floats and the row), or whose work, ``row_seconds`` [s] per row, would pass the limits of
+    ``deltatol.limits``: the one size rule of every batched entry point (``as_rows`` applies it)."""
+    per_row = FLOAT * (ROW_FLOATS + width) if row_bytes is None else row_bytes
+    check_rows(rows, what, per_row, row_seconds)
 
 
 def real_array(values: object, what: str, expected: str) -> np.ndarray:

@@ -17,9 +17,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import check_batch, real_array
 from .errors import InvalidParameterError
+from .limits import FLOAT
 
 KINDS = ("revolute", "prismatic")
+#: floats per row each function's arrays take at their peak, for the size rule: an upper estimate
+#: of numpy's results and temporaries (as traced by ``tracemalloc`` over many rows)
+_ROW_FLOATS = {
+    "elbows": 40,
+    "forward": 48,
+    "inverse": 48,
+    "jacobian": 72,
+    "inverse_jacobian": 56,
+    "parameter_jacobian": 144,
+    "perturbed": 24,
+}
 
 
 @dataclass(frozen=True)
@@ -72,8 +85,18 @@ class DeltaGeometry:
         return np.stack([np.cos(self.leg_angle), np.sin(self.leg_angle), np.zeros(3)], axis=1)
 
 
+def _batch(geom: DeltaGeometry, values: object, what: str, function: str) -> np.ndarray:
+    """``values`` as (N, 3) floats, its size checked (``arrays.check_batch``) before any work:
+    ``function``'s arrays over N rows (or the geometry's rows, when more) must fit the limits."""
+    arr = np.atleast_2d(real_array(values, what, "(3,) or (N, 3)"))
+    rows = max(arr.shape[0], np.shape(geom.base_radius)[0] if np.ndim(geom.base_radius) == 2 else 1)
+    check_batch(rows, 3, f"closed_form.{function}'s {what}", FLOAT * _ROW_FLOATS[function])
+    return arr
+
+
 def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Elbow points B (N, 3, 3) [m] and their derivatives dB_i/dq_i (N, 3, 3)."""
+    q = _batch(geom, q, "q", "elbows")
     u = geom.directions[None]  # (1, 3, 3)
     ez = np.array([0.0, 0.0, 1.0])
     hip = geom.base_radius[..., None] * u
@@ -100,7 +123,7 @@ def forward(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     Of the two intersections of the spheres the lower one (platform below the elbows) is
     returned; rows that do not assemble are NaN in the position and False in the mask.
     """
-    q = np.atleast_2d(q)
+    q = _batch(geom, q, "q", "forward")
     c = sphere_centres(geom, q)
     rad = geom.lower_arm
     c1, c2, c3 = c[:, 0], c[:, 1], c[:, 2]
@@ -131,7 +154,7 @@ def inverse(geom: DeltaGeometry, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     Revolute input: the elbow-out branch ``theta = atan2(b, a) - acos(K / hypot(a, b))``;
     prismatic input: the carriage above the platform.
     """
-    p = np.atleast_2d(p)
+    p = _batch(geom, p, "p", "inverse")
     u = geom.directions[None]
     d = p[:, None, :] + ((geom.platform_radius - geom.base_radius)[..., None] * u)  # C_i - hip_i
     if geom.kind == "revolute":
@@ -157,7 +180,7 @@ def jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) ->
     From the loop equations ``F_i = |B_i - C_i|^2 - l_i^2 = 0``: with ``A`` the rows
     ``(B_i - C_i)^T`` and ``D = diag((B_i - C_i) . dB_i/dq_i)``, ``dp/dq = A^-1 D``.
     """
-    q = np.atleast_2d(q)
+    q = _batch(geom, q, "q", "jacobian")
     if p is None:
         p, _ = forward(geom, q)
     b, db = elbows(geom, q)
@@ -172,7 +195,7 @@ def inverse_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = 
     inverse of :func:`jacobian` without a matrix inversion (row ``i`` is ``(B_i - C_i)^T`` over
     ``(B_i - C_i) . dB_i/dq_i``); [rad/m] for revolute input, [m/m] for prismatic. Infinite where
     a leg's actuator cannot move the platform (a singular pose)."""
-    q = np.atleast_2d(q)
+    q = _batch(geom, q, "q", "inverse_jacobian")
     if p is None:
         p, _ = forward(geom, q)
     b, db = elbows(geom, q)
@@ -193,7 +216,7 @@ def parameter_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None 
     ``a_i . dp = a_i . (u_i dR_i + w_i dL_i - u_i dr_i) - l_i dl_i`` with ``a_i = B_i - C_i``
     and ``w_i = dB_i / dL_i`` (zero for prismatic input).
     """
-    q = np.atleast_2d(q)
+    q = _batch(geom, q, "q", "parameter_jacobian")
     if p is None:
         p, _ = forward(geom, q)
     b, _ = elbows(geom, q)
@@ -243,6 +266,8 @@ def perturbed(geom: DeltaGeometry, names: list[str], deviations: np.ndarray) -> 
     """Geometries (M rows of (M, 3) arrays) with ``deviations`` (M, k) [m] added to the named parameters."""
     deviations = np.atleast_2d(deviations)
     m = deviations.shape[0]
+    width = deviations.shape[1] if deviations.ndim == 2 else 1
+    check_batch(m, width, "closed_form.perturbed's deviations", FLOAT * (_ROW_FLOATS["perturbed"] + width))
     arrays = {f: np.tile(getattr(geom, f), (m, 1)).astype(float) for f in LEG_PARAMETERS}
     for col, name in enumerate(names):
         for field_name, leg in leg_columns(geom.kind, name):

@@ -9,6 +9,11 @@ variant files, the studies) refuses with the same figures:
   part-way, after minutes of work, which is worse than a refusal up front.
 - **disk**: half of the free space of the output folder's file system, so that a run never
   fills a disk (other processes, the atomic rename's temporary copy, the user's own files).
+- **time**: ``TIME_LIMIT`` (60 s, as the xacro sandbox's ``TIME_BUDGET``) for one call of the
+  Python API that works row by row (a robot's FK or IK of many poses): planned from a rough
+  cost per row, so that a call which would run for many minutes (10^6 Delta poses) is refused
+  with its estimate instead of looking like a hang. Raise it (``deltatol.limits.TIME_LIMIT``)
+  to run such a call anyway.
 - **files per folder**: ``MAX_FILES`` (2^16). The variant writer takes about 3 ms per URDF, so
   2^16 files are about 3 min and 1 GB for a Delta; 2^20 (a corner set of 20 parameters) were
   45 min and 16 GB. Exact worst cases over many parameters are ``deltatol analyze``'s job (its
@@ -35,6 +40,13 @@ MAX_FILES = 2**16
 FALLBACK_MEMORY = 4 * 2**30
 #: [bytes] one float64
 FLOAT = 8
+#: [s] the longest one call may plan to take in this process
+TIME_LIMIT = 60.0
+#: [bytes] one worker process of a local Dask cluster: the interpreter with numpy, Pinocchio,
+#: numba and distributed imported, and one error model (its chunk's arrays come on top)
+WORKER_BYTES = 400 * 2**20
+#: local worker processes per core at most (single-threaded workers: more only wait for a core)
+WORKERS_PER_CORE = 4
 
 
 def available_memory() -> int:
@@ -89,6 +101,51 @@ def check_memory(nbytes: float, what: str, advice: str) -> None:
             nbytes,
             limit,
             "bytes",
+        )
+
+
+def check_time(seconds: float, what: str, advice: str) -> None:
+    """Refuse (:class:`TooLargeError`) work planned to take ``seconds`` in this process when that is
+    over :data:`TIME_LIMIT`; ``what`` says what the work is, ``advice`` what to do instead."""
+    if seconds > TIME_LIMIT:
+        raise TooLargeError(
+            f"{what} would take about {seconds:.3g} s; the limit is {TIME_LIMIT:g} s "
+            f"(deltatol.limits.TIME_LIMIT); {advice}",
+            seconds,
+            TIME_LIMIT,
+            "s",
+        )
+
+
+def check_rows(rows: int, what: str, row_bytes: float, row_seconds: float = 0.0) -> None:
+    """Refuse (:class:`TooLargeError`) a batch call on ``rows`` rows whose arrays would take
+    ``row_bytes`` [bytes] per row over :func:`memory_limit`, or whose work ``row_seconds`` [s] per
+    row over :data:`TIME_LIMIT`: the one size rule of every batched entry point."""
+    advice = "give fewer rows (poses) per call, or raise deltatol.limits.TIME_LIMIT / free memory"
+    check_memory(float(rows) * row_bytes, f"{what} of {rows:,} rows ({row_bytes:.3g} bytes per row)", advice)
+    check_time(float(rows) * row_seconds, f"{what} of {rows:,} rows ({row_seconds:.3g} s per row)", advice)
+
+
+def max_workers() -> int:
+    """The most worker processes a local cluster may start: as many as fit in :func:`memory_limit`
+    at :data:`WORKER_BYTES` each, and at most 4 per core (more only queue for the cores)."""
+    cores = os.cpu_count() or 1
+    return max(1, min(WORKERS_PER_CORE * cores, memory_limit() // WORKER_BYTES))
+
+
+def check_workers(workers: int, what: str) -> None:
+    """Refuse (:class:`TooLargeError`) ``workers`` worker processes past :func:`max_workers`, naming
+    the machine's cores and memory."""
+    limit = max_workers()
+    if workers > limit:
+        cores = os.cpu_count() or 1
+        raise TooLargeError(
+            f"{what} = {workers:,} worker processes do not fit this machine: {cores} cores and "
+            f"{amount(available_memory())} of memory available, {amount(WORKER_BYTES)} per worker within "
+            f"{MEMORY_FRACTION:.0%} of it and at most {WORKERS_PER_CORE} per core: at most {limit}",
+            workers,
+            limit,
+            "workers",
         )
 
 

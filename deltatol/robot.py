@@ -57,6 +57,15 @@ _DETOURS = np.array(
 _DETOUR_SIZE = 0.15
 _SAME_ASSEMBLY_TOL = 1e-6  # [rad or m] two assemblies this close in the passive joints are one
 _SUSPECT_FACTOR = 2.0  # a tool frame turned more than this times the home turn is verified
+#: [s] rough cost of one row of a batch in this process, by (work, closed loop): a lower estimate,
+#: so that the size rule (``limits.TIME_LIMIT``) refuses only calls that would surely run long.
+#: A closed loop is assembled by Newton continuation row by row, IK is an iterative solve.
+ROW_SECONDS = {
+    ("fk", False): 4e-6,
+    ("fk", True): 1e-3,
+    ("ik", False): 5e-4,
+    ("ik", True): 2e-3,
+}
 
 
 @dataclass(frozen=True)
@@ -211,8 +220,16 @@ class Robot:
                 float(self.solver.upper[j]),
             )
 
+    def _rows(self, values: object, width: int, what: str, work: str) -> tuple[np.ndarray, bool]:
+        """``as_rows`` of a batch for ``work`` (``fk`` or ``ik``), its size checked against the
+        limits before any solve: per row a result and a configuration, and ``ROW_SECONDS``."""
+        row_bytes = 8.0 * (width + 2 * (self.model.nq + 3 + self.n_actuated)) + 64.0
+        seconds = ROW_SECONDS[work, bool(self.solver.constraints)]
+        label = f"{self.name}'s {'forward' if work == 'fk' else 'inverse'} kinematics of {what}"
+        return as_rows(values, width, label, row_bytes=row_bytes, row_seconds=seconds)
+
     def _joints(self, q: object, check_limits: bool) -> tuple[np.ndarray, bool]:
-        arr, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        arr, single = self._rows(q, self.n_actuated, "q (actuated joints)", "fk")
         if check_limits:
             self.check_limits(arr)
         return arr, single
@@ -263,7 +280,7 @@ class Robot:
             AssemblyError: the loops cannot close at some rows (all such rows are named).
             JointLimitError: ``q`` outside the joint limits (unless ``check_limits=False``).
         """
-        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        _, single = self._rows(q, self.n_actuated, "q (actuated joints)", "fk")
         sol = self.solve_fk(q, check_limits)
         if not sol.ok.all():
             rows = sol.failed_rows
@@ -279,7 +296,7 @@ class Robot:
 
     def jacobian(self, q: object, check_limits: bool = True) -> np.ndarray:
         """d tool point / d actuated joints: ``q`` (n,) -> (3, n); (N, n) -> (N, 3, n)."""
-        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        _, single = self._rows(q, self.n_actuated, "q (actuated joints)", "fk")
         full = self.configurations(q, check_limits)
         jac = np.stack([self.solver.loop_jacobian(c)[:3] for c in full])
         return jac[0] if single else jac
@@ -496,7 +513,7 @@ class Robot:
         With ``check_limits=False`` a solution outside the joint limits is returned too (to
         see how far a compensation would have to go); ``q0`` is then not limit-checked either.
         """
-        targets, _ = as_rows(p, 3, "p (tool points)")
+        targets, _ = self._rows(p, 3, "p (tool points)", "ik")
         n = targets.shape[0]
         starts = None
         if q0 is not None:
@@ -572,7 +589,7 @@ class Robot:
         Raises:
             UnreachableError: some targets cannot be reached within the joint limits.
         """
-        _, single = as_rows(p, 3, "p (tool points)")
+        _, single = self._rows(p, 3, "p (tool points)", "ik")
         sol = self.solve_ik(p, q0, check_limits)
         if not sol.ok.all():
             rows = sol.failed_rows
@@ -581,7 +598,7 @@ class Robot:
 
     def pose(self, q: object, check_limits: bool = True) -> np.ndarray:
         """Tool frame as 4 x 4 homogeneous matrices [m]: ``q`` (n,) -> (4, 4); (N, n) -> (N, 4, 4)."""
-        _, single = as_rows(q, self.n_actuated, "q (actuated joints)")
+        _, single = self._rows(q, self.n_actuated, "q (actuated joints)", "fk")
         full = self.configurations(q, check_limits)
         out = np.stack([self.solver.tool_pose(c).homogeneous for c in full])
         return out[0] if single else out
@@ -589,7 +606,7 @@ class Robot:
     def solve_ik_pose(self, target: object, q0: object) -> Solution:
         """Joints putting the tool frame on ``target`` (N, 4, 4) from ``q0`` (N, n): 6-D IK, serial arms."""
         poses = _rigid_transforms(target, "target (tool poses)")
-        starts, _ = as_rows(q0, self.n_actuated, "q0 (initial joints)")
+        starts, _ = self._rows(q0, self.n_actuated, "q0 (initial joints)", "ik")
         if starts.shape[0] != poses.shape[0]:
             raise ShapeError("q0 (initial joints)", starts.shape, f"{poses.shape[0]} rows, one per target")
         n = poses.shape[0]
