@@ -237,8 +237,8 @@ def _is_our_leftover(path: Path) -> bool:
 
 def check_dir(path: str | Path, marker: str = "") -> Path:
     """Refuse (:class:`OutputError`) to replace ``path`` unless it is missing, an empty folder or a
-    folder deltatol made (holding ``marker``, if given: a folder of that kind). Never a symbolic
-    link, a file or the current folder. Leftovers of deltatol's inside do not make a folder non-empty.
+    folder deltatol made (holding ``marker``, if given: a folder of that kind); never a symbolic
+    link or a file. Leftovers of deltatol's inside do not make a folder non-empty.
     Returns ``path`` made absolute."""
     target = _target(path)
     st = _lstat(target)
@@ -253,9 +253,6 @@ def check_dir(path: str | Path, marker: str = "") -> Path:
     if not stat.S_ISDIR(st.st_mode):
         what = "file" if stat.S_ISREG(st.st_mode) else _kind(st)
         raise OutputError(target, f"it is an existing {what}, not a folder; name a folder to write into")
-    with contextlib.suppress(OSError):
-        if Path.cwd().is_relative_to(target):
-            raise OutputError(target, "it holds the current folder, which cannot be replaced; give another")
     try:
         entries = [e for e in os.listdir(target) if not _is_our_leftover(target / e)]
     except OSError as exc:
@@ -656,6 +653,9 @@ def atomic_dir(path: str | Path, marker: str = "") -> Iterator[Path]:
     """
     target = _target(path)
     with lock_dir(target):
+        with contextlib.suppress(OSError):
+            if Path.cwd().is_relative_to(target):
+                raise OutputError(target, "it holds the current folder, which cannot be replaced; give another")
         check_dir(target, marker)
         try:
             build = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".partial"))

@@ -457,3 +457,13 @@ def test_a_full_disk_for_real(tiny_disk: Path, capsys: pytest.CaptureFixture[str
     assert err.count("No space left on device") == 3
     assert tree(out) == before
     assert hidden(tiny_disk) == [] and not (tiny_disk / "scene.html").exists()
+
+
+def test_reproduce_writes_into_the_current_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A folder written into (not replaced) may be the current one: empty, it is adopted and marked."""
+    monkeypatch.setattr(report, "_reproduce", lambda out, *args: out / "index.html")
+    here = tmp_path / "here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    assert report.reproduce(".", progress=False) == here / "index.html"
+    assert marked(here) and hidden(tmp_path) == []
