@@ -98,8 +98,8 @@ class Probability:
     """Monte Carlo estimate of ``P(|error| <= requirement)`` per pose, with its 95 % interval.
 
     Attributes:
-        p_within: (N,) fraction of samples within the requirement.
-        p_low, p_high: (N,) Wilson score interval at 95 %.
+        p_within: (N,) fraction of samples within the requirement (NaN where none was solved).
+        p_low, p_high: (N,) Wilson score interval at 95 % (``p_low <= p_within <= p_high``).
         samples: (N,) samples decided per pose (failed solves are not counted, and reported).
         failed: (N,) samples whose exact solve failed.
         rms: (N,) root mean square error of the samples [m] (a sample decided by the bound
@@ -117,12 +117,21 @@ class Probability:
 
 
 def wilson(successes: np.ndarray, n: np.ndarray, z: float = Z95) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a binomial proportion (arrays)."""
-    n = np.maximum(n, 1)
-    p = successes / n
-    centre = (p + z**2 / (2 * n)) / (1 + z**2 / n)
-    half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / (1 + z**2 / n)
-    return np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+    """Wilson score interval of a binomial proportion (arrays): ``0 <= low <= p <= high <= 1``,
+    ``high = 1`` where every trial succeeded and ``low = 0`` where none did (as the interval is
+    in exact arithmetic: rounding alone gave ``high = 1 - 1e-16`` at ``p = 1``); NaN where ``n = 0``."""
+    successes = np.asarray(successes, dtype=float)
+    n = np.asarray(n, dtype=float)
+    m = np.maximum(n, 1.0)
+    p = successes / m
+    centre = (p + z**2 / (2 * m)) / (1 + z**2 / m)
+    half = z * np.sqrt(p * (1 - p) / m + z**2 / (4 * m**2)) / (1 + z**2 / m)
+    low = np.minimum(np.clip(centre - half, 0.0, 1.0), p)
+    high = np.maximum(np.clip(centre + half, 0.0, 1.0), p)
+    low = np.where(successes <= 0, 0.0, low)
+    high = np.where(successes >= n, 1.0, high)
+    none = n <= 0
+    return np.where(none, np.nan, low), np.where(none, np.nan, high)
 
 
 def probability(
@@ -180,7 +189,7 @@ def _result(
 ) -> Probability:
     low, high = wilson(within, decided)
     return Probability(
-        p_within=within / np.maximum(decided, 1),
+        p_within=np.where(decided > 0, within / np.maximum(decided, 1), np.nan),  # no sample decided: unknown
         p_low=low,
         p_high=high,
         samples=decided.astype(int),
