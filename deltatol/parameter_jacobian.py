@@ -55,6 +55,20 @@ class ParameterJacobian:
         self._tool_joint = model.frames[self._tool].parentJoint
         self._closure_frames = [(model.getFrameId(c.frame_a), model.getFrameId(c.frame_b)) for c in robot.closures]
 
+    def off_chain(self) -> list[str]:
+        """The parameters that move no placement the tool depends on: no joint placement on the
+        chain from the base to the tool frame (nor, with loop closures, to a closure frame) and
+        neither the tool frame's nor a closure frame's placement. They cannot move the tool at
+        any pose (a joint origin on another branch, a gripper finger when the tool is the flange)."""
+        model = self.robot.model
+        frames = {self._tool, *(f for pair in self._closure_frames for f in pair)}
+        joints = {j for f in frames for j in model.supports[model.frames[f].parentJoint] if j != 0}
+        return [
+            name
+            for name, rates in zip(self.names, self.rates, strict=True)
+            if not (joints & set(rates.joints) or frames & set(rates.frames))
+        ]
+
     def rebind(self, robot: Robot) -> ParameterJacobian:
         """The same parameters on another variant of the model, reusing the placement rates.
 

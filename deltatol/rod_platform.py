@@ -1058,6 +1058,12 @@ class ParameterRates:
     def affine_names(self) -> list[str]:
         return [n for n, a in zip(self.names, self.affine, strict=True) if a]
 
+    @property
+    def inert(self) -> list[str]:
+        """The parameters that move no entry of the geometry (no actuator, rod, platform point
+        or tool offset of the loops): they cannot move the tool at any pose."""
+        return [n for n, col in zip(self.names, self.matrix.T, strict=True) if not np.any(col)]
+
 
 def parameter_rates(robot: Robot, names: list[str] | None = None) -> ParameterRates:
     """Rates of the geometry vector w.r.t. description parameters, from the geometry re-extracted

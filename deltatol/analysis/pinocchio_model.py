@@ -319,6 +319,10 @@ class PinocchioErrorModel:
         self._apply(np.zeros(len(self.names)))
         return worst
 
+    def inert(self) -> list[str]:
+        """The parameters off the chain from the base to the tool frame: they cannot move the tool."""
+        return self.jacobian.off_chain()
+
     def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         """Parameters whose edited placements differ from the expanded description.
 

@@ -66,6 +66,10 @@ class RodPlatformErrorModel:
             return None
         return cls(robot, names, geometry, rp.parameter_rates(robot, names), box)
 
+    def inert(self) -> list[str]:
+        """The parameters that move none of the loops' geometry: they cannot move the tool."""
+        return self.rates.inert
+
     def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         """Parameters whose geometry rates are first order only (they do not enter affinely)."""
         del lower, upper

@@ -110,6 +110,10 @@ class SphereErrorModel:
         nominal = rp.Spheres(*(np.ascontiguousarray(getattr(form, f)[0]) for f in ("w", "u", "v", "radius", "tool")))
         return cls(robot, names, geometry, rates, nominal, sphere_rates, box)
 
+    def inert(self) -> list[str]:
+        """The parameters that move none of the loops' geometry: they cannot move the tool."""
+        return self.rates.inert
+
     def exactness(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         """Parameters whose geometry rates are first order only (they do not enter affinely)."""
         del lower, upper
