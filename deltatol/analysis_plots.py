@@ -43,6 +43,12 @@ def _joint_text(analysis: Analysis, i: int) -> str:
     return f"({', '.join(parts)}) {unit}"
 
 
+def _failed_text(analysis: Analysis) -> str:
+    """`` (3 poses not solved, left out)`` where some poses given were not solved, else ""."""
+    failed = len(analysis.failed_rows)
+    return f" ({failed:,} pose{'s' if failed != 1 else ''} not solved, left out)" if failed else ""
+
+
 def _three_actuators(analysis: Analysis) -> bool:
     return len(analysis.robot.actuated) == 3
 
@@ -127,7 +133,10 @@ def worst_case_figure(analysis: Analysis) -> Figure:
     headline = f"worst case {err[pose]:.2f} um ({state})"
     if req is not None:
         headline += f"; requirement {req * UM:.0f} um met at {n - int(exceed.sum()):,} of {n:,} poses"
-    title = f"{robot.name}: worst-case position error over {n:,} poses, {_spec_text(analysis)}\n{headline}"
+    title = (
+        f"{robot.name}: worst-case position error over {n:,} poses{_failed_text(analysis)}, "
+        f"{_spec_text(analysis)}\n{headline}"
+    )
     if _three_actuators(analysis):
         fig = Figure(figsize=(14, 6), layout=ConstrainedLayoutEngine(wspace=0.08))
         finite = err[np.isfinite(err)]
@@ -170,7 +179,8 @@ def worst_case_figure(analysis: Analysis) -> Figure:
     if req is not None:
         ax2.axvline(req * UM, color="k", ls="--", lw=1.2, label=f"requirement {req * UM:.0f} um")
         ax2.legend(loc="lower right", fontsize=8, framealpha=0.9)
-    ax2.set_xlim(0, max(float(np.nanmax(err[worst])), req * UM if req is not None else 0.0) * 1.05)
+    top = max(float(np.nanmax(err[worst])), req * UM if req is not None else 0.0)
+    ax2.set_xlim(0, top * 1.05 if top > 0 else 1.0)  # every error 0 (zero tolerances): a 1 um axis
     ax2.set_xlabel("worst-case position error [um]" + (" (red: above the requirement)" if exceed.any() else ""))
     ax2.set_title(f"the {len(worst)} worst poses")
     ax2.grid(axis="x", alpha=0.3)
@@ -224,7 +234,7 @@ def probability_figure(analysis: Analysis) -> Figure | None:
     req_um = analysis.requirement * UM
     n = len(p)
     title = (
-        f"{analysis.robot.name}: P(|error| <= {req_um:.0f} um) over {n:,} poses, "
+        f"{analysis.robot.name}: P(|error| <= {req_um:.0f} um) over {n:,} poses{_failed_text(analysis)}, "
         f"{int(np.median(prob.samples))} Monte Carlo samples per pose\n"
         f"lowest: {p[low]:.3f} at pose {low} (95 % interval {prob.p_low[low]:.3f} - {prob.p_high[low]:.3f}); "
         f"mean {p.mean():.3f}" + ("; every sample within the requirement" if p.min() == 1.0 else "")
@@ -261,7 +271,7 @@ def probability_figure(analysis: Analysis) -> Figure | None:
     ax.errorbar(
         [p[low]],
         [top * 0.5],
-        xerr=[[p[low] - prob.p_low[low]], [prob.p_high[low] - p[low]]],
+        xerr=[[max(0.0, p[low] - prob.p_low[low])], [max(0.0, prob.p_high[low] - p[low])]],
         fmt="o",
         color="tab:red",
         capsize=5,

@@ -111,7 +111,7 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
         )
     out = [
         ("Worst case", f"{w.error[pose] * UM:.2f} um at pose {pose}, {state}", ""),
-        ("Largest RSS", f"{analysis.moments.rss.max() * UM:.2f} um (first order)", ""),
+        ("Largest RSS", f"{analysis.largest_rss * UM:.2f} um (first order)", ""),
     ]
     meets = analysis.meets_requirement
     if analysis.requirement is not None and meets is not None:
@@ -123,6 +123,8 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
                 "ok" if m == n else "bad",
             )
         )
+    if len(analysis.failed_rows):
+        out.append(("Poses not solved", analysis.failures(), "bad"))
     prob = analysis.probability
     if prob is not None:
         low = int(np.argmin(prob.p_within))
@@ -246,7 +248,8 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
     )
     ok = np.isfinite(p).all(axis=1)
     ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
-    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses; nominal tool points {_e(ext)}.</p>")
+    left_out = f" ({len(analysis.failed_rows):,} more given, not solved: left out)" if len(analysis.failed_rows) else ""
+    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses{left_out}; nominal tool points {_e(ext)}.</p>")
     parts.append(
         _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
     )

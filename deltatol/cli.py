@@ -346,8 +346,10 @@ def _analyze(args: argparse.Namespace) -> None:
     state = "proven" if w.proven.all() else f"{int(w.proven.sum())} of {len(w.proven)} poses proven"
     print(
         f"{robot.name}: {len(spec)} toleranced parameters over {len(result.q)} poses; worst case "
-        f"{w.error[pose] * 1e6:.2f} um at pose {pose} ({state}); largest RSS {result.moments.rss.max() * 1e6:.2f} um"
+        f"{w.error[pose] * 1e6:.2f} um at pose {pose} ({state}); largest RSS {result.largest_rss * 1e6:.2f} um"
     )
+    if len(result.failed_rows):
+        print(result.failures())
     meets = result.meets_requirement
     if requirement is not None and meets is not None:
         print(
@@ -422,7 +424,12 @@ def _allocate(args: argparse.Namespace) -> None:
             f"certified worst case {cert.worst * 1e6:.3f} um at pose {cert.pose} "
             f"({cert.worst / requirement.limit:.2%} of the requirement; {'proven' if cert.proven else 'bounded'})"
         )
-    print(f"{robot.name}: {len(free)} free parameters over {len(q)} poses; total cost {design.total_cost:.6g}; {shown}")
+    print(
+        f"{robot.name}: {len(free)} free parameters over {len(result.q)} poses; total cost {design.total_cost:.6g}; "
+        f"{shown}"
+    )
+    if len(result.failed_rows):
+        print(result.failures())
     for rule, other in result.comparison.items():
         if other is None:
             print(f"  {rule} rule: cannot meet the requirement within the ranges")
@@ -535,10 +542,16 @@ def _compensate(args: argparse.Namespace) -> None:
     q = _workspace(args, nominal)
     result = compensate(nominal, as_built, q)
     out = analysis_files.write_compensation(result, nominal, args.out, as_built.overrides)
-    residual = float(np.nanmax(np.where(result.ok, result.residual, np.nan))) if result.ok.any() else float("nan")
+    before, residual = result.largest_error_before, result.largest_residual
+    failed = np.flatnonzero(~result.ok)
     print(
         f"{nominal.name}: {int(result.ok.sum())} of {len(q)} poses compensated; error before up to "
-        f"{length(float(np.nanmax(result.error_before)))}, residual after up to {length(residual)}; files in {out}"
+        + ("(no pose where both robots are solved)" if before is None else length(before))
+        + ", residual after "
+        + ("(none compensated)" if residual is None else f"up to {length(residual)}")
+        + (f"; not compensated: pose {failed[0]}: {result.reasons[failed[0]]}" if failed.size else "")
+        + (f" ({failed.size} in all)" if failed.size > 1 else "")
+        + f"; files in {out}"
     )
 
 

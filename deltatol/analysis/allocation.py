@@ -64,11 +64,13 @@ import numba
 import numpy as np
 from scipy import optimize, stats
 
-from ..errors import InvalidParameterError
+from ..arrays import as_rows
+from ..errors import AssemblyError, InvalidParameterError
 from ..robot import Robot
 from ..tolerance import Tolerance, ToleranceSpec
 from .chunks import ChunkMap
 from .error_model import ErrorModel
+from .failures import SHOWN, failures_text
 from .statistics import Probability, probability
 from .worst_case import worst_case
 
@@ -308,6 +310,10 @@ class Allocation:
         binding: indices of the poses within ``BINDING`` of the requirement (worst first).
         method: the error model and the solver's counts (rounds, cuts, certificate rounds).
         timings: seconds per stage.
+        rows: (N,) the index of each pose among the poses given.
+        failed_rows: (F,) the poses given where the nominal robot is not solved: left out of
+            the allocation and its certificate (``failed_q`` their joints, ``failed_reasons`` why).
+        inert: the free parameters that cannot move the tool (off the chain to the tool frame).
     """
 
     robot: Robot
@@ -321,10 +327,19 @@ class Allocation:
     binding: np.ndarray
     method: dict[str, object]
     timings: dict[str, float]
+    rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    failed_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    failed_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    failed_reasons: tuple[str, ...] = ()
+    inert: tuple[str, ...] = ()
 
     @property
     def names(self) -> list[str]:
         return [p.name for p in self.parameters]
+
+    def failures(self, most: int = SHOWN) -> str:
+        """One line on the poses given that were not solved (the first ``most`` named); "" if none."""
+        return failures_text(self.robot, self.failed_rows, self.failed_q, self.failed_reasons, len(self.q), most)
 
     def saving(self, rule: str) -> float | None:
         """The allocation's saving against ``rule`` [% of that rule's total cost]."""
@@ -334,6 +349,8 @@ class Allocation:
         return 100.0 * (1.0 - self.design.total_cost / other.total_cost)
 
 
+#: why a pose given is left out of an allocation
+NOT_SOLVED = "the nominal robot is not solved here (it does not assemble at these joints)"
 #: a pose binds where its certified worst case is within this fraction of the requirement
 BINDING = 0.01
 
@@ -366,7 +383,7 @@ def allocate(
         map_chunks: what runs the certificates' exact worst cases and Monte Carlo in chunks of
             poses (``deltatol.distributed``; default: this process). The result is the same.
     """
-    from .engine import error_model
+    from .engine import error_model, warn_inert
 
     parameters = tuple(parameters)
     if not parameters:
@@ -376,20 +393,32 @@ def allocate(
         raise InvalidParameterError("free parameters", names, "a parameter is named twice")
     probe = ToleranceSpec(tuple(Tolerance(p.name, -p.loosest, p.loosest) for p in parameters))
     probe.check(robot.description, robot.parameters)
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    robot.check_limits(q)
+    given, _ = as_rows(q, robot.n_actuated, "q (poses)")
+    robot.check_limits(given)
     say = progress or (lambda message: None)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     method_name = "given"
     if model is None:
         model, method_name = error_model(robot, names)
+    inert = warn_inert(model, "allocation")
     timings["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    g = np.ascontiguousarray(model.linear(q)[:, :3])
-    if not np.isfinite(g).all():
-        bad = np.flatnonzero(~np.isfinite(g).all(axis=(1, 2)))
-        raise InvalidParameterError("workspace", bad[:10].tolist(), "poses whose first-order errors are not finite")
+    g = np.ascontiguousarray(model.linear(given)[:, :3])
+    points = model.tool_points(given)
+    # the allocation holds where the nominal robot is solved; the other poses are reported
+    solved = np.isfinite(g).all(axis=(1, 2)) & np.isfinite(points).all(axis=1)
+    failed = np.flatnonzero(~solved)
+    if not solved.any():
+        raise AssemblyError(
+            failed.tolist(),
+            f"the nominal robot is solved at none of the {len(given):,} poses given: nothing to allocate over; "
+            "give poses inside the workspace it assembles in",
+        )
+    rows = np.flatnonzero(solved)
+    q = given[rows]
+    if failed.size:
+        g, points = np.ascontiguousarray(g[rows]), points[rows]
     timings["first order"] = time.perf_counter() - t0
     problem = _Problem(model, q, g, parameters, requirement, map_chunks)
     say("allocating")
@@ -425,13 +454,18 @@ def allocate(
         parameters=parameters,
         requirement=requirement,
         q=q,
-        points=model.tool_points(q),
+        points=points,
         design=design,
         comparison=comparison,
         status=status,
         binding=binding,
         method={"error_model": method_name, **problem.counts},
         timings=timings,
+        rows=rows,
+        failed_rows=failed,
+        failed_q=given[failed],
+        failed_reasons=(NOT_SOLVED,) * len(failed),
+        inert=tuple(inert),
     )
 
 
@@ -629,6 +663,12 @@ class _Problem:
         error[candidates] = found.error
         upper[candidates] = np.where(np.isfinite(found.upper_bound), found.upper_bound, upper[candidates])
         exact[candidates] = True
+        if not np.isfinite(found.error).any():
+            raise AssemblyError(
+                candidates.tolist(),
+                "no corner of the tolerance box assembles at the poses that could hold the worst case "
+                f"(half-widths {', '.join(f'{x:.4g}' for x in t)} [m or rad]): tighten the LOOSEST bounds",
+            )
         best = int(candidates[np.nanargmax(found.error)])
         worst = float(error[best])
         proven = bool(found.proven.all() and np.nanmax(np.where(exact, -np.inf, upper)) <= worst)
@@ -819,6 +859,12 @@ class _Problem:
             error[p] = best
             exact[p] = True
             upper_bound[p] = best if proven else upper_bound[p]
+        if not np.isfinite(error).any():
+            raise AssemblyError(
+                np.flatnonzero(exact).tolist(),
+                "no corner of the tolerance box assembles at the poses that could hold the worst case: "
+                "tighten the LOOSEST bounds",
+            )
         top = int(np.nanargmax(error))
         worst = float(error[top])
         proven &= bool(np.max(np.where(exact, -np.inf, upper_bound)) <= worst)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..arrays import as_rows
 from ..errors import AssemblyError
 from ..robot import Robot
 
@@ -41,16 +42,59 @@ class Compensation:
 
     @property
     def error_before(self) -> np.ndarray:
-        """(N,) tool-point error without compensation [m]."""
+        """(N,) tool-point error without compensation [m]; NaN where either robot is not solved."""
         return np.linalg.norm(self.uncompensated - self.desired, axis=1)
+
+    @property
+    def largest_error_before(self) -> float | None:
+        """The largest error without compensation over the poses where both robots are solved
+        [m]; None where there is none."""
+        before = self.error_before
+        solved = np.isfinite(before)
+        return float(before[solved].max()) if solved.any() else None
+
+    @property
+    def largest_residual(self) -> float | None:
+        """The largest residual over the compensated poses [m]; None where none was."""
+        return float(self.residual[self.ok].max()) if self.ok.any() else None
 
 
 def compensate(nominal: Robot, as_built: Robot, q: np.ndarray) -> Compensation:
-    """Commands for ``as_built`` that reach ``nominal``'s tool points at commands ``q`` (N, n)."""
-    q = np.asarray(q, dtype=float)
+    """Commands for ``as_built`` that reach ``nominal``'s tool points at commands ``q`` (N, n).
+
+    A pose where the nominal robot itself is not solved is reported (``ok`` False, its reason)
+    and left out of the work; none solved is an ``AssemblyError``.
+    """
+    q, _ = as_rows(q, nominal.n_actuated, "q (poses)")
     start = nominal.solve_fk(q)
     if not start.ok.all():
-        raise AssemblyError(start.failed_rows, start.reasons[start.failed_rows[0]])
+        if not start.ok.any():
+            raise AssemblyError(
+                start.failed_rows,
+                f"the nominal robot assembles at none of the {len(q):,} poses given (first: {start.reasons[0]}); "
+                "give poses inside its workspace",
+            )
+        rows = np.flatnonzero(start.ok)
+        part = compensate(nominal, as_built, q[rows])
+        n = len(q)
+
+        def spread(values: np.ndarray, fill: object) -> np.ndarray:
+            out = np.full((n, *values.shape[1:]), fill, dtype=values.dtype)
+            out[rows] = values
+            return out
+
+        reasons = [f"the nominal robot is not solved here: {r}" for r in start.reasons]
+        for i, r in zip(rows, part.reasons, strict=True):
+            reasons[i] = r
+        return Compensation(
+            q,
+            spread(part.desired, np.nan),
+            spread(part.uncompensated, np.nan),
+            spread(part.commands, np.nan),
+            spread(part.residual, np.nan),
+            spread(part.ok, False),
+            reasons,
+        )
     desired = start.value
     # the as-built robot from the nominal's assembly at each pose: one Newton solve a pose
     before = as_built.solve_fk(q, check_limits=False, near=start.configuration)

@@ -11,13 +11,15 @@ edits for serial chains. Pure math, no I/O (``deltatol.analysis_files`` writes r
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import TypeVar
 
 import numpy as np
 
 from ..arrays import as_rows, check_count, check_seed
-from ..errors import InvalidParameterError, ModelError
+from ..errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
 from ..limits import analysis_bytes, check_memory
 from ..robot import Robot
 from ..tolerance import ToleranceSpec
@@ -25,20 +27,27 @@ from ..units import is_number
 from .chunks import ChunkMap
 from .contributions import Contributions, contributions
 from .error_model import ErrorModel
+from .failures import SHOWN, failures_text
 from .statistics import Moments, Probability, moments, probability
 from .worst_case import WorstCase, worst_case
 
 Progress = Callable[[int], None]
+_T = TypeVar("_T", WorstCase, Probability)
 
 
 @dataclass(frozen=True)
 class Analysis:
-    """What ``analyze`` found.
+    """What ``analyze`` found, over the poses that were solved.
+
+    A pose given to ``analyze`` that cannot be solved (the nominal robot does not assemble
+    there, no corner of the tolerance box does, or no Monte Carlo sample does) is left out of
+    every array, so every maximum, mean and count here is over solved poses; it is listed in
+    ``failed_rows`` (its index among the poses given), ``failed_q`` and ``failed_reasons``.
 
     Attributes:
         robot: the nominal robot.
         spec: the tolerances.
-        q: (N, n) the poses' actuated joints [rad or m].
+        q: (N, n) the solved poses' actuated joints [rad or m].
         points: (N, 3) nominal tool points [m].
         worst: the worst corner per pose (tool point).
         worst_rotation: the worst corner of the tool's rotation per pose [rad] (serial arms;
@@ -49,6 +58,12 @@ class Analysis:
         requirement: the accuracy target [m] (None when not given).
         method: which error model served, and whether its geometry edits are exact.
         timings: seconds per stage.
+        rows: (N,) the index of each solved pose among the poses given.
+        failed_rows: (F,) the indices of the poses given that could not be solved.
+        failed_q: (F, n) their actuated joints [rad or m].
+        failed_reasons: (F,) why each could not be solved.
+        inert: the toleranced parameters that cannot move the tool (off the chain to the tool
+            frame and its loops): their parts are zero everywhere.
     """
 
     robot: Robot
@@ -63,6 +78,11 @@ class Analysis:
     requirement: float | None
     method: dict[str, object]
     timings: dict[str, float] = field(default_factory=dict)
+    rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    failed_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    failed_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    failed_reasons: tuple[str, ...] = ()
+    inert: tuple[str, ...] = ()
 
     @property
     def worst_pose(self) -> int:
@@ -75,6 +95,39 @@ class Analysis:
         if self.requirement is None:
             return None
         return self.worst.upper_bound <= self.requirement
+
+    @property
+    def largest_rss(self) -> float:
+        """The largest first-order RSS over the poses [m]."""
+        return float(self.moments.rss.max())
+
+    @property
+    def lowest_probability_pose(self) -> int | None:
+        """Index of the pose with the lowest Monte Carlo ``P(|error| <= requirement)`` (None
+        without Monte Carlo)."""
+        return None if self.probability is None else int(np.argmin(self.probability.p_within))
+
+    def failures(self, most: int = SHOWN) -> str:
+        """One line on the poses given that were not solved (the first ``most`` named); "" if none."""
+        return failures_text(self.robot, self.failed_rows, self.failed_q, self.failed_reasons, len(self.q), most)
+
+
+def warn_inert(model: ErrorModel, what: str) -> list[str]:
+    """The toleranced parameters of ``model`` that cannot move the tool (off the chain from the
+    base to the tool frame and its loops: the model's structure says so, at every pose), with a
+    ``DeltatolWarning`` naming them; once per ``what`` (an analysis, an allocation)."""
+    find = getattr(model, "inert", None)
+    names = list(find()) if find is not None else []
+    if names:
+        warnings.warn(
+            f"{', '.join(names)} cannot move the tool (off the chain from the base to the tool frame "
+            f"and its loops): {'its tolerance adds' if len(names) == 1 else 'their tolerances add'} "
+            f"0 um at every pose of this {what}; tolerance parameters on that chain, or name another "
+            "tool frame (--tool)",
+            DeltatolWarning,
+            stacklevel=3,
+        )
+    return names
 
 
 def error_model(
@@ -153,31 +206,58 @@ def analyze(
     t0 = time.perf_counter()
     model, method = error_model(robot, spec.names, (spec.centre, spec.half_width))
     inexact = model.exactness(spec.lower, spec.upper)
+    inert = warn_inert(model, "analysis")
     timings["setup"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    points = model.tool_points(q)
     g_full = model.linear(q)
-    g = g_full[:, :3]
+    # a pose is analysed only where the nominal robot is solved; the others are reported
+    poses = _Poses(q)
+    poses.drop(
+        ~(np.isfinite(points).all(axis=1) & np.isfinite(g_full).all(axis=(1, 2))),
+        "the nominal robot is not solved here (it does not assemble at these joints)",
+    )
+    if not poses.keep.all():
+        points, g_full = points[poses.keep], g_full[poses.keep]
     timings["first order"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    worst = worst_case(model, q, spec.lower, spec.upper, g=g_full, map_chunks=map_chunks)
+    qs = poses.q
+    worst = worst_case(model, qs, spec.lower, spec.upper, g=g_full, map_chunks=map_chunks)
     rotation = (
-        worst_case(model, q, spec.lower, spec.upper, g=g_full, rotation=True, map_chunks=map_chunks)
+        worst_case(model, qs, spec.lower, spec.upper, g=g_full, rotation=True, map_chunks=map_chunks)
         if method == "pinocchio-serial"
         else None
     )
     timings["worst case"] = time.perf_counter() - t0
-    mom = moments(g, spec)
+    unsolved = ~np.isfinite(worst.error)
+    if rotation is not None:
+        unsolved |= ~np.isfinite(rotation.error)
+    if unsolved.any():
+        poses.drop(unsolved, "no corner of the tolerance box is solved here (no as-built extreme assembles)")
+        keep = ~unsolved
+        worst, points, g_full = _rows(worst, keep), points[keep], g_full[keep]
+        rotation = None if rotation is None else _rows(rotation, keep)
     prob = None
     if samples:
         t0 = time.perf_counter()
-        prob = probability(model, q, spec, float(requirement), samples, seed, progress=progress, map_chunks=map_chunks)  # type: ignore[arg-type]
+        limit = float(requirement)  # type: ignore[arg-type]  # samples need a requirement (checked above)
+        prob = probability(model, poses.q, spec, limit, samples, seed, progress=progress, map_chunks=map_chunks)
         timings["monte carlo"] = time.perf_counter() - t0
+        undecided = prob.samples == 0
+        if undecided.any():
+            poses.drop(undecided, "no Monte Carlo sample is solved here (no as-built variant assembles)")
+            keep = ~undecided
+            worst, points, g_full, prob = _rows(worst, keep), points[keep], g_full[keep], _rows(prob, keep)
+            rotation = None if rotation is None else _rows(rotation, keep)
+    g = g_full[:, :3]
+    mom = moments(g, spec)
     parts = contributions(g, spec.centre, spec.half_width, worst.signs, worst.error, mom.parts)
+    failed = np.flatnonzero(poses.reason != "")
     return Analysis(
         robot=robot,
         spec=spec,
-        q=q,
-        points=model.tool_points(q),
+        q=poses.q,
+        points=points,
         worst=worst,
         worst_rotation=rotation,
         moments=mom,
@@ -186,4 +266,40 @@ def analyze(
         requirement=requirement,
         method={"error_model": method, "inexact_geometry": inexact},
         timings=timings,
+        rows=poses.rows,
+        failed_rows=failed,
+        failed_q=q[failed],
+        failed_reasons=tuple(str(r) for r in poses.reason[failed]),
+        inert=tuple(inert),
     )
+
+
+class _Poses:
+    """The poses still analysed (``q``, ``rows`` among those given) and why each other was left out."""
+
+    def __init__(self, q: np.ndarray) -> None:
+        self.given = q
+        self.rows = np.arange(len(q))
+        self.keep = np.ones(len(q), dtype=bool)  # of the current rows, by the last drop
+        self.reason = np.full(len(q), "", dtype=object)
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.given[self.rows]
+
+    def drop(self, bad: np.ndarray, reason: str) -> None:
+        """Leave out the current rows where ``bad``; refused (``AssemblyError``) when none is left."""
+        self.keep = ~np.asarray(bad, dtype=bool)
+        self.reason[self.rows[~self.keep]] = reason
+        if not self.keep.any():
+            raise AssemblyError(
+                np.flatnonzero(self.reason != "").tolist(),
+                f"no pose of the {len(self.given):,} given can be analysed; the last {int((~self.keep).sum()):,}: "
+                f"{reason}; give poses inside the workspace the robot assembles in",
+            )
+        self.rows = self.rows[self.keep]
+
+
+def _rows(value: _T, keep: np.ndarray) -> _T:
+    """A per-pose result (``WorstCase``, ``Probability``) at the rows ``keep`` only."""
+    return type(value)(*(getattr(value, f.name)[keep] for f in fields(value)))  # type: ignore[arg-type]
