@@ -222,6 +222,13 @@ def summary(allocation: Allocation) -> dict[str, object]:
         "tool_frame": robot.tool_name,
         "parameters": robot.parameters,
         "poses": len(allocation.q),
+        "poses_not_solved": len(allocation.failed_rows),  # left out of the allocation and its certificate
+        "not_solved": [
+            {"pose": int(i), "joints": dict(zip(robot.actuated, qa.tolist(), strict=True)), "reason": reason}
+            for i, qa, reason in zip(
+                allocation.failed_rows[:50], allocation.failed_q[:50], allocation.failed_reasons[:50], strict=True
+            )
+        ],
         "requirement": {
             "kind": req.kind,
             "limit_um": req.limit * UM,

@@ -47,6 +47,13 @@ def summary(analysis: Analysis) -> dict[str, object]:
             for t in analysis.spec.tolerances
         ],
         "poses": len(analysis.q),
+        "poses_not_solved": len(analysis.failed_rows),  # left out of every figure here
+        "not_solved": [
+            {"pose": int(i), "joints": dict(zip(robot.actuated, qa.tolist(), strict=True)), "reason": reason}
+            for i, qa, reason in zip(
+                analysis.failed_rows[:50], analysis.failed_q[:50], analysis.failed_reasons[:50], strict=True
+            )
+        ],
         "error_model": analysis.method,
         "worst_error_um": float(worst.error[pose] * UM),
         "worst_pose_joints": dict(zip(robot.actuated, analysis.q[pose].tolist(), strict=True)),
@@ -187,6 +194,11 @@ def worst_pose_scene(analysis: Analysis) -> str | None:
         view.close()
 
 
+def _um(value: float | None) -> float | None:
+    """A length [m] in micrometres, None kept (nothing to report)."""
+    return None if value is None else value * UM
+
+
 def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:
     """``compensation.csv`` (per pose: nominal and compensated commands, errors before and after,
     reason) and ``summary.json``, written whole."""
@@ -225,10 +237,8 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
             "as_built": as_built,
             "poses": len(result.q),
             "compensated": int(result.ok.sum()),
-            "largest_error_before_um": float(np.nanmax(result.error_before) * UM),
-            "largest_residual_um": float(np.nanmax(np.where(result.ok, after, np.nan)) * UM)
-            if result.ok.any()
-            else None,
+            "largest_error_before_um": _um(result.largest_error_before),
+            "largest_residual_um": _um(result.largest_residual),
             "failed": {str(i): result.reasons[i] for i in np.flatnonzero(~result.ok)[:50]},
         }
         write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
