@@ -30,11 +30,10 @@ MAX_COORDINATE = 1.0e3
 #: fewer than 100 (the bundled Deltas 18), and Pinocchio's ``Data`` holds second-order
 #: derivative tensors of nv^3 entries (four of 8 nv^3 bytes: 67 MB at 128, 32 GB at 1,000 joints)
 MAX_MOVABLE_JOINTS = 128
-#: [rad] largest revolute joint limit accepted: the range a continuous joint stands in for
-#: (``structure.CONTINUOUS_LIMIT``); a wider one is a placeholder (1e300) or a unit slip
-MAX_ANGLE_LIMIT = 1.0e6
-#: [m] largest prismatic joint limit accepted (as origins: no manipulator spans a kilometre)
-MAX_LENGTH_LIMIT = MAX_COORDINATE
+#: [rad or m] largest joint limit accepted: the placeholder for "unbounded" exporters write
+#: (Gazebo's +-1e16, as in example-robot-data's iris rotors); a larger one (1e300) is no range
+#: but a corrupted file, and the spans and samples taken from it lose every digit
+MAX_LIMIT = 1.0e16
 #: joints of any type a description may have (fixed ones add frames, not nv): the checks and the
 #: six origin parameters per joint grow with them; real descriptions have at most a few hundred
 MAX_JOINTS = 4096
@@ -150,7 +149,7 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
             if axis is not None:
                 _check_normalisable(axis, el.find("axis"), label)
         if kind in ("revolute", "prismatic"):
-            _check_limit(el.find("limit"), label, MAX_LENGTH_LIMIT if kind == "prismatic" else MAX_ANGLE_LIMIT)
+            _check_limit(el.find("limit"), label, "m" if kind == "prismatic" else "rad")
     _warn_gazebo_joints(root, where)
     child_to_parent = {}
     for el in joints:
@@ -223,7 +222,7 @@ def _check_normalisable(axis: list[float], el: ET.Element | None, label: str) ->
         )
 
 
-def _check_limit(el: ET.Element | None, label: str, largest: float) -> None:
+def _check_limit(el: ET.Element | None, label: str, unit: str) -> None:
     if el is None:
         return
     bounds = {}
@@ -235,11 +234,11 @@ def _check_limit(el: ET.Element | None, label: str, largest: float) -> None:
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not a number") from None
             if not math.isfinite(bounds[key]):
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not finite")
-            if abs(bounds[key]) > largest:
-                unit = "m" if largest == MAX_LENGTH_LIMIT else "rad"
+            if abs(bounds[key]) > MAX_LIMIT:
                 raise ModelError(
-                    f"{label}: <limit {key}={el.attrib[key]!r}> is beyond +-{largest:g} {unit}, no joint's range "
-                    "(a unit slip or a placeholder; URDF limits are metres and radians)"
+                    f"{label}: <limit {key}={el.attrib[key]!r}> is beyond +-{MAX_LIMIT:g} {unit} "
+                    "(deltatol.urdf_checks.MAX_LIMIT), no joint's range; give the joint's range, or make it "
+                    "continuous if it has none"
                 )
     if "lower" in bounds and "upper" in bounds and bounds["lower"] > bounds["upper"]:
         raise ModelError(

@@ -452,9 +452,9 @@ def test_axes_that_normalise_exactly_still_load(tmp_path: Path, axis: str) -> No
     [
         ("revolute", "-1e300", "1e300", "lower='-1e300'"),
         ("revolute", "0", "1e300", "upper='1e300'"),
-        ("revolute", "-3", "2e6", "upper='2e6'"),
+        ("revolute", "-3", "2e16", "upper='2e16'"),
         ("prismatic", "-1e300", "0.1", "lower='-1e300'"),
-        ("prismatic", "0", "5000", "upper='5000'"),
+        ("prismatic", "0", "1e17", "upper='1e17'"),
     ],
 )
 def test_joint_limits_beyond_any_range_are_refused(
@@ -463,8 +463,15 @@ def test_joint_limits_beyond_any_range_are_refused(
     text = TWO_LINK.replace('lower="-3" upper="3"', f'lower="{lower}" upper="{upper}"', 1)
     path = tmp_path / "arm.urdf"
     path.write_text(text.replace('type="revolute"', f'type="{kind}"', 1))
-    with pytest.raises(ModelError, match=f"joint 'j1': <limit {shown}> is beyond"):
+    with pytest.raises(ModelError, match=f"joint 'j1': <limit {shown}> is beyond.*MAX_LIMIT"):
         deltatol.load(path)
+
+
+def test_the_exporters_unbounded_placeholder_still_loads(tmp_path: Path) -> None:
+    """+-1e16, what Gazebo exports write for an unbounded joint (example-robot-data's iris)."""
+    path = tmp_path / "arm.urdf"
+    path.write_text(TWO_LINK.replace('lower="-3" upper="3"', 'lower="-1e16" upper="1e16"', 1))
+    assert deltatol.load(path).lower[0] == -1e16
 
 
 _GAZEBO_LOOP = (
