@@ -21,7 +21,7 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -245,12 +245,15 @@ class BuiltModel:
         model: the Pinocchio model (``nq == nv``).
         continuous: names of continuous joints (revolute with +-``CONTINUOUS_LIMIT`` limits).
         unfollowed_mimics: mimic joints Pinocchio could not tie to their leaders (a leader
-            on another branch); they are plain joints here, and must not carry the tool.
+            on another branch, missing, itself, or a mimic joint); they are plain joints here,
+            and must not carry the tool.
+        unfollowed_reasons: mimic joint -> why it is not followed (its ``<mimic>`` named).
     """
 
     model: pin.Model
     continuous: tuple[str, ...]
     unfollowed_mimics: tuple[str, ...]
+    unfollowed_reasons: Mapping[str, str] = field(default_factory=dict)
 
 
 def build_model(urdf: str, lock: Mapping[str, float | str] | None = None) -> BuiltModel:
@@ -275,7 +278,36 @@ def build_model(urdf: str, lock: Mapping[str, float | str] | None = None) -> Bui
         raise ModelError(f"Pinocchio could not read the URDF: {exc}") from None
     if not any(model.joints[j].nv > 0 for j in range(1, model.njoints)):
         raise ModelError(f"model {model.name!r} has no movable joint")
-    return BuiltModel(model, tuple(continuous), unfollowed)
+    return BuiltModel(model, tuple(continuous), unfollowed, _unfollowed_reasons(parse_joints(text), unfollowed))
+
+
+def _unfollowed_reasons(joints: list[JointDecl], unfollowed: tuple[str, ...]) -> dict[str, str]:
+    """Why each of the ``unfollowed`` mimic joints cannot follow its leader, by what its
+    ``<mimic joint=...>`` names (Pinocchio only says it cannot order them)."""
+    decls = {j.name: j for j in joints}
+    reasons = {}
+    for name in unfollowed:
+        leader = decls[name].mimic if name in decls else None
+        shown = f"joint {name!r} <mimic joint={leader!r}>"
+        if leader == name:
+            reasons[name] = f"{shown} mimics itself"
+        elif leader not in decls:
+            reasons[name] = f"{shown} names a joint the model does not have"
+        elif decls[leader].mimic is not None:
+            reasons[name] = f"{shown} names a mimic joint (of {decls[leader].mimic!r}), not one that moves on its own"
+        elif decls[leader].type not in ("revolute", "continuous", "prismatic"):
+            reasons[name] = f"{shown} names a {decls[leader].type or 'typeless'} joint, which does not move"
+    defective = ", ".join(repr(n) for n in reasons)
+    for name in unfollowed:
+        if name not in reasons:
+            leader = decls[name].mimic if name in decls else None
+            shown = f"joint {name!r} <mimic joint={leader!r}>"
+            reasons[name] = (
+                f"{shown} is unfollowed because of {defective} (Pinocchio reads all mimic joints or none)"
+                if defective
+                else f"{shown} names a leader on another branch"
+            )
+    return {name: reasons[name] for name in unfollowed}
 
 
 #: frame types searched for a tool frame, most wanted first
@@ -340,9 +372,11 @@ def actuated_joints(built: BuiltModel, urdf: str, tool_frame: int, closed_loop: 
     chain = [n for n in movable if n in carrying]
     stray = [n for n in built.unfollowed_mimics if n in carrying]
     if stray:
+        reasons = "; ".join(built.unfollowed_reasons.get(n, n) for n in stray)
         raise ModelError(
-            f"the tool frame {model.frames[tool_frame].name!r} hangs from mimic joint(s) {', '.join(stray)} whose "
-            "leaders Pinocchio 4.1 cannot order before them; choose another tool frame or --lock their leaders"
+            f"the tool frame {model.frames[tool_frame].name!r} hangs from mimic joint(s) {', '.join(stray)} that "
+            f"Pinocchio 4.1 cannot order after their leaders: {reasons}; fix their <mimic> elements, choose "
+            "another tool frame or --lock their leaders"
         )
     if not chain:
         raise ModelError(

@@ -18,6 +18,7 @@ import re
 import sys
 import warnings
 import xml.etree.ElementTree as ET
+import xml.parsers.expat
 from collections.abc import Mapping
 
 from .errors import DeltatolWarning, InvalidParameterError, ModelError, TooLargeError
@@ -34,6 +35,11 @@ MAX_MOVABLE_JOINTS = 128
 #: (Gazebo's +-1e16, as in example-robot-data's iris rotors); a larger one (1e300) is no range
 #: but a corrupted file, and the spans and samples taken from it lose every digit
 MAX_LIMIT = 1.0e16
+#: elements a description may nest: real ones nest fewer than 20, and xacro and minidom recurse
+#: a few Python frames per level (Python's recursion limit is 1,000 frames)
+MAX_XML_DEPTH = 100
+#: joint types a URDF may declare (the last four are refused by ``structure`` with the reason)
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar", "spherical", "ball")
 #: joints of any type a description may have (fixed ones add frames, not nv): the checks and the
 #: six origin parameters per joint grow with them; real descriptions have at most a few hundred
 MAX_JOINTS = 4096
@@ -103,13 +109,81 @@ def declared_only(data: bytes) -> bool:
 def read_description(path: str | os.PathLike[str], what: str = "robot description") -> str:
     """The text of a description file (URDF or xacro, the top-level file or an include): read
     through ``user_files.read_bytes`` (a regular file of at most ``MAX_DESCRIPTION_BYTES``,
-    refused before reading otherwise), decoded by :func:`decode_xml`."""
-    return decode_xml(read_bytes(path, what, MAX_DESCRIPTION_BYTES), path)
+    refused before reading otherwise), decoded by :func:`decode_xml`, checked by :func:`check_xml`."""
+    text = decode_xml(read_bytes(path, what, MAX_DESCRIPTION_BYTES), path)
+    check_xml(text, path)
+    return text
+
+
+class _RefusedError(Exception):
+    """Stops the structural scan of :func:`check_xml` with deltatol's message."""
+
+
+def check_xml(text: str, where: object) -> None:
+    """Refuse what no robot description holds and the parsers after deltatol handle badly, with
+    ModelError naming the file, the line and the cause: XML entity declarations or references to
+    undeclared entities (never expanded: their values would be read from the DTD, and Pinocchio
+    only says "not a valid URDF model"), and elements nested deeper than :data:`MAX_XML_DEPTH`.
+    A document that is not well-formed is refused with the parser's reason and line."""
+    parser = xml.parsers.expat.ParserCreate()
+    entities: list[str] = []
+    depth = 0
+
+    def start(name: str, attributes: object) -> None:
+        nonlocal depth
+        depth += 1
+        if depth > MAX_XML_DEPTH:
+            raise _RefusedError(
+                f"{where}: line {parser.CurrentLineNumber}: <{name}> is nested more than {MAX_XML_DEPTH} elements "
+                f"deep (deltatol.urdf_checks.MAX_XML_DEPTH; real descriptions nest fewer than 20)"
+            )
+
+    def end(name: str) -> None:
+        nonlocal depth
+        depth -= 1
+
+    def entity(name: str, *rest: object) -> None:
+        entities.append(name)
+
+    def start_doctype(name: str, system_id: str | None, public_id: str | None, internal: bool) -> None:
+        if system_id or public_id:  # its entities would be taken as written, unexpanded
+            raise _RefusedError(
+                f"{where}: line {parser.CurrentLineNumber}: the DOCTYPE refers to the external DTD "
+                f"{system_id or public_id!r}, which deltatol does not read (nor expand its entities); remove it"
+            )
+
+    def end_doctype() -> None:
+        if entities:
+            raise _RefusedError(
+                f"{where}: line {parser.CurrentLineNumber}: the DOCTYPE declares XML entities "
+                f"{', '.join(repr(e) for e in entities)}; deltatol does not expand entities: write their values "
+                "out (or use xacro properties)"
+            )
+
+    def skipped(name: str, is_parameter_entity: bool) -> None:
+        raise _RefusedError(
+            f"{where}: line {parser.CurrentLineNumber}: the entity reference &{name}; is not expanded "
+            "(deltatol reads no DTD); write its value out"
+        )
+
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.EntityDeclHandler = entity
+    parser.StartDoctypeDeclHandler = start_doctype
+    parser.EndDoctypeDeclHandler = end_doctype
+    parser.SkippedEntityHandler = skipped
+    try:
+        parser.Parse(text, True)
+    except _RefusedError as exc:
+        raise ModelError(str(exc)) from None
+    except xml.parsers.expat.ExpatError as exc:
+        raise ModelError(f"{where}: not valid XML ({exc})") from None
 
 
 def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None = None) -> None:
     """Raise ``ModelError`` naming the joint and value for malformed kinematic data in ``urdf``
     (``where`` names the file in messages); ``InvalidParameterError`` for a bad locked value."""
+    check_xml(urdf, where)
     try:
         root = ET.fromstring(urdf)
     except ET.ParseError:
@@ -141,7 +215,10 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
         parent_of[ends["child"]] = name
         _check_triple(el.find("origin"), "xyz", label, MAX_COORDINATE)
         _check_triple(el.find("origin"), "rpy", label, None)
-        kind = el.attrib.get("type", "")
+        kind = el.attrib.get("type")
+        if kind not in JOINT_TYPES:
+            given = "has no type attribute" if kind is None else f"has type {kind!r}"
+            raise ModelError(f"{label} {given}; valid joint types: {', '.join(JOINT_TYPES[:6])}")
         if kind in _MOVABLE:
             axis = _check_triple(el.find("axis"), "xyz", label + " <axis>", None)
             if axis is not None and not any(axis):
@@ -150,6 +227,7 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
                 _check_normalisable(axis, el.find("axis"), label)
         if kind in ("revolute", "prismatic"):
             _check_limit(el.find("limit"), label, "m" if kind == "prismatic" else "rad")
+    _check_mimics(joints, where)
     _warn_gazebo_joints(root, where)
     child_to_parent = {}
     for el in joints:
@@ -244,6 +322,29 @@ def _check_limit(el: ET.Element | None, label: str, unit: str) -> None:
         raise ModelError(
             f"{label}: <limit lower={el.attrib['lower']!r} upper={el.attrib['upper']!r}> has lower above upper"
         )
+
+
+def _check_mimics(joints: list[ET.Element], where: object) -> None:
+    """A ``<mimic>`` names a joint, with a finite multiplier and offset (Pinocchio's parser refuses
+    the rest with "not a valid URDF model" on its stderr only). Whom it names is judged by
+    ``structure.build_model``: a leader Pinocchio cannot order leaves the joint unfollowed."""
+    for el in joints:
+        mimic = el.find("mimic")
+        if mimic is None:
+            continue
+        label = f"{where}: joint {el.attrib.get('name', '')!r}: <mimic"
+        if not mimic.attrib.get("joint"):
+            movable = [str(j.attrib.get("name")) for j in joints if j.attrib.get("type") in _MOVABLE and j is not el]
+            raise ModelError(f"{label}> names no joint (give joint='...'); movable joints: {', '.join(movable[:12])}")
+        for key in ("multiplier", "offset"):
+            if key in mimic.attrib:
+                text = mimic.attrib[key]
+                try:
+                    value = float(text)
+                except ValueError:
+                    raise ModelError(f"{label} {key}={text!r}> is not a number") from None
+                if not math.isfinite(value):
+                    raise ModelError(f"{label} {key}={text!r}> is not a finite number")
 
 
 def _warn_gazebo_joints(root: ET.Element, where: object) -> None:

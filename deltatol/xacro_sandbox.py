@@ -59,6 +59,11 @@ _VALUE = "the characters of one value (its text form)"
 TIME_BUDGET = 60.0
 #: size of one value an expression produces: the characters of its text form, about [characters]
 MAX_VALUE_SIZE = 10_000_000
+#: how deep xacro's evaluation may nest (elements, ``xacro:if`` blocks and macro calls each
+#: count one level; xacro recurses about three Python frames a level, so Python's limit of
+#: 1,000 frames would stop it near 370 levels with a RecursionError that names no cause); the
+#: bundled models nest 8 deep
+MAX_NESTING = 200
 #: bits of one integer an expression produces
 MAX_INT_BITS = 4096
 #: largest ``n`` of ``math.factorial``, ``math.comb`` and ``math.perm``
@@ -689,6 +694,7 @@ class Sandbox:
         self.trusted = trusted
         self.failure: DeltatolError | None = None
         self.nodes = 0
+        self.nesting = 0  # xacro.eval_all calls under way (it recurses per element, block and macro call)
         self.characters = 0
         self.deadline = math.inf
         self.functions = dict(offered_functions())
@@ -754,7 +760,21 @@ class Sandbox:
     def _counted_eval_all(self, original: Callable[..., Any]) -> Callable[..., Any]:
         def eval_all(node: Any, macros: Any, symbols: Any) -> Any:
             self.count_nodes(1)
-            return original(node, macros, symbols)
+            self.nesting += 1
+            try:
+                if self.nesting > MAX_NESTING:  # before Python's RecursionError, which names no cause
+                    raise self.fail(
+                        ExpansionLimitError(
+                            self.where(),
+                            "the nesting of elements, blocks and macro calls",
+                            self.nesting,
+                            MAX_NESTING,
+                            "MAX_NESTING",
+                        )
+                    )
+                return original(node, macros, symbols)
+            finally:
+                self.nesting -= 1
 
         return eval_all
 

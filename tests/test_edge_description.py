@@ -5,6 +5,7 @@ wrong values and misleading messages are replaced by a line that names the cause
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,7 @@ from deltatol.description import describe, expand
 from deltatol.errors import (
     DeltatolError,
     DeltatolWarning,
+    ExpansionLimitError,
     InvalidParameterError,
     ModelError,
     PackageNotFoundError,
@@ -502,3 +504,165 @@ def test_no_gazebo_warning_without_gazebo_joints(tmp_path: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeltatolWarning)
         deltatol.load(path)
+
+
+# --- 5. deltatol's own line names the cause -------------------------------------------------
+
+_LIMIT = '<limit lower="-3" upper="3" effort="0" velocity="1"/>'
+
+
+def _with_mimic(attributes: str) -> str:
+    """The two-link arm with j2 a mimic joint with ``attributes``."""
+    return TWO_LINK.replace(f"{_LIMIT}</joint></robot>", f"{_LIMIT}<mimic {attributes}/></joint></robot>")
+
+
+def _three_link(mimic_2: str, mimic_3: str) -> str:
+    def joint(name: str, parent: str, child: str, mimic: str) -> str:
+        return (
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="0.3 0 0"/><axis xyz="0 0 1"/>{_LIMIT}{mimic}</joint>'
+        )
+
+    return (
+        '<robot name="m"><link name="b"/><link name="l1"/><link name="l2"/><link name="tool0"/>'
+        + joint("j1", "b", "l1", "")
+        + joint("j2", "l1", "l2", mimic_2)
+        + joint("j3", "l2", "tool0", mimic_3)
+        + "</robot>"
+    )
+
+
+_MISLEADING = {
+    "entity in an origin": (
+        '<!DOCTYPE robot [<!ENTITY len "0.5">]>' + TWO_LINK.replace('xyz="0.5 0 0"', 'xyz="&len; 0 0"'),
+        r"declares XML entities 'len'; deltatol does not expand entities",
+    ),
+    "entity bomb": (
+        '<!DOCTYPE robot [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+        '<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>' + TWO_LINK.replace('name="two_link"', 'name="&c;"'),
+        r"entities 'a', 'b', 'c'",
+    ),
+    "parameter entity": (
+        '<!DOCTYPE robot [<!ENTITY % p "x">]>' + TWO_LINK,
+        r"entities 'p'",
+    ),
+    "external DTD": (
+        '<!DOCTYPE robot SYSTEM "file:///etc/robot.dtd">' + TWO_LINK.replace('xyz="0.5 0 0"', 'xyz="&len; 0 0"'),
+        r"external DTD 'file:///etc/robot.dtd', which deltatol does not read",
+    ),
+    "undeclared entity": (TWO_LINK.replace('xyz="0.5 0 0"', 'xyz="&len; 0 0"'), r"not valid XML \(undefined entity"),
+    "mimics itself": (_with_mimic('joint="j2"'), r"joint 'j2' <mimic joint='j2'> mimics itself"),
+    "mimics a missing joint": (
+        _with_mimic('joint="ghost"'),
+        r"joint 'j2' <mimic joint='ghost'> names a joint the model does not have",
+    ),
+    "mimic without a joint": (_with_mimic(""), r"joint 'j2': <mimic> names no joint"),
+    "mimic of a fixed joint": (
+        _with_mimic('joint="j1"').replace('type="revolute"', 'type="fixed"', 1),
+        r"joint 'j2' <mimic joint='j1'> names a fixed joint, which does not move",
+    ),
+    "mimic of a mimic": (
+        _three_link('<mimic joint="j1"/>', '<mimic joint="j2"/>'),
+        r"joint 'j3' <mimic joint='j2'> names a mimic joint \(of 'j1'\)",
+    ),
+    "mimic cycle": (
+        _three_link('<mimic joint="j3"/>', '<mimic joint="j2"/>'),
+        r"joint 'j2' <mimic joint='j3'> names a mimic joint \(of 'j2'\)",
+    ),
+    "NaN mimic multiplier": (_with_mimic('joint="j1" multiplier="nan"'), r"<mimic multiplier='nan'> is not a finite"),
+    "infinite mimic offset": (_with_mimic('joint="j1" offset="-inf"'), r"<mimic offset='-inf'> is not a finite"),
+    "text mimic multiplier": (_with_mimic('joint="j1" multiplier="two"'), r"<mimic multiplier='two'> is not a number"),
+    "deep nesting": (
+        TWO_LINK.replace("</robot>", "<a>" * 5000 + "</a>" * 5000 + "</robot>"),
+        r"<a> is nested more than 100 elements deep",
+    ),
+    "missing joint type": (TWO_LINK.replace(' type="revolute"', "", 1), r"joint 'j1' has no type attribute; valid"),
+    "unknown joint type": (
+        TWO_LINK.replace(' type="revolute"', ' type="revolve"', 1),
+        r"joint 'j1' has type 'revolve'; valid joint types: revolute, continuous, prismatic, fixed",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(_MISLEADING))
+@pytest.mark.parametrize("suffix", [".urdf", ".urdf.xacro"])
+def test_messages_name_the_cause(tmp_path: Path, case: str, suffix: str, capfd: pytest.CaptureFixture[str]) -> None:
+    """One ``deltatol: error:`` line naming the cause (the joint, the attribute, the entity), on
+    the CLI and in the API's error, for a URDF and the same text as a xacro."""
+    text, expected = _MISLEADING[case]
+    if suffix != ".urdf":
+        text = text.replace("<robot ", f"<robot {_XACRO_NS} ", 1)
+    path = tmp_path / f"arm{suffix}"
+    path.write_text(text)
+    with pytest.raises(ModelError, match=expected) as info:
+        deltatol.load(path)
+    assert "does not contain a valid URDF" not in str(info.value)
+    assert main(["info", str(path)]) == 2
+    err = capfd.readouterr().err
+    lines = [line for line in err.splitlines() if line.startswith("deltatol: error: ")]
+    assert len(lines) == 1 and re.search(expected, lines[0]), err
+
+
+def test_a_mimic_off_the_tool_chain_does_not_matter(tmp_path: Path) -> None:
+    """A mimic joint naming a missing leader, away from the tool (as in example-robot-data's
+    alex_psyonic_hands), leaves the model usable: it is a plain joint the study holds."""
+    text = _three_link("", "").replace("</robot>", '<link name="f"/>')
+    text += '<joint name="finger" type="revolute"><parent link="l1"/><child link="f"/><axis xyz="0 0 1"/>'
+    text += f'{_LIMIT}<mimic joint="ghost"/></joint></robot>'
+    path = tmp_path / "arm.urdf"
+    path.write_text(text)
+    assert deltatol.load(path, tool_frame="tool0").actuated == ["j1", "j2", "j3"]
+
+
+def test_an_entity_in_an_include_is_named_with_the_include(tmp_path: Path) -> None:
+    part = tmp_path / "part.xacro"
+    part.write_text(
+        f'<!DOCTYPE robot [<!ENTITY r "0.5">]><robot {_XACRO_NS}><xacro:property name="r" value="&r;"/></robot>'
+    )
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(
+        TWO_LINK.replace("<robot ", f"<robot {_XACRO_NS} ").replace(
+            "<link ", '<xacro:include filename="part.xacro"/><link ', 1
+        )
+    )
+    with pytest.raises(ModelError, match=f"{part}: line 1: the DOCTYPE declares XML entities 'r'"):
+        deltatol.load(path)
+
+
+def test_nesting_made_by_a_recursive_macro_is_refused(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    """Nesting made by the expansion (a macro calling itself inside an element) is bounded before
+    Python's RecursionError ("maximum recursion depth exceeded" named no cause), in both modes."""
+    macro = (
+        '<xacro:macro name="nest" params="n"><a><xacro:if value="${n > 0}"><xacro:nest n="${n - 1}"/>'
+        "</xacro:if></a></xacro:macro>"
+    )
+    body = TWO_LINK.replace("<robot ", f"<robot {_XACRO_NS} ").replace(
+        "</robot>", f'{macro}<xacro:nest n="400"/></robot>'
+    )
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(body)
+    for trusted in (False, True):
+        with pytest.raises(ExpansionLimitError, match=r"nesting of elements, blocks and macro calls.*MAX_NESTING"):
+            deltatol.load(path, trusted=trusted)
+    assert main(["info", str(path)]) == 2
+    assert "MAX_NESTING" in capfd.readouterr().err
+
+
+def test_nesting_within_the_bounds_expands(tmp_path: Path) -> None:
+    macro = (
+        '<xacro:macro name="nest" params="n"><a><xacro:if value="${n > 0}"><xacro:nest n="${n - 1}"/>'
+        "</xacro:if></a></xacro:macro>"
+    )
+    body = TWO_LINK.replace("<robot ", f"<robot {_XACRO_NS} ").replace(
+        "</robot>", f'{macro}<xacro:nest n="30"/></robot>'
+    )
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(body)
+    text = expand(path)
+    assert text.count("<a>") + text.count("<a/>") == 31
+
+
+def test_a_plain_doctype_and_the_predefined_entities_still_load(tmp_path: Path) -> None:
+    path = tmp_path / "arm.urdf"
+    path.write_text("<!DOCTYPE robot>" + TWO_LINK.replace('name="two_link"', 'name="a&amp;b &#233;"'))
+    assert deltatol.load(path).parameters["j2.x"] == 0.5
