@@ -984,7 +984,40 @@ def _check_paths(args: argparse.Namespace) -> None:
         raise InvalidParameterError("--seed", seed, "a seed is a whole number >= 0")
 
 
+def _check_options(args: argparse.Namespace) -> None:
+    """A person's network addresses and worker count, checked where they are read (before any
+    work, any process): their option names the error."""
+    from ._addresses import check_host, check_scheduler
+    from .limits import check_workers
+
+    if getattr(args, "host", None) is not None:
+        check_host(args.host, "--host")
+    if getattr(args, "scheduler", None) is not None:
+        check_scheduler(args.scheduler, "--scheduler")
+    workers = getattr(args, "workers", None)
+    if workers is not None:
+        if workers < 1:
+            raise InvalidParameterError("--workers", workers, "a number of worker processes >= 1")
+        check_workers(workers, "--workers")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``deltatol`` command; the exit status: 0, 2 for a refusal (one ``deltatol: error:``
+    line), 130 / 143 when SIGINT / SIGTERM ended it (one ``deltatol: interrupted`` line; whatever
+    it was writing is left as it was before)."""
+    from . import _signals
+
+    previous = _signals.install()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as exc:
+        print(_signals.MESSAGE, file=sys.stderr, flush=True)
+        return _signals.exit_status(exc)
+    finally:
+        _signals.restore(previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     import contextlib
 
     from .output import lock_dir
@@ -1002,6 +1035,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     warnings.showwarning = show
     try:
+        _check_options(args)
         _check_paths(args)
         # a command that writes a folder holds its lock for the whole run, computing included
         with lock_dir(args.out) if getattr(args, "out", None) else contextlib.nullcontext():

@@ -38,10 +38,14 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
+from ._addresses import check_scheduler
 from ._bundled import bundled_robots, robots_dir
+from ._signals import deferred, ignore_interrupt
 from .analysis.chunks import ChunkFunction
 from .analysis.error_model import ErrorModel
+from .arrays import check_count
 from .errors import InvalidParameterError, ModelError
+from .limits import check_workers, max_workers
 from .robot import Robot
 from .tolerance import ToleranceSpec
 
@@ -66,6 +70,8 @@ CERTIFICATES = 4
 CHUNKS_PER_WORKER = 4
 #: seconds to wait for a scheduler to answer
 CONNECT_TIMEOUT = 10.0
+#: seconds a local cluster's worker may take to start and to reach its scheduler
+START_TIMEOUT = 60.0
 
 
 @dataclass(frozen=True)
@@ -315,12 +321,19 @@ def cluster(
         in_process: no cluster, whatever the size.
         scheduler: address of an existing cluster's scheduler (default: ``DELTATOL_SCHEDULER``).
     """
-    if workers is not None and workers < 1:
-        raise InvalidParameterError("--workers", workers, "a number of worker processes >= 1")
+    if workers is not None:
+        workers = check_count(workers, "--workers")
+        check_workers(workers, "--workers")  # before any process starts
     if in_process and (workers or scheduler):
         raise InvalidParameterError("--in-process", True, "choose one of --in-process, --workers N, --scheduler")
-    if scheduler is None and workers is None and not in_process:
+    source = "--scheduler"
+    if scheduler is not None:
+        check_scheduler(scheduler, source)
+    elif workers is None and not in_process:
         scheduler = os.environ.get(SCHEDULER_VARIABLE) or None
+        source = f"{SCHEDULER_VARIABLE} (environment variable)"
+        if scheduler is not None:
+            check_scheduler(scheduler, source)  # where it is read, named as such
     if not distribute(seconds, workers, in_process, scheduler):
         yield None
         return
@@ -335,24 +348,34 @@ def cluster(
                 client = Client(scheduler, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError, ValueError) as exc:
                 raise InvalidParameterError(
-                    "--scheduler",
+                    source,
                     scheduler,
                     f"no Dask scheduler answers there ({exc}); start one with `dask scheduler`",
                 ) from None
         else:
-            local = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,  # no dashboard; its small HTTP server on any free port:
-                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                silence_logs=logging.ERROR,
-            )
-            client = Client(local)
+            # a signal cuts no start in the middle: it is delivered once the cluster is up, and the
+            # finally below closes it
+            with deferred():
+                local = LocalCluster(
+                    n_workers=workers or min(os.cpu_count() or 1, max_workers()),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,  # no dashboard; its small HTTP server on any free port:
+                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                    silence_logs=logging.CRITICAL,  # a closing worker's heartbeat errors are no news
+                    # bounds a worker's start (else a worker that cannot start is waited for without
+                    # end) and makes a worker whose scheduler has gone close itself
+                    death_timeout=START_TIMEOUT,
+                )
+                client = Client(local)
+                client.run(ignore_interrupt)  # the workers leave a terminal's Ctrl-C to this process
         yield DaskChunks(client, recipe)
     finally:
-        if client is not None:
-            client.close()
-        if local is not None:
-            local.close()
+        # whole, even when a signal comes meanwhile: a close cut in the middle leaves workers
+        # that Dask's own exit hook then fails to close, with a traceback
+        with deferred():
+            if client is not None:
+                client.close()
+            if local is not None:
+                local.close()

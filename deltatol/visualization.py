@@ -31,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from . import packages
+from ._addresses import check_host
 from .errors import DeltatolError
 from .output import GENERATOR_META, write_text
 from .robot import Robot
@@ -63,8 +64,15 @@ def start_server(host: str = LOCAL_HOST) -> tuple[subprocess.Popen[bytes], str, 
     """Start a meshcat server (:mod:`deltatol._meshcat_server`) whose web server listens on
     ``host`` (its zmq socket on 127.0.0.1) and that ends with this process; returns the process,
     its zmq URL and its web URL."""
+    import socket
+
     import deltatol
 
+    check_host(host, "host")  # a person's address, checked here: not deep inside the server
+    try:
+        socket.getaddrinfo(host[1:-1] if host.startswith("[") else host, None)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise ViewerError(f"the meshcat page's host {host!r} does not resolve to an address ({exc})") from None
     cmd = [sys.executable, "-u", "-m", "deltatol._meshcat_server", "--host", host, "--parent", str(os.getpid())]
     if threading.current_thread() is threading.main_thread():
         # PR_SET_PDEATHSIG fires when the thread that started the child ends: only from the main thread

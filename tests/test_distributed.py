@@ -47,10 +47,21 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: Linux sends it SIGKILL when the test process ends, even killed
+    (CI's time limit, Ctrl-C), so that no scheduler or worker outlives the test run."""
+    import ctypes
+
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+
+
 def _start(args: list[str], log: Path) -> subprocess.Popen[bytes]:
-    """A process in its own session (its group is killed whole at the end)."""
+    """A process in its own session (its group is killed whole at the end) that dies with this
+    process (``_die_with_parent``)."""
     with log.open("wb") as out:
-        return subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+        return subprocess.Popen(
+            args, stdout=out, stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_die_with_parent
+        )
 
 
 def _gone(proc: subprocess.Popen[bytes]) -> bool:
@@ -362,7 +373,7 @@ def test_ctrl_c_on_the_command_line_leaves_no_process_and_no_folder(tmp_path: Pa
             proc.wait()
     _, alive = psutil.wait_procs(family, timeout=10)
     assert not alive, f"processes left: {alive}"
-    assert proc.returncode != 0 and "KeyboardInterrupt" in log.read_text()
+    assert proc.returncode == 130 and log.read_text().strip() == "deltatol: interrupted"  # one line, no traceback
     assert not out.exists()  # the folder is written whole or not at all
 
 

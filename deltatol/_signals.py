@@ -1,0 +1,102 @@
+"""SIGINT and SIGTERM end a command as Ctrl-C does: an exception in the main thread.
+
+:func:`install` (the command line's ``main``) makes both raise :class:`Interrupted`, so every
+``finally`` on the way out runs (the atomic writers put the previous output back, a local
+cluster is shut down) and the process ends with ``128 + signum`` and one line. A second signal
+while that cleanup runs ends the process at once. :func:`deferred` holds a signal back over a
+step that must not be cut in the middle (a local Dask cluster's start and close: cut there, its
+half-started workers cannot be closed and Dask's exit hook fails with a traceback).
+
+A light module (the standard library only).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from typing import Any
+
+#: the signals that end a command cleanly
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: what the command line prints when a signal ends it
+MESSAGE = "deltatol: interrupted"
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM (``signum``) ending the command: a ``KeyboardInterrupt``, so that code
+    which stops on Ctrl-C stops on SIGTERM too."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise(signum: int, frame: object) -> None:
+    """The first signal: unwind (:class:`Interrupted`); any further one: :func:`_exit_now`."""
+    for number in SIGNALS:
+        signal.signal(number, _exit_now)
+    raise Interrupted(signum)
+
+
+def _exit_now(signum: int, frame: object) -> None:
+    """A second signal: one line and the exit status, without waiting for the cleanup (a local
+    cluster's workers and a meshcat server end with this process; a half-built output folder is
+    removed by the next run on it)."""
+    os.write(2, f"{MESSAGE}\n".encode())
+    os._exit(128 + signum)
+
+
+Handler = Callable[[int, Any], Any] | int | None
+
+
+def install() -> dict[int, Handler]:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` (from the main thread only; elsewhere
+    nothing changes); returns the previous handlers, for :func:`restore`."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    previous: dict[int, Handler] = {number: signal.getsignal(number) for number in SIGNALS}
+    for number in SIGNALS:
+        signal.signal(number, _raise)
+    return previous
+
+
+def restore(previous: dict[int, Handler]) -> None:
+    """Put back the handlers :func:`install` replaced (those set from C, ``None``, stay)."""
+    for number, handler in previous.items():
+        if handler is not None:
+            signal.signal(number, handler)
+
+
+def exit_status(exc: KeyboardInterrupt) -> int:
+    """The exit status of a command ended by ``exc``: 130 for SIGINT (Ctrl-C), 143 for SIGTERM."""
+    return 128 + int(exc.signum if isinstance(exc, Interrupted) else signal.SIGINT)
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back until the block ends, then deliver the first one caught to
+    the handler in place before (main thread only; elsewhere signals go to the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous: dict[int, Handler] = {number: signal.getsignal(number) for number in SIGNALS}
+    for number in SIGNALS:
+        signal.signal(number, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        restore(previous)
+        if caught:
+            signal.raise_signal(caught[0])
+
+
+def ignore_interrupt() -> None:
+    """Ignore SIGINT in this process (a local cluster's worker, from its main thread): the Ctrl-C
+    a terminal sends to the whole process group is its parent's to handle (it closes the
+    workers); the worker would print a traceback."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
