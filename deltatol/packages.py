@@ -46,6 +46,21 @@ def check_package_name(name: object) -> str:
     return name
 
 
+#: how many folders up from a description a ``package.xml`` makes that folder its package
+PACKAGE_LEVELS = 3
+
+
+def package_root(folder: Path) -> Path | None:
+    """The ROS package holding ``folder`` (a folder with a package.xml, at most
+    :data:`PACKAGE_LEVELS` levels up, ``folder`` itself included), or None."""
+    for level, candidate in enumerate((folder, *folder.parents)):
+        if level > PACKAGE_LEVELS:
+            break
+        if (candidate / "package.xml").is_file():
+            return candidate
+    return None
+
+
 def is_package(folder: Path) -> bool:
     """True if ``folder`` is a ROS package: a folder holding a package.xml file."""
     return folder.is_dir() and (folder / "package.xml").is_file()
@@ -138,7 +153,9 @@ def resolve_uri(uri: str, base_dir: Path, paths: Sequence[Path]) -> Path | None:
     ``package://PKG/REL`` is REL inside the folder of package PKG (see ``find_package``),
     ``file:///ABS`` (or ``file://ABS``) is that absolute path, and anything else is a path,
     relative to ``base_dir`` unless absolute. Raises PackageReferenceError for a PKG that is not
-    a package name and for a REL that leads out of its package (``..``, a symlink).
+    a package name, for a REL that leads out of its package (``..``, a symlink), and for any
+    other file outside the description's folder (or its package), the package folders and the
+    bundled robots.
     """
     if uri.startswith("package://"):
         pkg, _, rel = uri[len("package://") :].partition("/")
@@ -155,4 +172,23 @@ def resolve_uri(uri: str, base_dir: Path, paths: Sequence[Path]) -> Path | None:
             path = Path(uri).expanduser()
         if not path.is_absolute():
             path = Path(base_dir) / path
+        if path.is_file():
+            _check_allowed(path, uri, base_dir, paths)
     return path if path.is_file() else None
+
+
+def _check_allowed(path: Path, uri: str, base_dir: Path, paths: Sequence[Path]) -> None:
+    """Refuse a mesh file outside the trees a description may read: its own folder (or the ROS
+    package holding it), the package folders and the bundled robots, symlinks resolved; as
+    the restricted xacro expansion reads (``deltatol.xacro_sandbox``)."""
+    from ._bundled import robots_dir
+
+    own = Path(os.path.realpath(base_dir))
+    roots = [os.path.realpath(r) for r in (package_root(own) or own, *paths, robots_dir())]
+    full = os.path.realpath(path)
+    if not any(os.path.commonpath([full, root]) == root for root in roots):
+        raise PackageReferenceError(
+            uri,
+            f"it reads {full}, outside the description's folder {roots[0]} and the package folders "
+            f"({', '.join(roots[1:-1]) or 'none'}; add one with --package-path)",
+        )

@@ -44,6 +44,8 @@ import xacro
 from xacro import substitution_args
 
 from .errors import DeltatolError, ExpansionLimitError, PackageReferenceError, UnsafeDescriptionError
+from .packages import PACKAGE_LEVELS as PACKAGE_LEVELS
+from .packages import package_root
 from .urdf_checks import read_description
 from .user_files import MAX_TEXT_BYTES, read_text
 
@@ -68,8 +70,6 @@ MAX_NESTING = 200
 MAX_INT_BITS = 4096
 #: largest ``n`` of ``math.factorial``, ``math.comb`` and ``math.perm``
 MAX_FACTORIAL = 10_000
-#: how many folders up from the description a ``package.xml`` makes that folder its package
-PACKAGE_LEVELS = 3
 
 
 class Scope(Protocol):
@@ -539,17 +539,6 @@ class _SubstitutionScope:
 
 
 # --- one expansion -------------------------------------------------------------------------
-
-
-def package_root(folder: Path) -> Path | None:
-    """The ROS package holding ``folder`` (a folder with a package.xml, at most
-    :data:`PACKAGE_LEVELS` levels up, ``folder`` itself included), or None."""
-    for level, candidate in enumerate((folder, *folder.parents)):
-        if level > PACKAGE_LEVELS:
-            break
-        if (candidate / "package.xml").is_file():
-            return candidate
-    return None
 
 
 def _inside(path: str, root: str) -> bool:

@@ -177,6 +177,27 @@ def test_package_uris_inside_their_package_resolve(tree: Path) -> None:
     assert packages.resolve_uri("package://good/meshes/none.stl", tree / "desc", [tree / "pkgs"]) is None
 
 
+@pytest.mark.parametrize("uri", ["file://{root}/secret/data.yaml", "{root}/secret/data.yaml", "../secret/data.yaml"])
+def test_mesh_files_stay_inside_the_allowed_trees(tree: Path, uri: str) -> None:
+    """A mesh named by path or file:// is read only inside the description's folder (or its
+    package), the package folders and the bundled robots, as the xacro sandbox reads."""
+    with pytest.raises(PackageReferenceError, match="outside the description's folder") as info:
+        packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree / "pkgs"])
+    assert CANARY not in str(info.value)
+    # the same file once its folder is given as a package folder
+    assert packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree / "secret"]) is not None
+
+
+def test_mesh_files_inside_the_allowed_trees_resolve(tree: Path) -> None:
+    (tree / "desc" / "part.stl").write_text("solid part\nendsolid part\n")
+    part = tree / "pkgs" / "good" / "meshes" / "part.stl"
+    for uri in ("part.stl", f"file://{tree}/desc/part.stl", f"file://{part}", str(part)):
+        assert packages.resolve_uri(uri, tree / "desc", [tree / "pkgs"]) is not None, uri
+    # the ROS package holding the description is its tree: a mesh beside its urdf/ folder
+    (tree / "pkgs" / "good" / "urdf").mkdir()
+    assert packages.resolve_uri("../meshes/part.stl", tree / "pkgs" / "good" / "urdf", []) is not None
+
+
 # --- 2. API arguments of the wrong type -----------------------------------------------------
 
 
