@@ -693,6 +693,7 @@ class Sandbox:
         self._includes: list[str] = []  # the filename attributes of the includes being processed
         self._saved: list[tuple[object, str, object]] = []
         self._saved_find: object = None
+        self._saved_yaml: tuple[object, object] | None = None
 
     # -- installing -------------------------------------------------------------------------
 
@@ -719,12 +720,20 @@ class Sandbox:
         for module, name, hook in hooks:
             setattr(module, name, hook)
         substitution_args._eval_dict["find"] = self.find
+        if self.trusted:  # xacro's own evaluator calls load_yaml from its symbol tables
+            symbols = xacro._global_symbols
+            self._saved_yaml = (symbols["load_yaml"], symbols["xacro"]["load_yaml"])
+            symbols["load_yaml"] = symbols["xacro"]["load_yaml"] = self._read_yaml
         return self
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         for module, name, original in reversed(self._saved):
             setattr(module, name, original)
         substitution_args._eval_dict["find"] = self._saved_find
+        if self._saved_yaml is not None:
+            symbols = xacro._global_symbols
+            symbols["load_yaml"], symbols["xacro"]["load_yaml"] = self._saved_yaml
+            self._saved_yaml = None
 
     # -- errors -----------------------------------------------------------------------------
 
@@ -865,10 +874,17 @@ class Sandbox:
     def _load_yaml(self, filename: Any) -> Any:
         if not isinstance(filename, str):
             raise TypeError(f"xacro.load_yaml takes a file name, not {type(filename).__name__}")
+        self.check_read(xacro.abs_filename_spec(filename), f"xacro.load_yaml({filename!r})", self.where())
+        return _checked(self._read_yaml(filename))
+
+    def _read_yaml(self, filename: Any) -> Any:
+        """xacro's ``load_yaml`` without its ``open``: the file read as ``user_files`` reads (a
+        FIFO or a huge file refused, not read); in trusted mode too, where reads are not confined."""
+        if not isinstance(filename, str):
+            raise TypeError(f"xacro.load_yaml takes a file name, not {type(filename).__name__}")
         what = f"xacro.load_yaml({filename!r})"
         full = xacro.abs_filename_spec(filename)
-        self.check_read(full, what, self.where())
-        try:  # read as user_files reads: a FIFO or a huge file is refused, not read
+        try:
             text = read_text(os.path.join(xacro.root_dir, full), what, MAX_TEXT_BYTES)
         except DeltatolError as exc:
             raise self.fail(exc) from None
@@ -878,7 +894,7 @@ class Sandbox:
             yaml.SafeLoader.add_constructor(unit.value.tag, unit.constructor)
         xacro.filestack.append(full)
         try:
-            return _checked(xacro.YamlListWrapper.wrap(yaml.safe_load(text)))
+            return xacro.YamlListWrapper.wrap(yaml.safe_load(text))
         finally:
             xacro.filestack.pop()
             xacro.all_includes.append(full)

@@ -368,17 +368,20 @@ ns = 'xmlns:xacro="http://www.ros.org/wiki/xacro"'
 (folder / "inc.urdf.xacro").write_text(f'<robot {ns} name="a"><xacro:include filename="fifo.xacro"/></robot>')
 (folder / "yaml.urdf.xacro").write_text(sys.argv[2])
 (folder / "dev.urdf").symlink_to("/dev/zero")
-for name in ("fifo.urdf", "inc.urdf.xacro", "yaml.urdf.xacro", "dev.urdf"):
+for name, trusted in [(n, False) for n in ("fifo.urdf", "inc.urdf.xacro", "yaml.urdf.xacro", "dev.urdf")] + [
+    ("inc.urdf.xacro", True),
+    ("yaml.urdf.xacro", True),
+]:
     try:
-        deltatol.load(folder / name)
+        deltatol.load(folder / name, trusted=trusted)
     except deltatol.DeltatolError as exc:
         print(type(exc).__name__, exc)
 """
 
 
 def test_fifos_and_devices_are_refused_without_blocking(tmp_path: Path) -> None:
-    """A FIFO as the description, as an include and as a YAML file: refused, never read (a read
-    would block until a writer comes)."""
+    """A FIFO as the description, as an include and as a YAML file (trusted mode too), a device:
+    refused, never read (a read would block until a writer comes)."""
     import subprocess
     import sys
 
@@ -390,9 +393,9 @@ def test_fifos_and_devices_are_refused_without_blocking(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert len(lines) == 4, done.stdout
+    assert len(lines) == 6, done.stdout
     assert all(line.startswith("InputFileError") for line in lines), done.stdout
-    assert sum("FIFO" in line for line in lines) == 3 and "a device" in lines[3], done.stdout
+    assert sum("FIFO" in line for line in lines) == 5 and "a device" in lines[3], done.stdout
 
 
 def _chain(n: int, kind: str = "revolute") -> str:
