@@ -92,11 +92,3 @@ def deferred() -> Iterator[None]:
         restore(previous)
         if caught:
             signal.raise_signal(caught[0])
-
-
-def ignore_interrupt() -> None:
-    """Ignore SIGINT in this process (a local cluster's worker, from its main thread): the Ctrl-C
-    a terminal sends to the whole process group is its parent's to handle (it closes the
-    workers); the worker would print a traceback."""
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -40,7 +40,7 @@ import numpy as np
 
 from ._addresses import check_scheduler
 from ._bundled import bundled_robots, robots_dir
-from ._signals import deferred, ignore_interrupt
+from ._signals import deferred
 from .analysis.chunks import ChunkFunction
 from .analysis.error_model import ErrorModel
 from .arrays import check_count
@@ -302,6 +302,37 @@ def variants_seconds(robot: Robot, count: int) -> float:
 
 
 @contextlib.contextmanager
+def _spawned_ignore_interrupt() -> Iterator[None]:
+    """Processes that ``multiprocessing`` spawns meanwhile (a local cluster's workers) start with
+    SIGINT ignored, from their first instruction: a terminal's Ctrl-C goes to the whole process
+    group, and a worker still importing would print a traceback; this process closes them.
+
+    The spawn executable is, meanwhile, a shell wrapper (``trap '' INT``, then ``exec`` Python:
+    an ignored signal stays ignored through ``exec`` and Python keeps it so) in a private
+    temporary folder. POSIX only; elsewhere nothing changes.
+    """
+    if os.name != "posix" or not os.path.exists("/bin/sh"):
+        yield
+        return
+    import multiprocessing.spawn
+    import shlex
+    import shutil
+    import tempfile
+
+    previous = multiprocessing.spawn.get_executable()
+    folder = tempfile.mkdtemp(prefix="deltatol-spawn-")
+    try:
+        wrapper = Path(folder) / "python"
+        wrapper.write_text(f"#!/bin/sh\ntrap '' INT\nexec {shlex.quote(os.fsdecode(previous))} \"$@\"\n")
+        wrapper.chmod(0o700)
+        multiprocessing.spawn.set_executable(str(wrapper))
+        yield
+    finally:
+        multiprocessing.spawn.set_executable(previous)
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+@contextlib.contextmanager
 def cluster(
     robot: Robot,
     spec: ToleranceSpec | None,
@@ -355,7 +386,7 @@ def cluster(
         else:
             # a signal cuts no start in the middle: it is delivered once the cluster is up, and the
             # finally below closes it
-            with deferred():
+            with deferred(), _spawned_ignore_interrupt():
                 local = LocalCluster(
                     n_workers=workers or min(os.cpu_count() or 1, max_workers()),
                     threads_per_worker=1,
@@ -369,7 +400,6 @@ def cluster(
                     death_timeout=START_TIMEOUT,
                 )
                 client = Client(local)
-                client.run(ignore_interrupt)  # the workers leave a terminal's Ctrl-C to this process
         yield DaskChunks(client, recipe)
     finally:
         # whole, even when a signal comes meanwhile: a close cut in the middle leaves workers

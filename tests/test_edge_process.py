@@ -4,6 +4,7 @@ process left behind by a killed parent."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -117,6 +118,40 @@ def test_a_signal_closes_the_local_cluster(tmp_path: Path, signum: int) -> None:
     assert not alive, f"processes left: {alive}"
     assert proc.returncode == 128 + signum and log.read_text().strip() == "deltatol: interrupted"
     assert not out.exists()
+
+
+@pytest.mark.parametrize("moment", ["spawned", "solving"])
+def test_a_terminal_ctrl_c_reaches_the_workers_too_and_none_prints(tmp_path: Path, moment: str) -> None:
+    """A terminal's Ctrl-C is SIGINT to the whole process group: the command and its workers,
+    as soon as they are spawned (still importing) or while they solve. One line, exit 130."""
+    out = tmp_path / "never"
+    args = [*LONG["analyze"][:-1], "--workers", "2", "--out", str(out)]
+    log = tmp_path / "stderr.txt"
+    with log.open("wb") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err, start_new_session=True
+        )
+    parent = psutil.Process(proc.pid)
+    try:
+        deadline = time.monotonic() + 120
+        workers: list[psutil.Process] = []
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+            with contextlib.suppress(psutil.Error):
+                workers = [p for p in parent.children(recursive=True) if "spawn_main" in " ".join(p.cmdline())]
+        assert len(workers) == 2, log.read_text()[-2000:]
+        if moment == "solving":
+            time.sleep(8.0)
+        family = parent.children(recursive=True)
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    _, alive = psutil.wait_procs(family, timeout=10)
+    assert not alive, f"processes left: {alive}"
+    assert proc.returncode == 130 and log.read_text().strip() == "deltatol: interrupted", log.read_text()[-3000:]
 
 
 # --------------------------------------------------------------------------- size rule
