@@ -177,7 +177,8 @@ class Description:
     def source_urdf(self) -> str:
         """The URDF as the file gives it (a xacro expanded with its default arguments)."""
         if self.path.suffix == ".urdf":
-            return read_description(self.path)
+            stat = self.path.stat()  # each variant asks again: read and checked once per version
+            return _read_urdf(str(self.path), stat.st_mtime_ns, stat.st_size)
         return self._expand({})
 
     def _expand(self, arguments: dict[str, float]) -> str:
@@ -299,6 +300,13 @@ def _rewrite_origins(urdf: str, overrides: dict[str, float]) -> str:
         origin.attrib["xyz"] = " ".join(numbers[:3])
         origin.attrib["rpy"] = " ".join(numbers[3:])
     return ET.tostring(root, encoding="unicode")
+
+
+@functools.lru_cache(maxsize=64)
+def _read_urdf(path: str, mtime_ns: int, size: int) -> str:
+    """A URDF file's text (``read_description``), cached by file, time stamp and size."""
+    del mtime_ns, size  # part of the cache key only
+    return read_description(path)
 
 
 @functools.lru_cache(maxsize=256)
