@@ -759,10 +759,8 @@ def _view(args: argparse.Namespace) -> None:
     try:
         import time
 
-        while True:
+        while True:  # until Ctrl-C or SIGTERM, which end every command alike (main: exit 130 / 143)
             time.sleep(3600)
-    except KeyboardInterrupt:
-        pass
     finally:
         scene.close()
 

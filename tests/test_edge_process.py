@@ -154,6 +154,36 @@ def test_a_terminal_ctrl_c_reaches_the_workers_too_and_none_prints(tmp_path: Pat
     assert proc.returncode == 130 and log.read_text().strip() == "deltatol: interrupted", log.read_text()[-3000:]
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_ends_the_viewer_like_every_command(tmp_path: Path, signum: int) -> None:
+    """``deltatol view`` serving a scene: the signal stops it with its status and one line, and
+    its meshcat server is gone."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "deltatol", "view", "kuka_kr6", "--q", "0,-60deg,30deg,0,0,0"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "BROWSER": "true"},  # no browser is opened
+    )
+    try:
+        assert proc.stdout is not None and proc.stderr is not None
+        line = ""
+        while not line.startswith("meshcat scene at"):
+            line = proc.stdout.readline().decode()
+            assert line, "the viewer ended before serving"
+        servers = psutil.Process(proc.pid).children(recursive=True)
+        assert servers
+        proc.send_signal(signum)
+        proc.wait(timeout=30)
+        err = proc.stderr.read().decode()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 128 + signum and err.strip() == "deltatol: interrupted", err[-2000:]
+    _, alive = psutil.wait_procs(servers, timeout=10)
+    assert not alive
+
+
 # --------------------------------------------------------------------------- size rule
 
 
