@@ -9,10 +9,11 @@ variant files, the studies) refuses with the same figures:
   part-way, after minutes of work, which is worse than a refusal up front.
 - **disk**: half of the free space of the output folder's file system, so that a run never
   fills a disk (other processes, the atomic rename's temporary copy, the user's own files).
-- **time**: ``TIME_LIMIT`` (60 s, as the xacro sandbox's ``TIME_BUDGET``) for one call of the
-  Python API that works row by row (a robot's FK or IK of many poses): planned from a rough
-  cost per row, so that a call which would run for many minutes (10^6 Delta poses) is refused
-  with its estimate instead of looking like a hang. Raise it (``deltatol.limits.TIME_LIMIT``)
+- **time**: ``TIME_LIMIT`` (10 min) for one call of the Python API that works row by row (a
+  robot's FK or IK of many poses): planned from a rough cost per row, so that a call which would
+  run silently for a quarter of an hour or more (10^6 Delta poses) is refused with its estimate
+  instead of looking like a hang, while the papers' grids (31^3 Delta poses, about a minute of
+  IK) and a few times more run. Raise it (``deltatol.limits.TIME_LIMIT``)
   to run such a call anyway.
 - **files per folder**: ``MAX_FILES`` (2^16). The variant writer takes about 3 ms per URDF, so
   2^16 files are about 3 min and 1 GB for a Delta; 2^20 (a corner set of 20 parameters) were
@@ -41,7 +42,7 @@ FALLBACK_MEMORY = 4 * 2**30
 #: [bytes] one float64
 FLOAT = 8
 #: [s] the longest one call may plan to take in this process
-TIME_LIMIT = 60.0
+TIME_LIMIT = 600.0
 #: [bytes] one worker process of a local Dask cluster: the interpreter with numpy, Pinocchio,
 #: numba and distributed imported, and one error model (its chunk's arrays come on top)
 WORKER_BYTES = 400 * 2**20

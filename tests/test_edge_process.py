@@ -242,7 +242,7 @@ def test_robot_batches_past_the_time_limit_are_refused_with_the_estimate(
 ) -> None:
     """10^6 Delta rows: about 1 ms (FK) to 3 ms (IK) each row by row, so minutes: refused at once."""
     start = time.perf_counter()
-    with pytest.raises(TooLargeError, match=r"1,000,000 rows .* would take about .* s; the limit is 60 s"):
+    with pytest.raises(TooLargeError, match=r"1,000,000 rows .* would take about .* s; the limit is 600 s"):
         getattr(delta_revolute, method)(_rows(10**6, width))
     assert time.perf_counter() - start < 2.0
 
