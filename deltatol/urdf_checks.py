@@ -244,6 +244,13 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
                 raise ModelError(f"{where}: the joints form a cycle through link {link!r}; a URDF is a tree")
             seen.add(link)
         done |= seen
+    roots = sorted(link for link in links if link not in child_to_parent)
+    if len(roots) > 1:  # urdfdom says so only on its stderr; Pinocchio's message names no cause
+        shown = ", ".join(repr(r) for r in roots[:6]) + (f" and {len(roots) - 6} more" if len(roots) > 6 else "")
+        raise ModelError(
+            f"{where}: {len(roots)} links are no joint's child ({shown}); a URDF is one tree with one root link: "
+            "join each to the tree with a joint, or remove it"
+        )
     for name, value in (lock or {}).items():
         _check_lock(root, name, value, where)
 

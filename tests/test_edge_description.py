@@ -348,7 +348,7 @@ def test_an_oversized_description_is_refused_by_size_before_any_parse(tmp_path: 
     big = tmp_path / "big.urdf.xacro"
     with big.open("wb") as f:
         f.truncate(200 * 2**20)
-    with pytest.raises(InputFileError, match=r"200\.0 MiB, more than the 64\.0 MiB"):
+    with pytest.raises(InputFileError, match=r"200\.0 MiB, more than the 8\.0 MiB"):
         deltatol.load(big)
     path = tmp_path / "arm.urdf.xacro"
     path.write_text(f'<robot {_XACRO_NS} name="a"><xacro:include filename="big.urdf.xacro"/></robot>')
@@ -557,6 +557,10 @@ def _three_link(mimic_2: str, mimic_3: str) -> str:
 
 
 _MISLEADING = {
+    "a second root link": (
+        TWO_LINK.replace("</robot>", '<link name="stray"/></robot>'),
+        r"2 links are no joint's child \('base_link', 'stray'\); a URDF is one tree with one root link",
+    ),
     "entity in an origin": (
         '<!DOCTYPE robot [<!ENTITY len "0.5">]>' + TWO_LINK.replace('xyz="0.5 0 0"', 'xyz="&len; 0 0"'),
         r"declares XML entities 'len'; deltatol does not expand entities",
