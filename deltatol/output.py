@@ -138,7 +138,7 @@ def _attr(path: Path) -> bool | None:
 def _lstat(path: Path) -> os.stat_result | None:
     try:
         return os.lstat(path)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):  # no such path, or a file stands where a folder would
         return None
 
 
