@@ -1,8 +1,10 @@
 """Checks of a URDF's kinematic data before Pinocchio reads it, so that a malformed file is
 refused with the joint and the attribute at fault (Pinocchio only says "not a valid URDF").
 
-Checked: unique joint names; every joint's parent and child links declared, each link the
-child of at most one joint, no cycle; origins, axes and limits that are finite numbers;
+Checked: a ``<robot>`` root element; unique link and joint names; every joint's parent and child
+links declared, each link the child of at most one joint, no cycle; a ``<limit>`` with effort and
+velocity on every revolute and prismatic joint (urdfdom requires them); origins, axes and limits
+that are finite numbers in urdfdom's grammar (no ``1_0``: Python's ``float`` would take it);
 non-zero axes; ``lower <= upper``; origins within ``MAX_COORDINATE`` [m] (no manipulator
 spans a kilometre: a larger number is a unit slip or a corrupted file, and beyond about 1e8 m
 doubles cannot resolve the micrometres tolerances are about); locked joint values finite and
@@ -22,7 +24,7 @@ import xml.parsers.expat
 from collections.abc import Mapping
 
 from .errors import DeltatolWarning, InvalidParameterError, ModelError, TooLargeError
-from .units import parse_quantity
+from .units import NUMBER, parse_quantity
 from .user_files import MAX_DESCRIPTION_BYTES, read_bytes
 
 #: [m] largest joint origin coordinate accepted
@@ -44,6 +46,9 @@ JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "plan
 #: six origin parameters per joint grow with them; real descriptions have at most a few hundred
 MAX_JOINTS = 4096
 _MOVABLE = ("revolute", "continuous", "prismatic")
+#: a number as urdfdom reads one (C++ stream extraction of the whole text): deltatol's one
+#: grammar, plus nan and inf so that those are refused with their own message
+_URDF_NUMBER = re.compile(rf"^(?:{NUMBER}|[-+]?(?:nan|inf|infinity))$", re.IGNORECASE)
 
 
 #: byte-order marks and the encodings they mean, longest first (UTF-32's starts like UTF-16's)
@@ -188,7 +193,17 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
         root = ET.fromstring(urdf)
     except ET.ParseError:
         return  # the description layer reports XML errors with their line
-    links = {el.attrib.get("name", "") for el in root.findall("link")}
+    tag = root.tag.rpartition("}")[2]  # a default namespace (xmlns="...") is no other element
+    if tag != "robot":
+        raise ModelError(f"{where}: the root element is <{tag}>, not <robot>; a URDF's root element is <robot>")
+    link_names = [el.attrib.get("name", "") for el in root.findall("link")]
+    links = set(link_names)
+    if len(links) < len(link_names):
+        twice = sorted({n for n in link_names if link_names.count(n) > 1})
+        raise ModelError(
+            f"{where}: {len(twice)} link name(s) defined twice ({', '.join(repr(n) for n in twice[:6])}); "
+            "link names must be unique"
+        )
     joints = root.findall("joint")
     _check_size(joints, where)
     names: set[str] = set()
@@ -225,8 +240,12 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
                 raise ModelError(f"{label}: axis xyz='0 0 0' has no direction; give a non-zero axis")
             if axis is not None:
                 _check_normalisable(axis, el.find("axis"), label)
-        if kind in ("revolute", "prismatic"):
-            _check_limit(el.find("limit"), label, "m" if kind == "prismatic" else "rad")
+        if kind in ("revolute", "prismatic") and el.find("limit") is None:
+            raise ModelError(
+                f"{label} is {kind} but has no <limit> (a URDF's revolute and prismatic joints need "
+                "<limit lower=... upper=... effort=... velocity=...>; a joint without a range is continuous)"
+            )
+        _check_limit(el.find("limit"), label, "m" if kind == "prismatic" else "rad")
     _check_mimics(joints, where)
     _warn_gazebo_joints(root, where)
     child_to_parent = {}
@@ -277,7 +296,7 @@ def _check_triple(el: ET.Element | None, key: str, label: str, largest: float | 
         return None
     text = el.attrib[key]
     try:
-        values = [float(v) for v in text.split()]
+        values = [_urdf_float(v) for v in text.split()]
     except ValueError:
         values = []
     tag = f"<{el.tag} {key}={text!r}>"
@@ -307,19 +326,31 @@ def _check_normalisable(axis: list[float], el: ET.Element | None, label: str) ->
         )
 
 
+def _urdf_float(text: str) -> float:
+    """``text`` as urdfdom reads a number (:data:`_URDF_NUMBER`); ``ValueError`` otherwise."""
+    if not _URDF_NUMBER.match(text.strip()):
+        raise ValueError(text)
+    return float(text)
+
+
 def _check_limit(el: ET.Element | None, label: str, unit: str) -> None:
+    """A ``<limit>`` (of any joint type: urdfdom parses every one it finds) has effort and velocity,
+    and its attributes are finite numbers with lower <= upper within :data:`MAX_LIMIT`."""
     if el is None:
         return
+    for key in ("effort", "velocity"):
+        if key not in el.attrib:
+            raise ModelError(f"{label}: <limit> has no {key} attribute (urdfdom requires effort and velocity)")
     bounds = {}
-    for key in ("lower", "upper"):
+    for key in ("lower", "upper", "effort", "velocity"):
         if key in el.attrib:
             try:
-                bounds[key] = float(el.attrib[key])
+                bounds[key] = _urdf_float(el.attrib[key])
             except ValueError:
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not a number") from None
             if not math.isfinite(bounds[key]):
                 raise ModelError(f"{label}: <limit {key}={el.attrib[key]!r}> is not finite")
-            if abs(bounds[key]) > MAX_LIMIT:
+            if key in ("lower", "upper") and abs(bounds[key]) > MAX_LIMIT:
                 raise ModelError(
                     f"{label}: <limit {key}={el.attrib[key]!r}> is beyond +-{MAX_LIMIT:g} {unit} "
                     "(deltatol.urdf_checks.MAX_LIMIT), no joint's range; give the joint's range, or make it "
@@ -347,7 +378,7 @@ def _check_mimics(joints: list[ET.Element], where: object) -> None:
             if key in mimic.attrib:
                 text = mimic.attrib[key]
                 try:
-                    value = float(text)
+                    value = _urdf_float(text)
                 except ValueError:
                     raise ModelError(f"{label} {key}={text!r}> is not a number") from None
                 if not math.isfinite(value):
