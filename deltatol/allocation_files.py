@@ -34,7 +34,7 @@ import numpy as np
 from .analysis.allocation import STATISTICAL, UNIT_VARIANCE, Allocation, CostModel, Design, FreeParameter
 from .description import Description
 from .errors import DeltatolError, InvalidParameterError, ToleranceFileError
-from .output import atomic_dir, save_figure, write_csv, write_text
+from .output import atomic_dir, save_figure, write_csv, write_json
 from .tolerance import _expand, _read_toml, parse_quantity
 from .units import is_number, typed_quantity
 
@@ -348,7 +348,7 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
             rows,
         )
         _write_poses(allocation, folder)
-        write_text(folder / "summary.json", json.dumps(summary(allocation), indent=2) + "\n")
+        write_json(folder / "summary.json", summary(allocation))
         if figures:
             from . import allocation_plots
 

@@ -10,14 +10,13 @@ skipped, the figures (``deltatol.analysis_plots``) and ``report.html`` (``deltat
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from .analysis.compensation import Compensation
 from .analysis.engine import Analysis
-from .output import atomic_dir, save_figure, write_csv, write_text
+from .output import atomic_dir, save_figure, write_csv, write_json, write_text
 from .robot import Robot
 
 UM = 1e6
@@ -142,7 +141,7 @@ def write(analysis: Analysis, out_dir: str | Path, figures: bool = True, scene: 
                 for k, n in sorted(enumerate(names), key=lambda kn: c.rank[kn[0]])
             ),
         )
-        write_text(folder / "summary.json", json.dumps(summary(analysis), indent=2) + "\n")
+        write_json(folder / "summary.json", summary(analysis))
         if figures:
             write_figures(analysis, folder, scene)
     return Path(out_dir)
@@ -241,5 +240,5 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
             "largest_residual_um": _um(result.largest_residual),
             "failed": {str(i): result.reasons[i] for i in np.flatnonzero(~result.ok)[:50]},
         }
-        write_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+        write_json(folder / "summary.json", summary)
     return Path(out_dir)

@@ -234,8 +234,11 @@ def _workspace(args: argparse.Namespace, robot: Robot) -> np.ndarray:
         seed=args.seed,
     )
     usable = np.asarray(space.ok, dtype=bool)
-    if not usable.any():
-        raise InvalidParameterError("workspace", len(space), "no pose of the workspace could be solved")
+    if not usable.any():  # which rows and why: a unit slip in a pose file shows in its first rows
+        shown = "; ".join(space.reasons[:3]) + (f"; and {len(space) - 3:,} more" if len(space) > 3 else "")
+        raise InvalidParameterError(
+            "workspace", f"{len(space):,} poses", f"no pose of the workspace can be used: {shown}"
+        )
     if not usable.all():
         first = space.reasons[int(np.flatnonzero(~usable)[0])]
         print(f"{int((~usable).sum())} of {len(space)} workspace poses are left out (not solved); first: {first}")
@@ -968,7 +971,8 @@ def _check_paths(args: argparse.Namespace) -> None:
     if out is not None and os.path.exists(out) and not os.path.isdir(out):
         raise InvalidParameterError("--out", out, "is an existing file, not a folder; name a folder to write into")
     if out is not None:
-        check_dir(out)
+        # reproduce writes into its folder (open_dir); every other command replaces --out whole
+        check_dir(out, replace=getattr(args, "func", None) is not _reproduce)
     html = getattr(args, "html", None)
     if html is not None:
         if os.path.isdir(html):

@@ -18,6 +18,13 @@ and nothing deltatol did not make is ever replaced, rewritten or removed.
   regular file of deltatol's. The leftovers of a killed run on that folder (``.NAME.*.partial``,
   ``.NAME.*.old``, ``.NAME.*.tmp`` whose lock is not held) are removed when the next run takes
   the lock, if they carry deltatol's mark; a folder a kill left moved aside is put back first.
+- When a folder is built, everything in it gets deltatol's mark (:func:`seal`; where the file
+  system keeps no user attributes, the ``.deltatol`` file lists it). A folder is replaced only if
+  it holds nothing else (:func:`check_dir` with ``replace``): a file a user saved into it (or
+  rewrote in a new file) is never removed with it; a mark file without a list (an older
+  deltatol's) is refused too, since nothing proves what is in the folder.
+- Every JSON file deltatol writes is standard JSON (:func:`write_json`): a number that is not
+  finite is written as ``null``.
 - A write that fails in the operating system (a full disk, a quota, an I/O error) is an
   :class:`OutputError` naming the path and the cause; the previous output stays whole.
 """
@@ -29,6 +36,8 @@ import csv
 import ctypes
 import errno
 import fcntl
+import json
+import math
 import os
 import re
 import shutil
@@ -36,7 +45,7 @@ import stat
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from .errors import DeltatolError
 
@@ -49,6 +58,10 @@ MARK_VALUE = b"made by deltatol"
 MARK_FILE = ".deltatol"
 #: the mark an HTML page deltatol writes carries in its head (it survives a copy that drops attributes)
 GENERATOR_META = '<meta name="generator" content="deltatol">'
+#: how many foreign entries a refusal names (the rest are counted)
+_NAMED = 5
+#: the largest mark-file list read [bytes] (a folder of 10^5 files lists in a few MB)
+_LISTING_BYTES = 64 << 20
 #: errors of the operating system that mean "the data could not be stored" (not a bad path)
 WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.EROFS})
 #: errors of setxattr that mean the file system keeps no user attributes here
@@ -235,10 +248,12 @@ def _is_our_leftover(path: Path) -> bool:
     return st is not None and (_dir_is_ours(path) or (stat.S_ISREG(st.st_mode) and _attr(path) is True))
 
 
-def check_dir(path: str | Path, marker: str = "") -> Path:
+def check_dir(path: str | Path, marker: str = "", replace: bool = False) -> Path:
     """Refuse (:class:`OutputError`) to replace ``path`` unless it is missing, an empty folder or a
     folder deltatol made (holding ``marker``, if given: a folder of that kind); never a symbolic
-    link or a file. Leftovers of deltatol's inside do not make a folder non-empty.
+    link or a file. Leftovers of deltatol's inside do not make a folder non-empty. With
+    ``replace`` (the folder is to be replaced whole, not written into), a folder of deltatol's
+    must also hold nothing deltatol did not make there (:func:`foreign_entries`).
     Returns ``path`` made absolute."""
     target = _target(path)
     st = _lstat(target)
@@ -263,6 +278,8 @@ def check_dir(path: str | Path, marker: str = "") -> Path:
     held = _lstat(target / marker) if marker else None
     of_kind = not marker or (held is not None and stat.S_ISREG(held.st_mode))
     if ours and of_kind:
+        if replace:
+            _check_foreign(target)
         return target
     missing = ([] if of_kind else [f"no {marker}"]) + ([] if ours else ["no mark that deltatol made it"])
     why = "not an output folder of deltatol's" if not ours else "a deltatol folder of another kind"
@@ -271,6 +288,94 @@ def check_dir(path: str | Path, marker: str = "") -> Path:
         f"it is a folder that holds files but {' and '.join(missing)} ({why}): it is not replaced; choose a new "
         "or empty folder, or remove it",
     )
+
+
+def _walk(root: Path, skip: set[str] | None = None) -> Iterator[tuple[str, str]]:
+    """``(kind, relative path)`` of everything under the folder ``root``, links not followed:
+    kind ``d`` a folder, ``f`` a regular file, ``o`` anything else. A folder the caller adds to
+    ``skip`` when it is yielded is not entered (one name is enough for a foreign folder)."""
+    pending = [("", root)]
+    while pending:
+        prefix, folder = pending.pop()
+        with os.scandir(folder) as scan:
+            found = sorted(scan, key=lambda e: e.name)
+        for entry in found:
+            rel = prefix + entry.name
+            if entry.is_dir(follow_symlinks=False):
+                yield "d", rel
+                if skip is None or rel not in skip:
+                    pending.append((rel + "/", Path(entry.path)))
+            else:
+                yield ("f" if entry.is_file(follow_symlinks=False) else "o"), rel
+
+
+def seal(folder: Path) -> None:
+    """Mark everything in ``folder`` (a folder deltatol has just built: all it holds is deltatol's),
+    so that a later check tells it from what a user adds (:func:`foreign_entries`). Where the
+    file system keeps no user attributes, the folder's mark file lists it instead."""
+    entries = [[kind, rel] for kind, rel in _walk(folder) if rel != MARK_FILE]
+    if _attr(folder) is None:
+        listing = MARK_VALUE.decode() + "\n" + json.dumps({"entries": entries}) + "\n"
+        write_text(folder / MARK_FILE, listing)
+        return
+    for kind, rel in entries:
+        path = folder / rel
+        if kind != "o" and _attr(path) is not True:  # a link is never followed to mark its target
+            mark(path)
+
+
+def _listing(folder: Path) -> set[tuple[str, str]] | None:
+    """What the mark file of ``folder`` lists (no user attributes kept), or None without a list."""
+    text = _head(folder / MARK_FILE, _LISTING_BYTES).decode(errors="replace")
+    try:
+        return {(str(k), str(r)) for k, r in json.loads(text.partition("\n")[2])["entries"]}
+    except (ValueError, TypeError, KeyError):  # no list (an older deltatol's mark), or cut short
+        return None
+
+
+def foreign_entries(folder: str | Path) -> list[str] | None:
+    """What the folder ``folder`` of deltatol's holds that deltatol did not make there (relative
+    paths; a foreign folder named once, not entered): entries without deltatol's mark or, where no
+    user attributes are kept, not in the list of its mark file (None if it has no list).
+    Leftovers of deltatol's and its mark file are not foreign."""
+    root = Path(folder)
+    listed = _listing(root) if _attr(root) is None else set()
+    if listed is None:
+        return None
+    foreign: list[str] = []
+    skip: set[str] = set()
+    for kind, rel in _walk(root, skip):
+        path = root / rel
+        made = (kind, rel) in listed if _attr(path) is None else _attr(path) is True and kind != "o"
+        if rel == MARK_FILE or made:
+            continue
+        skip.add(rel)  # a foreign folder, or a leftover of deltatol's: not entered
+        if not _is_our_leftover(path):
+            foreign.append(rel)
+    return foreign
+
+
+def _check_foreign(target: Path) -> None:
+    """Refuse (:class:`OutputError`) to replace the folder ``target`` of deltatol's if it holds
+    anything deltatol did not make there, or (no user attributes kept) has no list of it."""
+    try:
+        foreign = foreign_entries(target)
+    except OSError as exc:
+        raise _failed(target, exc) from None
+    if foreign is None:
+        raise OutputError(
+            target,
+            f"it is a folder of deltatol's whose {MARK_FILE} does not list the files it wrote (an older deltatol "
+            "made it), so nothing shows that all it holds is deltatol's: it is not replaced; move what you want to "
+            "keep out of it and remove it, or choose another output folder",
+        )
+    if foreign:
+        shown = ", ".join(foreign[:_NAMED]) + (f" and {len(foreign) - _NAMED} more" if len(foreign) > _NAMED else "")
+        raise OutputError(
+            target,
+            f"it holds files that deltatol did not write ({shown}): it is not replaced; move them out of it, or "
+            "choose another output folder",
+        )
 
 
 # --------------------------------------------------------------------------- files
@@ -320,6 +425,32 @@ def write_text(path: str | Path, text: str) -> Path:
     with atomic_open(path) as handle:
         handle.write(text)
     return Path(path)
+
+
+def _finite(value: Any) -> Any:
+    """``value`` (dicts, lists, tuples, numbers; numpy values as Python's) with every number that
+    is not finite (NaN, +-inf) replaced by None (JSON's ``null``)."""
+    if type(value).__module__ == "numpy":
+        value = value.tolist()  # a numpy scalar or array as Python numbers and lists
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
+    return value
+
+
+def json_text(data: object) -> str:
+    """``data`` as standard JSON text (indented, a final newline): a number that is not finite is
+    ``null`` (bare ``NaN``/``Infinity`` is not JSON, and readers refuse it)."""
+    return json.dumps(_finite(data), indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path: str | Path, data: object) -> Path:
+    """Write ``data`` to ``path`` whole as standard JSON (:func:`json_text`); every JSON file
+    deltatol writes goes through here."""
+    return write_text(path, json_text(data))
 
 
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
@@ -656,7 +787,7 @@ def atomic_dir(path: str | Path, marker: str = "") -> Iterator[Path]:
         with contextlib.suppress(OSError):
             if Path.cwd().is_relative_to(target):
                 raise OutputError(target, "it holds the current folder, which cannot be replaced; give another")
-        check_dir(target, marker)
+        check_dir(target, marker, replace=True)
         try:
             build = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".partial"))
         except OSError as exc:
@@ -665,6 +796,7 @@ def atomic_dir(path: str | Path, marker: str = "") -> Iterator[Path]:
             mark(build)
             try:
                 yield build
+                seal(build)  # last: all it holds is deltatol's, for the next run's check_dir
             except OSError as exc:  # a write into the folder that could not be stored
                 if exc.errno in WRITE_ERRNOS:
                     raise _failed(target, exc) from None
@@ -675,7 +807,7 @@ def atomic_dir(path: str | Path, marker: str = "") -> Iterator[Path]:
                 raise OutputError(target, f"{exc.path.relative_to(build)}: {exc.detail}") from None
             try:
                 os.chmod(build, 0o777 & ~_umask())
-                check_dir(target, marker)  # again: something put there while the folder was built
+                check_dir(target, marker, replace=True)  # again: something put there while the folder was built
                 _swap_in(build, target)
             except OSError as exc:
                 raise _failed(target, exc) from None

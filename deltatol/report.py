@@ -8,7 +8,6 @@ each table beside its figure, numbers with their units, in ``index.html`` and ``
 from __future__ import annotations
 
 import html
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -28,6 +27,7 @@ from .output import (
     lock_dir,
     open_dir,
     remove_file,
+    write_json,
     write_text,
 )
 from .robot import load
@@ -207,16 +207,13 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     }
     page = _html(sections, settings, timings, scenes_ok, out)
     write_text(out / "report.md", _markdown(sections, settings, timings, out))
-    write_text(
+    write_json(
         out / "timings.json",
-        json.dumps(
-            {
-                "timings_s": timings,
-                "settings": settings,
-                "delta_max_error_um": [lv.max_error * UM for lv in delta.study.levels],
-            },
-            indent=2,
-        ),
+        {
+            "timings_s": timings,
+            "settings": settings,
+            "delta_max_error_um": [lv.max_error * UM for lv in delta.study.levels],
+        },
     )
     write_text(out / "index.html", page)  # last: a folder with an index holds a whole report
     return out / "index.html"

@@ -9,7 +9,6 @@ command line, and ``calibrate``, which reads a measurement file, identifies and 
 from __future__ import annotations
 
 import contextlib
-import json
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -17,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import plots
-from .output import atomic_dir, atomic_open, save_figure, write_csv, write_text
+from .output import atomic_dir, atomic_open, save_figure, write_csv, write_json
 
 if TYPE_CHECKING:
     from .calibration import Identification
@@ -51,7 +50,7 @@ def _figure(fig: object, path: Path) -> None:
 
 
 def _dump(path: Path, data: object) -> None:
-    write_text(path, json.dumps(data, indent=2))
+    write_json(path, data)
 
 
 # --------------------------------------------------------------------------- delta tolerance
@@ -555,6 +554,8 @@ def _write_table(path: Path, header: list[str], table: np.ndarray, progress: boo
 
 
 def sensitivity_summary(result: SensitivityResult) -> dict[str, object]:
+    """The study's ``summary.json``: a figure the study could not compute (a slope or a gap over
+    too few usable points of a small grid: NaN) is written as ``null`` (:func:`output.write_json`)."""
     from .studies import papers
 
     m, preset, red, claims = result.map, result.preset, result.redesign, result.claims

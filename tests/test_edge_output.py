@@ -467,3 +467,138 @@ def test_reproduce_writes_into_the_current_folder(tmp_path: Path, monkeypatch: p
     monkeypatch.chdir(here)
     assert report.reproduce(".", progress=False) == here / "index.html"
     assert marked(here) and hidden(tmp_path) == []
+
+
+# ----------------------------------------------------------------- 4. a user's file inside a folder of deltatol's
+
+
+@pytest.mark.parametrize("name", ["analyze", "variants"])
+def test_a_users_file_saved_into_an_output_folder_is_not_removed_by_a_rerun(
+    name: str, measurements: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Nothing deltatol did not make is removed: a rerun refuses the folder and names the file."""
+    out = tmp_path / "out"
+    argv = [*command(name, measurements), "--out", str(out)]
+    assert main(argv) == 0, capsys.readouterr().err
+    (out / "notes.txt").write_text("my notes")
+    before = tree(out)
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "deltatol: error:" in err and "notes.txt" in err and "did not write" in err and "move them" in err
+    assert tree(out) == before and hidden(tmp_path) == []
+    (out / "notes.txt").unlink()  # moved out: the folder is deltatol's alone again, and replaced
+    assert main(argv) == 0, capsys.readouterr().err
+
+
+def test_a_foreign_entry_anywhere_in_the_folder_is_named_and_kept(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with atomic_dir(out, "summary.json") as build:
+        (build / "summary.json").write_text("{}")
+        (build / "figures").mkdir()
+        (build / "figures" / "a.png").write_bytes(b"png")
+    with atomic_dir(out, "summary.json") as build:  # deltatol's alone: replaced
+        (build / "summary.json").write_text('{"run": 2}')
+        (build / "figures").mkdir()
+        (build / "figures" / "a.png").write_bytes(b"png")
+    (out / "figures" / "mine.png").write_bytes(b"a user's figure")  # deep inside
+    (out / "drafts").mkdir()  # a user's folder: named once, not entered
+    for i in range(7):
+        (out / "drafts" / f"d{i}.txt").write_text("draft")
+    before = tree(out)
+    with pytest.raises(OutputError) as caught, atomic_dir(out, "summary.json"):
+        pass
+    text = str(caught.value)
+    assert str(out) in text and "drafts" in text and "figures/mine.png" in text and "d0.txt" not in text
+    assert tree(out) == before and hidden(tmp_path) == []
+
+
+def test_a_file_of_deltatols_rewritten_by_a_user_is_theirs(tmp_path: Path) -> None:
+    """An editor that saves a new file in the old one's place: the new file carries no mark."""
+    out = tmp_path / "run"
+    with atomic_dir(out) as build:
+        (build / "summary.json").write_text("{}")
+    (out / "edited.json").write_text('{"mine": 1}')
+    os.replace(out / "edited.json", out / "summary.json")
+    with pytest.raises(OutputError, match=r"summary\.json"), atomic_dir(out):
+        pass
+    assert tree(out) == {"summary.json": b'{"mine": 1}'}
+
+
+def test_a_link_saved_into_an_output_folder_is_foreign(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with atomic_dir(out) as build:
+        (build / "a.csv").write_text("1\n")
+    (out / "link").symlink_to(tmp_path)
+    with pytest.raises(OutputError, match="link"), atomic_dir(out):
+        pass
+    assert (out / "link").is_symlink()
+
+
+def test_without_user_attributes_the_mark_file_lists_the_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def unsupported(*args: object, **kwargs: object) -> None:
+        raise OSError(errno.ENOTSUP, os.strerror(errno.ENOTSUP))
+
+    monkeypatch.setattr(os, "setxattr", unsupported)
+    monkeypatch.setattr(os, "getxattr", unsupported)
+    out = tmp_path / "run"
+    for _ in range(2):  # deltatol's alone: replaced
+        with atomic_dir(out) as build:
+            (build / "x.txt").write_text("x")
+            (build / "sub").mkdir()
+            (build / "sub" / "y.txt").write_text("y")
+    (out / "sub" / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match=r"sub/notes\.txt"), atomic_dir(out):
+        pass
+    (out / "sub" / "notes.txt").unlink()
+    (out / ".deltatol").write_text("made by deltatol\n")  # an older deltatol's mark: no list
+    with pytest.raises(OutputError, match="older deltatol"), atomic_dir(out):
+        pass
+    assert tree(out) == {".deltatol": b"made by deltatol\n", "x.txt": b"x", "sub/y.txt": b"y"}
+
+
+# --------------------------------------------------------------------------- 5. standard JSON
+
+
+def test_every_json_file_is_standard_json(tmp_path: Path) -> None:
+    """A number that is not finite is null (bare NaN / Infinity is not JSON), numpy values included."""
+    import json
+
+    data = {
+        "nan": float("nan"),
+        "inf": [1.5, float("inf"), -float("inf")],
+        "np": np.float32("nan"),
+        "array": np.array([[1.0, np.nan], [2.0, 3.0]]),
+        "nested": ({"k": np.float64("inf"), "i": np.int64(3), "b": np.bool_(True)},),
+        "text": "NaN",
+    }
+    path = output.write_json(tmp_path / "s.json", data)
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"{constant} is not JSON")
+
+    assert json.loads(path.read_text(), parse_constant=refuse) == {
+        "nan": None,
+        "inf": [1.5, None, None],
+        "np": None,
+        "array": [[1.0, None], [2.0, 3.0]],
+        "nested": [{"k": None, "i": 3, "b": True}],
+        "text": "NaN",
+    }
+    assert marked(path)
+
+
+def test_no_json_is_written_past_the_one_writer() -> None:
+    """Every JSON file goes through output.write_json: no other module of deltatol calls json.dump
+    (json.dumps for a quoted label in a message or a TOML line is not a file)."""
+    import re
+
+    root = Path(deltatol.__file__).parent
+    found = []
+    for source in sorted(root.rglob("*.py")):
+        for number, line in enumerate(source.read_text().splitlines(), 1):
+            if re.search(r"json\.dump\(|json\.dumps\((?!key\)|tol\.)", line) and source.name != "output.py":
+                found.append(f"{source.relative_to(root)}:{number}: {line.strip()}")
+    assert found == []
