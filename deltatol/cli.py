@@ -1003,20 +1003,97 @@ def _check_options(args: argparse.Namespace) -> None:
         check_workers(workers, "--workers")
 
 
+#: the exit status when the reader of stdout went away (``deltatol info | head -1``): a tool that
+#: SIGPIPE ends reports 128 + 13 (the shell's pipeline status is the reader's own)
+READER_GONE = 141
+
+
+class _ReaderGone(BaseException):
+    """stdout's reader closed the pipe: the command ends quietly (not an ``Exception``, so that no
+    handler on the way takes it for the command's own failure)."""
+
+
+class _Stdout:
+    """``sys.stdout`` for one command: writing it when its reader is gone raises :class:`_ReaderGone`,
+    any other failure (a full device) an :class:`~deltatol.output.OutputError`; the stream then
+    goes to /dev/null, so that Python's own flush at exit finds nothing left to fail on."""
+
+    def __init__(self, stream: object) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))  # type: ignore[attr-defined]
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()  # type: ignore[attr-defined]
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._stream, name)
+
+    def _failed(self, exc: OSError) -> BaseException:
+        import errno
+        from pathlib import Path
+
+        from .output import OutputError
+
+        try:  # what is still buffered goes nowhere, now and at exit
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, self._stream.fileno())  # type: ignore[attr-defined]
+            os.close(null)
+        except (OSError, AttributeError, ValueError):  # not a file descriptor (a test's capture)
+            pass
+        if exc.errno == errno.EPIPE:
+            return _ReaderGone()
+        return OutputError(Path("the standard output"), exc.strerror or str(exc))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one ``deltatol`` command; the exit status: 0, 2 for a refusal (one ``deltatol: error:``
-    line), 130 / 143 when SIGINT / SIGTERM ended it (one ``deltatol: interrupted`` line; whatever
-    it was writing is left as it was before)."""
+    line; a standard output that cannot be written, e.g. a full device, too), 130 / 143 when
+    SIGINT / SIGTERM ended it (one ``deltatol: interrupted`` line; whatever it was writing is left
+    as it was before), :data:`READER_GONE` (141, nothing printed) when the reader of its output
+    closed the pipe before the end (``| head``): the command stops there, as tools ended by
+    SIGPIPE do."""
     from . import _signals
 
     previous = _signals.install()
+    real = sys.stdout
+    guard = _Stdout(real)
+    sys.stdout = guard  # type: ignore[assignment]
     try:
-        return _main(argv)
+        try:
+            status = _main(argv)
+        except SystemExit:  # argparse's --help or usage error: its text flushed here, not at exit
+            _flush(guard)
+            raise
+        return status if _flush(guard) else 2
+    except _ReaderGone:
+        return READER_GONE
+    except DeltatolError as exc:  # stdout that fails while argparse writes (the commands' own: in _main)
+        print(f"deltatol: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as exc:
         print(_signals.MESSAGE, file=sys.stderr, flush=True)
         return _signals.exit_status(exc)
     finally:
+        sys.stdout = real
         _signals.restore(previous)
+
+
+def _flush(guard: _Stdout) -> bool:
+    """Flush the command's stdout; False (one error line printed) if it cannot be written."""
+    try:
+        guard.flush()
+    except DeltatolError as exc:
+        print(f"deltatol: error: {exc}", file=sys.stderr)
+        return False
+    return True
 
 
 def _main(argv: Sequence[str] | None) -> int:

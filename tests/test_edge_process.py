@@ -394,3 +394,24 @@ def test_a_local_cluster_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
             time.sleep(600)
     """
     _grandchildren_die_with(script, tmp_path, 2)
+
+
+# --------------------------------------------------------------------------- stdout that fails
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path: Path) -> None:
+    """``deltatol info | true``: the reader is gone before deltatol writes (its imports take longer);
+    no traceback, nothing on stderr, exit 141 (128 + SIGPIPE)."""
+    script = f"{sys.executable} -m deltatol info delta_revolute 2>err | true; echo ${{PIPESTATUS[0]}}"
+    done = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert done.stdout.strip() == "141" and (tmp_path / "err").read_text() == ""
+
+
+@pytest.mark.parametrize("argv", [["info", "delta_revolute"], ["--help"]], ids=["info", "help"])
+def test_a_full_stdout_is_one_error_line(argv: list[str], tmp_path: Path) -> None:
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", "deltatol", *argv], stdout=full, stderr=subprocess.PIPE, text=True, timeout=120
+        )
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == ["deltatol: error: cannot write the standard output: No space left on device"]
