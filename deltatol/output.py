@@ -809,8 +809,8 @@ def atomic_dir(path: str | Path, marker: str = "") -> Iterator[Path]:
                 os.chmod(build, 0o777 & ~_umask())
                 check_dir(target, marker, replace=True)  # again: something put there while the folder was built
                 _swap_in(build, target)
-            except OSError as exc:
-                raise _failed(target, exc) from None
+            except OSError as exc:  # e.g. an immutable folder: it stays as it was, nothing beside it
+                raise _failed(target, exc, "cannot replace it: ") from None
         finally:
             left = _lstat(build)
             if left is not None and stat.S_ISDIR(left.st_mode):
@@ -844,10 +844,18 @@ def _swap_in(build: Path, target: Path) -> None:
     if _exchange(build, target):
         return
     old = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".old"))
-    mark(old)
-    os.replace(target, old / "previous")  # a kill from here to the next line: put back by _recover
-    os.replace(build, target)
-    os.replace(old / "previous", build)
+    previous = old / "previous"
+    try:
+        mark(old)
+        os.replace(target, previous)  # a kill from here to the next line: put back by _recover
+        os.replace(build, target)
+    except BaseException:  # a folder that cannot be moved (immutable, busy), or a signal: as it was
+        if os.path.lexists(previous) and not os.path.lexists(target):
+            os.replace(previous, target)
+        if not os.path.lexists(previous):
+            shutil.rmtree(old, ignore_errors=True)
+        raise
+    os.replace(previous, build)
     shutil.rmtree(old)  # empty but for a mark file where no attributes are kept
 
 

@@ -602,3 +602,51 @@ def test_no_json_is_written_past_the_one_writer() -> None:
             if re.search(r"json\.dump\(|json\.dumps\((?!key\)|tol\.)", line) and source.name != "output.py":
                 found.append(f"{source.relative_to(root)}:{number}: {line.strip()}")
     assert found == []
+
+
+# --------------------------------------------------------------------------- 6. a folder that cannot be replaced
+
+
+@pytest.mark.parametrize("step", [0, 1], ids=["moving-the-old-aside", "moving-the-new-in"])
+def test_a_folder_that_cannot_be_moved_is_one_error_and_nothing_is_left(
+    step: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Either move of the swap refused (an immutable folder: EPERM): the old folder whole in its
+    place, no .old or .partial beside it, one OutputError naming the folder and the cause."""
+    out = tmp_path / "run"
+    with atomic_dir(out) as build:
+        (build / "a.csv").write_text("old\n")
+    before = tree(out)
+    real = os.replace
+    moves: list[int] = []
+
+    def refusing(src: object, dst: object) -> None:
+        moves.append(1)
+        if len(moves) == step + 1:
+            raise PermissionError(errno.EPERM, os.strerror(errno.EPERM), str(src))
+        real(src, dst)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(output, "_exchange", lambda a, b: False)  # the swap in three moves
+    with pytest.raises(OutputError) as caught, atomic_dir(out) as build:
+        (build / "a.csv").write_text("new\n")
+        monkeypatch.setattr(os, "replace", refusing)  # after the files of the build are written
+    monkeypatch.setattr(os, "replace", real)
+    assert str(out) in str(caught.value) and "Operation not permitted" in str(caught.value)
+    assert tree(out) == before and hidden(tmp_path) == []
+
+
+def test_an_immutable_folder_for_real(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "v"
+    argv = ["variants", D, *TOL, "--mode", "corners", "--out", str(out)]
+    assert main(argv) == 0, capsys.readouterr().err
+    before = tree(out)
+    if subprocess.run(["chattr", "+i", str(out)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not available here")
+    try:
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"cannot write {out}" in err and "Traceback" not in err
+        assert tree(out) == before and hidden(tmp_path) == []
+    finally:
+        subprocess.run(["chattr", "-i", str(out)], check=True)
