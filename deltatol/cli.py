@@ -967,6 +967,10 @@ def _check_paths(args: argparse.Namespace) -> None:
     """
     from .output import check_dir, check_file
 
+    for option, kind in (("out", "an output folder, e.g. results"), ("html", "an HTML file to write, e.g. scene.html")):
+        given = getattr(args, option, None)
+        if given is not None and not given.strip():  # '' would name the current folder, or fall back to a server
+            raise InvalidParameterError(f"--{option}", given, f"an empty path; give {kind}")
     out = getattr(args, "out", None)
     if out is not None and os.path.exists(out) and not os.path.isdir(out):
         raise InvalidParameterError("--out", out, "is an existing file, not a folder; name a folder to write into")

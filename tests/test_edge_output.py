@@ -650,3 +650,24 @@ def test_an_immutable_folder_for_real(tmp_path: Path, capsys: pytest.CaptureFixt
         assert tree(out) == before and hidden(tmp_path) == []
     finally:
         subprocess.run(["chattr", "-i", str(out)], check=True)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["view", D, "--html", ""],
+        ["view", D, "--html", "  "],
+        ["analyze", D, *TOL, "--out", ""],
+        ["reproduce", "--out", " "],
+    ],
+    ids=["html-empty", "html-blank", "out-empty", "out-blank"],
+)
+def test_an_empty_output_path_is_refused(
+    argv: list[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """'' is no file name: refused before any work (view --html '' started a live server)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("deltatol: error: ") and "an empty path" in err and "--" in err
+    assert list(tmp_path.iterdir()) == []
