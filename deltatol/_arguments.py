@@ -9,13 +9,24 @@ argument, the value and what is expected.
 
 from __future__ import annotations
 
+import argparse
 import numbers
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 
 from ._bundled import bundled_robots
 from .errors import InvalidParameterError, UnknownRobotError
+
+#: the one number grammar for a typed number or a CSV cell (ASCII digits only: ``float()`` would
+#: also take other scripts' digits, underscores, inf and nan); defined in this light module because
+#: the command line's parser uses it before numpy is imported; ``units.NUMBER`` is this one
+NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+#: a whole number as a person types one: ASCII digits with an optional sign (``int()`` would also
+#: take other scripts' digits, such as fullwidth ones, and underscores: ``1_0`` is 10)
+_WHOLE = re.compile(r"^\s*[-+]?[0-9]+\s*$")
+_REAL = re.compile(rf"^\s*{NUMBER}\s*$")
 
 
 def _brief(value: object) -> object:
@@ -88,4 +99,26 @@ def description_name(value: object) -> str | os.PathLike[str]:
     else UnknownRobotError naming it and the bundled models."""
     if not isinstance(value, str | os.PathLike) or isinstance(value, bytes):
         raise UnknownRobotError(str(_brief(value)), bundled_robots())
+    return value
+
+
+def whole(text: str) -> int:
+    """An argparse ``type``: a typed whole number in ASCII digits (``argparse.ArgumentTypeError``,
+    one usage line naming the option, for ``1_0``, a fullwidth 3, ``1.5``, text)."""
+    if not _WHOLE.match(text):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a whole number: write ASCII digits with an optional sign, e.g. 21 "
+            "(not 1_000, 1e3 or other scripts' digits)"
+        )
+    return int(text)
+
+
+def real(text: str) -> float:
+    """An argparse ``type``: a typed number in the one grammar (``units.NUMBER``), finite."""
+    value = float(text) if _REAL.match(text) else float("nan")
+    if value != value or value in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a finite number: write ASCII digits with an optional sign, decimal point and "
+            "exponent, e.g. 0.5 or 1e-3 (not inf, nan, 1_000 or other scripts' digits)"
+        )
     return value

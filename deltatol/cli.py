@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 # only light modules here (no numpy, Pinocchio, xacro): `deltatol --help` builds the parser and
 # stops; each command imports what it needs (tests/test_startup.py checks this)
+from ._arguments import real as _real
+from ._arguments import whole as _whole
 from ._bundled import bundled_robots
 from ._choices import DISTRIBUTIONS, MODES
 from .errors import DeltatolError, DeltatolWarning, InvalidParameterError, ParameterConflictError, TooLargeError
@@ -186,7 +188,7 @@ def _spec(args: argparse.Namespace, robot: Robot) -> ToleranceSpec:
 
 def _add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     ws = parser.add_argument_group("workspace (default: a joint grid over the limits, 31 values per joint)")
-    ws.add_argument("--grid", type=int, help="values per actuated joint of the joint grid")
+    ws.add_argument("--grid", type=_whole, help="values per actuated joint of the joint grid")
     ws.add_argument(
         "--joint-range",
         action="append",
@@ -202,7 +204,7 @@ def _add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
     ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
     ws.add_argument(
-        "--workspace-samples", type=int, help="seeded poses for more than 3 joints (default 10,000; no grid given)"
+        "--workspace-samples", type=_whole, help="seeded poses for more than 3 joints (default 10,000; no grid given)"
     )
 
 
@@ -275,7 +277,7 @@ def _add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
         help="send the work to a running Dask cluster (default: $DELTATOL_SCHEDULER, if set)",
     )
     where.add_argument(
-        "--workers", type=int, metavar="N", help="a local cluster of N worker processes, whatever the size"
+        "--workers", type=_whole, metavar="N", help="a local cluster of N worker processes, whatever the size"
     )
     where.add_argument("--in-process", action="store_true", help="no cluster, whatever the size")
 
@@ -387,10 +389,10 @@ def _allocate(args: argparse.Namespace) -> None:
     else:
         raise InvalidParameterError("--free", None, "name the free parameters: --free PATTERN=TIGHTEST:LOOSEST ...")
     directions = None
-    if args.along:
+    if args.along is not None:
         axis = args.along.strip().lower()
         sign = -1.0 if axis.startswith("-") else 1.0
-        letter = axis.lstrip("+-")
+        letter = axis[1:] if axis[:1] in ("+", "-") else axis  # one sign at most: '+-z' is no axis
         if letter not in ("x", "y", "z"):
             raise InvalidParameterError("--along", args.along, "x, y or z (both signs), or +x, -x, +y, -y, +z, -z")
         unit = np.eye(3)["xyz".index(letter)]
@@ -443,6 +445,15 @@ def _allocate(args: argparse.Namespace) -> None:
     print(f"files in {out}")
 
 
+def _check_built_name(name: str, robot: Robot, option: str, where: str) -> None:
+    """Refuse a joint-range (limit) parameter as an as-built value (a file's row or a typed item): a
+    limit says where a joint may go, not what was made, and compensation keeps the nominal's."""
+    if name in robot.description.limits:
+        raise InvalidParameterError(
+            option, where, f"{name!r} is a joint-range (limit) parameter, not a manufactured dimension"
+        )
+
+
 def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
     """As-built parameter values [m or rad] from a CSV: ``parameter,value`` (values with units,
     ``units.typed_quantity``) or the ``identified_parameters.csv`` that ``deltatol calibrate``
@@ -470,7 +481,6 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
             "--as-built", path, "columns value and identified_m both give the as-built values; keep one of them"
         )
     column = "value" if "value" in rows[0] else "identified_m"
-    limits = set(robot.description.limits)
     kinds = {name: robot.description.kind(name) for name in robot.description.defaults}
     values: dict[str, float | str] = {}
     for number, row in numbered:
@@ -483,10 +493,7 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
             raise InvalidParameterError("--as-built", where, "no parameter name in column 'parameter'")
         if name in values:
             raise InvalidParameterError("--as-built", where, f"parameter {name!r} is listed twice")
-        if name in limits:
-            raise InvalidParameterError(
-                "--as-built", where, f"{name!r} is a joint-range (limit) parameter, not a manufactured dimension"
-            )
+        _check_built_name(name, robot, "--as-built", where)
         if name not in kinds:
             values[name] = cell.strip()  # refused by the model with its parameters listed
         elif column == "value":
@@ -532,6 +539,7 @@ def _compensate(args: argparse.Namespace) -> None:
                 ),
             )
         key, text = name.strip(), value.strip()
+        _check_built_name(key, nominal, "--as-built-set", item)
         described = nominal.description
         # a name the model lacks is left for variant() to refuse with the parameters listed
         if key in described.defaults:
@@ -787,8 +795,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_arguments(var)
     _add_tolerance_arguments(var)
     var.add_argument("--mode", choices=MODES, default="corners")
-    var.add_argument("--n", type=int, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
-    var.add_argument("--seed", type=int, default=0)
+    var.add_argument("--n", type=_whole, default=11, help="samples per parameter (sweep) or in all (monte-carlo)")
+    var.add_argument("--seed", type=_whole, default=0)
     var.add_argument("--out", required=True, help="output folder")
     _add_cluster_arguments(var)
     var.set_defaults(func=_variants)
@@ -802,8 +810,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tolerance_arguments(ana)
     _add_workspace_arguments(ana)
     ana.add_argument("--require", help="accuracy target with a unit (0.1mm): probabilities and the pass map")
-    ana.add_argument("--samples", type=int, default=0, help="Monte Carlo samples per pose on the exact model")
-    ana.add_argument("--seed", type=int, default=0, help="Monte Carlo and workspace-sampling seed")
+    ana.add_argument("--samples", type=_whole, default=0, help="Monte Carlo samples per pose on the exact model")
+    ana.add_argument("--seed", type=_whole, default=0, help="Monte Carlo and workspace-sampling seed")
     ana.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
     ana.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_cluster_arguments(ana)
@@ -830,17 +838,17 @@ def build_parser() -> argparse.ArgumentParser:
         default="uniform",
         help="with --probability: the deviations' shape",
     )
-    alloc.add_argument("--cost-k", type=float, default=1.0, help="exponent k of the cost a + b / t^k (default 1)")
+    alloc.add_argument("--cost-k", type=_real, default=1.0, help="exponent k of the cost a + b / t^k (default 1)")
     alloc.add_argument("--require", required=True, help="accuracy target with a unit (0.1mm)")
     alloc.add_argument(
-        "--probability", type=float, help="statistical requirement: P(|error| <= require) at every pose (0.9973)"
+        "--probability", type=_real, help="statistical requirement: P(|error| <= require) at every pose (0.9973)"
     )
     alloc.add_argument(
         "--along", metavar="AXIS", help="require only the error's component: z (both signs) or +z / -z (one-sided)"
     )
     _add_workspace_arguments(alloc)
-    alloc.add_argument("--samples", type=int, default=10_000, help="Monte Carlo samples per pose (--probability)")
-    alloc.add_argument("--seed", type=int, default=0, help="Monte Carlo and workspace-sampling seed")
+    alloc.add_argument("--samples", type=_whole, default=10_000, help="Monte Carlo samples per pose (--probability)")
+    alloc.add_argument("--seed", type=_whole, default=0, help="Monte Carlo and workspace-sampling seed")
     alloc.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
     alloc.add_argument("--no-figures", action="store_true", help="tables and summary only")
     alloc.add_argument("--quiet", action="store_true", help="no progress messages")
@@ -864,7 +872,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="an as-built value with a unit (lower_arm_2=1.0001m); repeatable",
     )
     _add_workspace_arguments(comp)
-    comp.add_argument("--seed", type=int, default=0, help="workspace-sampling seed")
+    comp.add_argument("--seed", type=_whole, default=0, help="workspace-sampling seed")
     comp.add_argument("--out", required=True, help="output folder (written whole, or left as it was)")
     comp.set_defaults(func=_compensate)
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
@@ -875,11 +883,11 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["abb_irb2600", "kuka_kr6", "delta_revolute", "delta_prismatic"],
         help="serial-links: the arm; sensitivity: the Delta",
     )
-    study.add_argument("--grid-plane", type=int, help="sensitivity: points per side of the plane grid (default 40)")
-    study.add_argument("--grid", type=int, help="delta-tolerance: values per motor (default 31 -> 29,791 poses)")
-    study.add_argument("--points", type=int, help="serial-links: survey points (default 12)")
-    study.add_argument("--samples", type=int, help="serial-links: samples per link (default 10,001, the paper's)")
-    study.add_argument("--seed", type=int, help="serial-links: seed of the survey points (default 0)")
+    study.add_argument("--grid-plane", type=_whole, help="sensitivity: points per side of the plane grid (default 40)")
+    study.add_argument("--grid", type=_whole, help="delta-tolerance: values per motor (default 31 -> 29,791 poses)")
+    study.add_argument("--points", type=_whole, help="serial-links: survey points (default 12)")
+    study.add_argument("--samples", type=_whole, help="serial-links: samples per link (default 10,001, the paper's)")
+    study.add_argument("--seed", type=_whole, help="serial-links: seed of the survey points (default 0)")
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     study.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_cluster_arguments(study)  # sensitivity: the design sweeps' maps

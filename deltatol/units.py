@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ._arguments import NUMBER
 from .errors import InvalidParameterError, UnitError
 
 #: parameter kind -> the dimension of its values
@@ -43,9 +44,6 @@ UNITS = {"length": LENGTH_UNITS, "angle": ANGLE_UNITS}
 SI = {"length": "m", "angle": "rad"}
 _ROOT = {"length": "meter", "angle": "radian"}
 
-#: a number as written in a CSV cell or before a unit (ASCII digits only: float() would also take
-#: other scripts' digits, underscores, inf and nan)
-NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
 _NUMBER = re.compile(rf"^\s*({NUMBER})\s*$")
 _QUANTITY = re.compile(rf"^\s*({NUMBER})\s*((?:[^\W\d]|°)*)\s*$")
 #: [m, rad] the largest magnitude of a length or an angle a person may type: beyond it the value

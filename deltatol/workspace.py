@@ -27,12 +27,14 @@ from __future__ import annotations
 
 import math
 import warnings
+from argparse import ArgumentTypeError
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ._arguments import whole
 from .arrays import check_seed
 from .errors import (
     DeltatolError,
@@ -560,8 +562,8 @@ def _typed_ranges(ranges: list[tuple[str, str]], where: str) -> list[tuple[str, 
 def _parse_counts(text: str | None, flag: str) -> int | list[int] | None:
     if text is None:
         return None
-    try:
-        values = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise InvalidParameterError(flag, text, "write whole numbers, e.g. 21 or 11,11,5") from None
+    try:  # the typed grammar (no '1_0', no other scripts' digits, which int() would take)
+        values = [whole(v) for v in text.split(",")]
+    except ArgumentTypeError:
+        raise InvalidParameterError(flag, text, "write whole numbers in ASCII digits, e.g. 21 or 11,11,5") from None
     return values[0] if len(values) == 1 else values

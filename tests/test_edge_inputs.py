@@ -89,3 +89,90 @@ def test_description_checks_keep_valid_forms(tmp_path: Path) -> None:
     path.write_text(text)
     robot = deltatol.load(path)
     assert robot.model.njoints == 3
+
+
+# --- options that took a wrong value silently ---------------------------------------------------
+
+
+_ALLOCATE = ["allocate", "delta_revolute", "--grid", "2", "--free", "upper_arm_?=5um:100um", "--require", "0.1mm"]
+
+
+@pytest.mark.parametrize("along", ["+-z", "-+x", "++y", "", "zz", "w"])
+def test_along_is_one_axis_with_one_sign_at_most(
+    tmp_path: Path, along: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main([*_ALLOCATE, f"--along={along}", "--out", str(tmp_path / "a"), "--in-process"]) == 2
+    err = capsys.readouterr().err
+    assert f"'{along}'" in err and "--along" in err and "+z, -z" in err
+    assert not (tmp_path / "a").exists()
+
+
+@pytest.mark.parametrize("option", ["--as-built-set", "--as-built"])
+def test_as_built_refuses_a_joint_range_parameter_by_either_option(
+    tmp_path: Path, option: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A joint limit is no manufactured dimension: the typed item and the CSV row are refused alike."""
+    value = "motor_upper=70deg"
+    if option == "--as-built":
+        path = tmp_path / "built.csv"
+        path.write_text("parameter,value\nmotor_upper,70deg\n")
+        value = str(path)
+    assert main(["compensate", "delta_revolute", option, value, "--grid", "2", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "'motor_upper' is a joint-range (limit) parameter" in err and option in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "option", "text"),
+    [
+        (["--grid", "\uff13"], "--grid", "\uff13"),  # a fullwidth 3: int() takes it
+        (["--grid", "1_0"], "--grid", "1_0"),  # int() takes it as 10
+        (["--grid", "2", "--samples", "\uff11\uff10"], "--samples", "\uff11\uff10"),
+        (["--grid", "2", "--seed", "1_0"], "--seed", "1_0"),
+        (["--grid", "2", "--cost-k", "1_0"], "--cost-k", "1_0"),  # float() takes it as 10.0
+        (["--grid", "2", "--probability", "\uff10.9"], "--probability", "\uff10.9"),
+        (["--grid", "2", "--probability", "nan"], "--probability", "nan"),
+    ],
+)
+def test_typed_numbers_follow_the_one_ascii_grammar(
+    tmp_path: Path, argv: list[str], option: str, text: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = [a for a in _ALLOCATE if a not in ("--grid", "2")]
+    with pytest.raises(SystemExit) as info:
+        main([*base, *argv, "--out", str(tmp_path / "a"), "--in-process"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {option}: {text!r} is not a" in err
+
+
+def test_typed_counts_follow_the_one_ascii_grammar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    box = ["--box", "0:10mm,0:10mm,-1200mm:-1190mm", "--counts", "1_0"]
+    argv = ["analyze", "delta_revolute", *box, "--tol", "upper_arm_?=30um", "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    assert "'1_0' for parameter '--counts'" in capsys.readouterr().err
+
+
+def test_typed_number_types_keep_ascii_numbers() -> None:
+    from deltatol._arguments import real, whole
+
+    assert whole(" 21 ") == 21 and whole("-3") == -3
+    assert real("1.5e-3") == 1.5e-3 and real("-.5") == -0.5 and real("3.") == 3.0
+
+
+def test_a_pose_file_whose_rows_all_fail_names_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    poses = tmp_path / "p.csv"
+    poses.write_text("motor_1_deg,motor_2_deg,motor_3_deg\n1e308,20,30\n10,20,400\n")
+    argv = [
+        "analyze",
+        "delta_revolute",
+        "--poses",
+        str(poses),
+        "--tol",
+        "upper_arm_?=30um",
+        "--out",
+        str(tmp_path / "o"),
+    ]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "no pose of the workspace can be used" in err
+    assert "row 2: joint limit: motor_1" in err and "row 3: joint limit: motor_3" in err
