@@ -31,6 +31,8 @@ import contextlib
 import hashlib
 import logging
 import os
+import shutil
+import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -368,11 +370,14 @@ def cluster(
     if not distribute(seconds, workers, in_process, scheduler):
         yield None
         return
+    import dask.config
     from distributed import Client, LocalCluster
 
     recipe = ModelRecipe.of(robot, spec)
     local = None
     client = None
+    scratch: str | None = None
+    settings = contextlib.ExitStack()
     try:
         if scheduler:
             try:
@@ -387,7 +392,12 @@ def cluster(
             # a signal cuts no start in the middle: it is delivered once the cluster is up, and the
             # finally below closes it
             with deferred(), _spawned_ignore_interrupt():
+                # the cluster's own scratch folder (its workers' dask-scratch-space), removed when it
+                # closes: nothing is left in TMPDIR, after Ctrl-C too
+                scratch = tempfile.mkdtemp(prefix="deltatol-dask-")
+                settings.enter_context(dask.config.set({"temporary-directory": scratch}))  # scheduler, nannies
                 local = LocalCluster(
+                    local_directory=scratch,
                     n_workers=workers or min(os.cpu_count() or 1, max_workers()),
                     threads_per_worker=1,
                     processes=True,
@@ -409,3 +419,6 @@ def cluster(
                 client.close()
             if local is not None:
                 local.close()
+            settings.close()
+            if scratch is not None:
+                shutil.rmtree(scratch, ignore_errors=True)

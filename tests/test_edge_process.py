@@ -415,3 +415,26 @@ def test_a_full_stdout_is_one_error_line(argv: list[str], tmp_path: Path) -> Non
         )
     assert done.returncode == 2
     assert done.stderr.splitlines() == ["deltatol: error: cannot write the standard output: No space left on device"]
+
+
+# --------------------------------------------------------------------------- a local cluster's scratch
+
+
+@pytest.mark.parametrize("interrupt", [False, True], ids=["end", "SIGINT"])
+def test_a_local_cluster_leaves_no_scratch_folder(interrupt: bool, tmp_path: Path) -> None:
+    """The cluster's scratch folder is its own (not TMPDIR's dask-scratch-space) and goes when it closes."""
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    args = ["analyze", "delta_revolute", "--grid", "3", "--tol", "upper_arm_?=30um", "--samples", "100"]
+    args += ["--require", "0.2mm", "--out", str(tmp_path / "o"), "--quiet", "--workers", "2"]
+    env = {**os.environ, "TMPDIR": str(scratch)}
+    proc = subprocess.Popen([sys.executable, "-m", "deltatol", *args], env=env, stderr=subprocess.PIPE)
+    if interrupt:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None and not list(scratch.glob("deltatol-dask-*")):
+            time.sleep(0.1)
+        time.sleep(1.0)  # the cluster up (its start defers the signal), its workers at work
+        proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == (130 if interrupt else 0), err.decode()[-2000:]
+    assert list(scratch.iterdir()) == []
