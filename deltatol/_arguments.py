@@ -122,3 +122,26 @@ def real(text: str) -> float:
             "exponent, e.g. 0.5 or 1e-3 (not inf, nan, 1_000 or other scripts' digits)"
         )
     return value
+
+
+def file_path(value: object, name: str = "path") -> Path:
+    """``value`` as a file path: a non-empty ``str`` or ``os.PathLike`` (an int would be taken as
+    a file descriptor by ``open``, bytes as a raw name)."""
+    if not isinstance(value, str | os.PathLike) or isinstance(value, bytes) or value == "":
+        raise InvalidParameterError(
+            name,
+            _brief(value),
+            f"a file path (a non-empty str or pathlib.Path) is expected, not a {type(value).__name__}",
+        )
+    return Path(os.fspath(value))
+
+
+def instance(value: object, kind: type, name: str, hint: str) -> None:
+    """Refuse ``value`` unless it is a ``kind`` (``hint`` says where one comes from, e.g.
+    ``robot.description``): a wrong object would fail later with an AttributeError."""
+    if not isinstance(value, kind):
+        raise InvalidParameterError(
+            name,
+            _brief(value),
+            f"a {kind.__module__}.{kind.__name__} is expected ({hint}), not a {type(value).__name__}",
+        )

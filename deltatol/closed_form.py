@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .arrays import check_batch, real_array
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, ShapeError
 from .limits import FLOAT
 
 KINDS = ("revolute", "prismatic")
@@ -56,8 +56,23 @@ class DeltaGeometry:
     leg_angle: np.ndarray
 
     def __post_init__(self) -> None:
-        if self.kind not in KINDS:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
             raise InvalidParameterError("kind", self.kind, f"valid kinds are {', '.join(KINDS)}")
+        rows = set()
+        for name in (*LEG_PARAMETERS, "leg_angle"):
+            # (3,) per leg, or (M, 3) for M geometries at once (``perturbed``); finite numbers
+            value = real_array(getattr(self, name), f"DeltaGeometry.{name}", "(3,) or (M, 3)")
+            if value.ndim not in (1, 2) or value.shape[-1] != 3 or value.size == 0:
+                raise ShapeError(f"DeltaGeometry.{name}", value.shape, "(3,) (one value per leg) or (M, 3)")
+            if not np.isfinite(value).all():
+                raise InvalidParameterError(f"DeltaGeometry.{name}", value.tolist(), "finite numbers [m or rad]")
+            if value.ndim == 2:
+                rows.add(value.shape[0])
+            object.__setattr__(self, name, value)
+        if len(rows) > 1:
+            raise InvalidParameterError(
+                "DeltaGeometry", sorted(rows), "one number of geometries M for every (M, 3) field"
+            )
 
     @classmethod
     def from_parameters(cls, kind: str, values: dict[str, float]) -> DeltaGeometry:
@@ -88,8 +103,20 @@ class DeltaGeometry:
 def _batch(geom: DeltaGeometry, values: object, what: str, function: str) -> np.ndarray:
     """``values`` as (N, 3) floats, its size checked (``arrays.check_batch``) before any work:
     ``function``'s arrays over N rows (or the geometry's rows, when more) must fit the limits."""
-    arr = np.atleast_2d(real_array(values, what, "(3,) or (N, 3)"))
-    rows = max(arr.shape[0], np.shape(geom.base_radius)[0] if np.ndim(geom.base_radius) == 2 else 1)
+    if not isinstance(geom, DeltaGeometry):
+        raise InvalidParameterError(
+            "geom", type(geom).__name__, "a closed_form.DeltaGeometry (robot.closed_form() gives one)"
+        )
+    arr = real_array(values, what, "(3,) or (N, 3)")
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 3 or arr.size == 0:
+        raise ShapeError(
+            f"closed_form.{function}'s {what}", arr.shape, "(3,) or (N, 3) with N >= 1, one column per leg"
+        )
+    arr = np.atleast_2d(arr)
+    geometries = np.shape(geom.base_radius)[0] if np.ndim(geom.base_radius) == 2 else 1
+    if geometries > 1 and arr.shape[0] not in (1, geometries):
+        raise ShapeError(f"closed_form.{function}'s {what}", arr.shape, f"1 or {geometries} rows (the geometry's rows)")
+    rows = max(arr.shape[0], geometries)
     check_batch(rows, 3, f"closed_form.{function}'s {what}", FLOAT * _ROW_FLOATS[function])
     return arr
 
@@ -243,6 +270,8 @@ def leg_columns(kind: str, name: str) -> list[tuple[str, int]]:
     Shared names set all three legs (``lower_arm`` -> three columns); per-rod names
     (``lower_arm_1a``) have no closed form and raise.
     """
+    if not isinstance(name, str):
+        raise InvalidParameterError("name", name, "a parameter name (str), such as 'upper_arm_2'")
     radius = "base_radius" if kind == "revolute" else "rail_radius"
     fields = {
         radius: "base_radius",
@@ -264,9 +293,15 @@ def leg_columns(kind: str, name: str) -> list[tuple[str, int]]:
 
 def perturbed(geom: DeltaGeometry, names: list[str], deviations: np.ndarray) -> DeltaGeometry:
     """Geometries (M rows of (M, 3) arrays) with ``deviations`` (M, k) [m] added to the named parameters."""
-    deviations = np.atleast_2d(deviations)
+    if isinstance(names, str) or not isinstance(names, list | tuple):
+        raise InvalidParameterError("names", names, "a list of parameter names, such as ['upper_arm_1']")
+    deviations = np.atleast_2d(real_array(deviations, "deviations", f"(M, {len(names)})"))
+    if deviations.ndim != 2 or deviations.shape[1] != len(names):
+        raise ShapeError(
+            "closed_form.perturbed's deviations", deviations.shape, f"(M, {len(names)}): one column per name"
+        )
     m = deviations.shape[0]
-    width = deviations.shape[1] if deviations.ndim == 2 else 1
+    width = deviations.shape[1]
     check_batch(m, width, "closed_form.perturbed's deviations", FLOAT * (_ROW_FLOATS["perturbed"] + width))
     arrays = {f: np.tile(getattr(geom, f), (m, 1)).astype(float) for f in LEG_PARAMETERS}
     for col, name in enumerate(names):

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._arguments import file_path, instance
 from ._choices import DISTRIBUTIONS as DISTRIBUTIONS  # re-exported: defined without numpy for the CLI
 from .description import Description
 from .errors import (
@@ -193,6 +194,7 @@ class ToleranceSpec:
         """Validate against a model: known parameters, no joint-range (limit) parameters, no
         parameter together with one whose default follows it, bounds that are not absurd.
         Returns self."""
+        _check_description(description)
         valid = list(description.defaults)
         for tol in self.tolerances:
             if tol.name not in valid:
@@ -205,6 +207,10 @@ class ToleranceSpec:
     @classmethod
     def symmetric(cls, values: Mapping[str, float], distribution: str = "uniform") -> ToleranceSpec:
         """+-value on each named parameter [m or rad]."""
+        if not isinstance(values, Mapping):
+            raise InvalidParameterError(
+                "values", values, f"a mapping of parameter name -> tolerance [m or rad], not a {type(values).__name__}"
+            )
         tols = []
         for name, value in values.items():
             if not is_number(value):
@@ -250,6 +256,7 @@ class ToleranceSpec:
         The result is validated as ``check`` does (against the model's nominal values), each
         error naming its item.
         """
+        _check_description(description)
         if isinstance(items, str):
             items = [items]
         if not isinstance(items, Sequence):
@@ -297,7 +304,8 @@ class ToleranceSpec:
         the entry and the valid choices; a parameter given by two entries, or with one whose
         default it follows, a ``ParameterConflictError`` naming both entries.
         """
-        file = Path(path)
+        file = file_path(path, "path")
+        _check_description(description)
         doc = _read_toml(file)
         for key in doc:
             if key not in _TOP_KEYS:
@@ -341,6 +349,8 @@ class ToleranceSpec:
         with their unit (``"-3e-05 m"``, ``"0.0001 rad"``: a unit of factor 1 keeps every bit), one
         inline table per parameter. The unit is each parameter's kind in ``description``; without
         one, every bound is written in metres (``from_toml`` refuses that on an angle)."""
+        if description is not None:
+            _check_description(description)
         lines = ["# deltatol tolerance specification; bounds are deviations from nominal in SI (m or rad)", ""]
         lines += ["[tolerances]"]
         for tol in self.tolerances:
@@ -454,6 +464,12 @@ class _Entry:
             _check_size(tol, kind, description.defaults[name])
             out.append(tol)
         return out
+
+
+def _check_description(description: object) -> None:
+    """The model a spec is read or checked against: a ``Description`` (a model's name or path, or
+    the Robot itself, would fail later with an AttributeError)."""
+    instance(description, Description, "description", "robot.description gives one")
 
 
 def _check_finite(name: str, text: Value, value: float) -> None:

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._arguments import whole
+from ._arguments import file_path, instance, whole
 from .arrays import check_seed
 from .errors import (
     DeltatolError,
@@ -157,6 +157,7 @@ def joint_grid(
             poses drawn uniformly within the ranges with ``seed`` (no grid).
         max_poses: a grid larger than this is refused before any allocation.
     """
+    instance(robot, Robot, "robot", "deltatol.load gives one")
     names = list(robot.actuated)
     lo, hi = _joint_ranges(robot, ranges)
     if counts is None and len(names) > GRID_JOINTS:
@@ -285,6 +286,7 @@ def cartesian_grid(
     point next to the last solved one); a point that cannot be reached, or only outside the
     joint limits, is kept with ``ok=False``, NaN joints and the IK's reason.
     """
+    instance(robot, Robot, "robot", "deltatol.load gives one")
     if (box is None) == (plane is None):
         raise InvalidParameterError(
             "box/plane", (box, plane), "give exactly one of box=(lo, hi) and plane=(z, lo_xy, hi_xy)"
@@ -378,6 +380,8 @@ def from_csv(path: str | Path, robot: Robot) -> Workspace:
     Rows outside the joint limits (or points the IK cannot reach) are kept with ``ok=False`` and a
     reason that starts with the row's number (``row 4: joint limit: ...``).
     """
+    instance(robot, Robot, "robot", "deltatol.load gives one")
+    path = file_path(path, "path")
     file, header, rows = read_table(path, WorkspaceError)
     joints = joint_columns(robot.actuated, joint_kinds(robot.solver.prismatic))
     found_joints = {w[0]: find_column(file, header, *w, error=WorkspaceError) for w in joints}
@@ -477,6 +481,7 @@ def parse_workspace(
     seed: int = 0,
 ) -> Workspace:
     """The workspace the CLI flags ask for (see the module's docstring); the default is the joint grid."""
+    instance(robot, Robot, "robot", "deltatol.load gives one")
     if xy is not None and plane is None:
         raise InvalidParameterError("--xy", xy, "--xy is the rectangle of a --plane: give --plane Z too")
     if counts is not None and box is None and plane is None:

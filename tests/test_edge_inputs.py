@@ -10,7 +10,7 @@ import pytest
 
 import deltatol
 from deltatol.cli import main
-from deltatol.errors import ModelError
+from deltatol.errors import DeltatolError, ModelError
 
 #: a planar 2R arm (j1 about z at the base, j2 0.3 m out, tool0 0.2 m further)
 ARM = (
@@ -176,3 +176,105 @@ def test_a_pose_file_whose_rows_all_fail_names_them(tmp_path: Path, capsys: pyte
     err = capsys.readouterr().err
     assert "no pose of the workspace can be used" in err
     assert "row 2: joint limit: motor_1" in err and "row 3: joint limit: motor_3" in err
+
+
+# --- API types and shapes at the edge ----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def delta() -> deltatol.Robot:
+    return deltatol.load("delta_revolute")
+
+
+def _api_calls(robot: deltatol.Robot) -> dict[str, tuple[object, str]]:
+    """Calls of the public API with one argument of a wrong type or shape: (call, the words the
+    message must hold)."""
+    import numpy as np
+
+    from deltatol import closed_form, workspace
+    from deltatol.tolerance import ToleranceSpec
+
+    g = robot.closed_form()
+    return {
+        "parse-str-description": (
+            lambda: ToleranceSpec.parse(["upper_arm_1=30um"], "delta_revolute"),  # type: ignore[arg-type]
+            "'description'.*Description is expected.*not a str",
+        ),
+        "parse-robot-description": (
+            lambda: ToleranceSpec.parse(["upper_arm_1=30um"], robot),  # type: ignore[arg-type]
+            "'description'.*not a Robot",
+        ),
+        "toml-int-path": (
+            lambda: ToleranceSpec.from_toml(5, robot.description),  # type: ignore[arg-type]
+            "value 5 for parameter 'path'.*file path",
+        ),
+        "check-str": (
+            lambda: ToleranceSpec.symmetric({"upper_arm_1": 1e-5}).check("x", {}),  # type: ignore[arg-type]
+            "'description'",
+        ),
+        "symmetric-list": (
+            lambda: ToleranceSpec.symmetric([("upper_arm_1", 1e-5)]),  # type: ignore[arg-type]
+            "'values'.*mapping",
+        ),
+        "forward-shape": (lambda: closed_form.forward(g, np.zeros((2, 5))), r"forward's q.*\(2, 5\).*\(N, 3\)"),
+        "inverse-3d": (lambda: closed_form.inverse(g, np.zeros((2, 3, 1))), r"inverse's p.*\(2, 3, 1\)"),
+        "forward-empty": (lambda: closed_form.forward(g, np.zeros((0, 3))), r"\(0, 3\)"),
+        "forward-geometry": (lambda: closed_form.forward("g", np.zeros((1, 3))), "'geom'.*DeltaGeometry"),  # type: ignore[arg-type]
+        "geometry-rows": (
+            lambda: closed_form.forward(closed_form.perturbed(g, ["upper_arm_1"], np.zeros((4, 1))), np.zeros((3, 3))),
+            r"1 or 4 rows",
+        ),
+        "geometry-field": (
+            lambda: closed_form.DeltaGeometry(
+                "revolute", g.base_radius, g.platform_radius, np.array([0.4, 0.4]), g.lower_arm, g.leg_angle
+            ),
+            r"upper_arm has shape \(2,\)",
+        ),
+        "perturbed-str-names": (
+            lambda: closed_form.perturbed(g, "upper_arm_1", np.zeros((2, 1))),  # type: ignore[arg-type]
+            "'names'.*list",
+        ),
+        "perturbed-columns": (lambda: closed_form.perturbed(g, ["upper_arm_1"], np.zeros((2, 2))), r"\(M, 1\)"),
+        "grid-str-robot": (lambda: workspace.joint_grid("delta_revolute", counts=3), "'robot'.*Robot is expected"),  # type: ignore[arg-type]
+        "box-str-robot": (
+            lambda: workspace.cartesian_grid("r", box=([0, 0, -1.2], [0.1, 0.1, -1.1])),  # type: ignore[arg-type]
+            "'robot'",
+        ),
+        "csv-int-path": (lambda: workspace.from_csv(5, robot), "value 5 for parameter 'path'"),  # type: ignore[arg-type]
+    }
+
+
+_CALLS = [
+    "parse-str-description", "parse-robot-description", "toml-int-path", "check-str", "symmetric-list",
+    "forward-shape", "inverse-3d", "forward-empty", "forward-geometry", "geometry-rows", "geometry-field",
+    "perturbed-str-names", "perturbed-columns", "grid-str-robot", "box-str-robot", "csv-int-path",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", _CALLS)
+def test_api_arguments_of_a_wrong_type_or_shape_are_refused(delta: deltatol.Robot, case: str) -> None:
+    call, words = _api_calls(delta)[case]
+    with pytest.raises(DeltatolError, match=words):
+        call()  # type: ignore[operator]
+
+
+def test_closed_form_keeps_good_batches(delta: deltatol.Robot) -> None:
+    """(3,) and (N, 3) poses, and M geometries over 1 or M poses, as before: the platform centre
+    from an independent sphere intersection (Newton on |B_i - C_i(p)| = l_i)."""
+    import numpy as np
+
+    from deltatol import closed_form
+
+    g = delta.closed_form()
+    q = np.radians([20.0, 30.0, 40.0])
+    p, ok = closed_form.forward(g, q)
+    assert p.shape == (1, 3) and ok.all()
+    centres = closed_form.sphere_centres(g, q)[0]
+    x = np.array([0.0, 0.0, -1.0])
+    for _ in range(50):  # Newton on the three sphere equations, below the base
+        f = np.sum((x - centres) ** 2, axis=1) - g.lower_arm**2
+        x = x - np.linalg.solve(2 * (x - centres), f)
+    assert np.allclose(p[0], x, atol=1e-12)
+    batch = closed_form.perturbed(g, ["upper_arm_1"], np.zeros((4, 1)))
+    assert closed_form.forward(batch, q)[0].shape == (4, 3)
+    assert np.allclose(closed_form.forward(batch, np.tile(q, (4, 1)))[0], x, atol=1e-12)
