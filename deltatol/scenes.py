@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,9 +30,11 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
             f"{path} is not a study folder: no summary.json (run deltatol study delta-tolerance --out {path})"
         )
     meta = _read_summary(summary)
-    if meta.get("study") != "delta-tolerance":
-        raise StudyFolderError(f"{path} holds a {meta.get('study')!r} study; --study needs a delta-tolerance one")
-    if meta.get("format_version") != STUDY_FORMAT_VERSION:
+    study = _entry(meta, "study", summary)
+    if study != "delta-tolerance":
+        raise StudyFolderError(f"{path} holds a {study!r} study; --study needs a delta-tolerance one")
+    _entry(meta, "poses", summary)
+    if _entry(meta, "format_version", summary) != STUDY_FORMAT_VERSION:
         raise StudyFolderError(
             f"{path} was written by another deltatol version (format "
             f"{meta.get('format_version')!r}, this one reads {STUDY_FORMAT_VERSION}); run the study again"
@@ -46,6 +49,16 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
     missing = sorted({"q", "nominal", "tolerances", "errors", "deviated"} - set(arrays))
     if missing:
         raise StudyFolderError(f"{path / 'workspace.npz'} lacks {', '.join(missing)}; run the study again")
+    n, levels = len(arrays["q"]), len(np.atleast_1d(arrays["tolerances"]))
+    shapes = {"q": (n, 3), "nominal": (n, 3), "tolerances": (levels,), "errors": (levels, n), "deviated": (n, 3)}
+    for key, shape in shapes.items():
+        if arrays[key].shape != shape or arrays[key].dtype.kind not in "fi":
+            raise StudyFolderError(
+                f"{path / 'workspace.npz'}: {key} is {arrays[key].dtype} of shape {arrays[key].shape}, not numbers "
+                f"of shape {shape}; run the study again"
+            )
+    if not (np.isfinite(arrays["q"]).all() and np.isfinite(arrays["tolerances"]).all()):
+        raise StudyFolderError(f"{path / 'workspace.npz'}: q or tolerances hold NaN or infinity; run the study again")
     if meta.get("poses") != len(arrays["q"]):  # files of two runs side by side
         raise StudyFolderError(
             f"{path} mixes two runs: summary.json is for {meta.get('poses')} poses, workspace.npz holds "
@@ -55,16 +68,58 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
 
 
 def _read_summary(summary: Path) -> dict[str, object]:
-    """A folder's summary.json as a table; :class:`StudyFolderError` naming it if it cannot be read."""
+    """A folder's summary.json as a table; :class:`StudyFolderError` naming it if it cannot be
+    read (read as a user's file: a FIFO or a huge file refused, not read) or is not standard JSON
+    (deltatol writes no NaN or Infinity)."""
+    from .units import reason
+    from .user_files import MAX_TEXT_BYTES, InputFileError, read_text
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"{constant} is not a JSON number")
+
+    if not summary.exists() and not summary.is_symlink():
+        raise StudyFolderError(f"{summary.parent} lacks summary.json; run it again")
     try:
-        meta = json.loads(summary.read_text())
-    except FileNotFoundError:
-        raise StudyFolderError(f"{summary.parent} lacks summary.json; run it again") from None
-    except (OSError, ValueError) as exc:
-        raise StudyFolderError(f"{summary} cannot be read ({exc}); run it again") from None
+        meta = json.loads(read_text(summary, "summary.json", MAX_TEXT_BYTES), parse_constant=refuse)
+    except InputFileError as exc:
+        raise StudyFolderError(f"{summary} cannot be read ({reason(exc)}); run it again") from None
+    except ValueError as exc:
+        raise StudyFolderError(f"{summary} is not standard JSON ({exc}); run it again") from None
     if not isinstance(meta, dict):
         raise StudyFolderError(f"{summary} is not a summary (not a JSON table); run it again")
     return meta
+
+
+#: what each summary.json entry the readers use must be: (types, what to say)
+_ENTRIES: dict[str, tuple[tuple[type, ...], str]] = {
+    "study": ((str,), "a study's name"),
+    "format_version": ((int,), "a whole number"),
+    "poses": ((int,), "a whole number of poses"),
+    "robot": ((str,), "a robot's name"),
+    "tool_frame": ((str,), "a frame name"),
+    "description": ((str,), "a description's path"),
+    "parameters": ((dict,), "a table of parameter -> value [m or rad]"),
+    "worst_pose_joints": ((dict,), "a table of joint -> value [rad or m]"),
+}
+
+
+def _entry(meta: dict[str, object], key: str, summary: Path, required: bool = True) -> object:
+    """``meta[key]`` checked against :data:`_ENTRIES` (a bool is no number; a table's values are
+    finite numbers); :class:`StudyFolderError` naming the file, the entry and what was expected."""
+    types, expected = _ENTRIES[key]
+    if key not in meta:
+        if required:
+            raise StudyFolderError(f"{summary} has no entry {key!r} ({expected}); run it again")
+        return None
+    value = meta[key]
+    bad = isinstance(value, bool) or not isinstance(value, types)
+    if not bad and isinstance(value, dict):
+        bad = not all(isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) for v in value.values())
+    if not bad and key == "poses":
+        bad = value < 0  # type: ignore[operator]
+    if bad:
+        raise StudyFolderError(f"{summary}: entry {key!r} is {value!r:.80}, not {expected}; run it again")
+    return value
 
 
 class StudyRobotMismatchError(StudyFolderError):
@@ -77,10 +132,10 @@ def is_analysis_folder(folder: str | Path) -> bool:
     if not summary.is_file():
         return False
     try:
-        meta = json.loads(summary.read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(meta, dict) and "error_model" in meta
+        meta = _read_summary(summary)
+    except StudyFolderError:
+        return False  # the delta-tolerance reader names what is wrong with it
+    return "error_model" in meta
 
 
 #: parameter values that differ by more than this [m or rad] are another geometry
@@ -92,17 +147,17 @@ MISMATCHES_SHOWN = 12
 def check_analysis_robot(meta: dict[str, object], robot: Robot, folder: str | Path) -> None:
     """Refuse (:class:`StudyRobotMismatchError`) an analysis made for another robot: its name, tool
     frame and every parameter value in ``summary.json`` must match the loaded robot's (to 1e-12)."""
-    if meta.get("robot") != robot.name:
+    summary = Path(folder) / "summary.json"
+    if _entry(meta, "robot", summary) != robot.name:
         raise StudyRobotMismatchError(
             f"{folder} was analysed on robot {meta.get('robot')!r}, not on the loaded {robot.name!r}; "
             f"load the robot it was made for ({meta.get('description')})"
         )
     differences: list[str] = []
-    if "tool_frame" in meta and meta["tool_frame"] != robot.tool_name:
-        differences.append(f"tool frame {meta['tool_frame']!r} in the analysis, {robot.tool_name!r} loaded")
-    saved = meta.get("parameters") or {}
-    if not isinstance(saved, dict):
-        raise StudyFolderError(f"{folder}: summary.json's parameters are not a table; run the analysis again")
+    tool = _entry(meta, "tool_frame", summary, required=False)
+    if tool is not None and tool != robot.tool_name:
+        differences.append(f"tool frame {tool!r} in the analysis, {robot.tool_name!r} loaded")
+    saved: dict[str, float] = _entry(meta, "parameters", summary)  # type: ignore[assignment]
     loaded = robot.parameters
     for name in sorted(set(saved) | set(loaded)):
         unit = "rad" if robot.description.kind(name) == "angle" else "m"
@@ -125,28 +180,70 @@ def check_analysis_robot(meta: dict[str, object], robot: Robot, folder: str | Pa
 def load_analysis(folder: str | Path, robot: Robot) -> dict[str, object]:
     """An analysis folder checked against ``robot`` (:func:`check_analysis_robot`): its summary,
     the nominal tool points [m] and worst-case errors [um] per pose (from worst_case.csv)."""
-    import csv
-
     path = Path(folder)
     meta = _read_summary(path / "summary.json")
     check_analysis_robot(meta, robot, path)
-    table = path / "worst_case.csv"
-    if not table.is_file():
-        raise StudyFolderError(f"{path} lacks worst_case.csv; run the analysis again")
-    with open(table, newline="") as handle:
-        rows = list(csv.DictReader(handle))
-    try:
-        points = np.array([[float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"])] for r in rows]) * 1e-3
-        error = np.array([float(r["error_um"]) for r in rows])
-        bound = np.array([float(r.get("bound_um") or r["error_um"]) for r in rows])
-    except (KeyError, ValueError) as exc:
-        raise StudyFolderError(f"{table} is not an analysis table ({exc}); run the analysis again") from None
-    if "poses" in meta and meta["poses"] != len(rows):  # files of two runs side by side
+    poses: int = _entry(meta, "poses", path / "summary.json")  # type: ignore[assignment]
+    joints = _entry(meta, "worst_pose_joints", path / "summary.json", required=False)
+    if isinstance(joints, dict) and joints and set(joints) != set(robot.actuated):
         raise StudyFolderError(
-            f"{path} mixes two runs: summary.json is for {meta['poses']} poses, worst_case.csv has {len(rows)} "
-            "rows; run the analysis again"
+            f"{path / 'summary.json'}: entry 'worst_pose_joints' names {', '.join(sorted(joints))}, not the "
+            f"robot's actuated joints {', '.join(robot.actuated)}; run the analysis again"
         )
+    table = path / "worst_case.csv"
+    points, error, bound = _read_worst_case(table, poses)
     return {"summary": meta, "points": points.reshape(-1, 3), "error_um": error, "bound_um": bound}
+
+
+def _read_worst_case(table: Path, poses: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tool points (N, 3) [m], worst-case errors and bounds (N,) [um] of an analysis'
+    worst_case.csv, every row whole and every cell a number (:func:`units.parse_number`; a bound
+    may be ``inf``, one not proven finite), ``poses`` rows (summary.json's count): a
+    :class:`StudyFolderError` naming the file, the row and the column otherwise."""
+    import csv
+    import io
+
+    from .errors import InvalidParameterError
+    from .units import parse_number, reason
+    from .user_files import MAX_TABLE_BYTES, InputFileError, read_text
+
+    if not table.exists() and not table.is_symlink():
+        raise StudyFolderError(f"{table.parent} lacks worst_case.csv; run the analysis again")
+    try:
+        reader = csv.reader(io.StringIO(read_text(table, "worst_case.csv", MAX_TABLE_BYTES), newline=""))
+        header, *rows = list(reader) or [[]]
+    except InputFileError as exc:
+        raise StudyFolderError(f"{table} cannot be read ({reason(exc)}); run the analysis again") from None
+    except csv.Error as exc:
+        raise StudyFolderError(f"{table} is not a CSV table ({exc}); run the analysis again") from None
+    columns = ("x_mm", "y_mm", "z_mm", "error_um", "bound_um")
+    missing = [c for c in columns if c not in header]
+    if missing:
+        raise StudyFolderError(
+            f"{table} is not an analysis table: no column {', '.join(missing)} in its header; run the analysis again"
+        )
+    if len(rows) != poses:  # cut short, or files of two runs side by side
+        raise StudyFolderError(
+            f"{table} has {len(rows)} pose rows, summary.json says {poses} poses (a file cut short, or files of two "
+            "runs); run the analysis again"
+        )
+    at = [header.index(c) for c in columns]
+    values = np.empty((len(rows), len(columns)))
+    for i, row in enumerate(rows):
+        where = f"{table} row {i + 2}"  # the header is row 1
+        if len(row) != len(header):
+            raise StudyFolderError(
+                f"{where} has {len(row)} cells, the header {len(header)} (a file cut short?); run the analysis again"
+            )
+        for j, (column, k) in enumerate(zip(columns, at, strict=True)):
+            cell = row[k]
+            try:
+                values[i, j] = math.inf if column == "bound_um" and cell.strip() == "inf" else parse_number(cell, where)
+            except InvalidParameterError:
+                raise StudyFolderError(
+                    f"{where}, column {column!r}: {cell!r} is not a finite number; run the analysis again"
+                ) from None
+    return values[:, :3] * 1e-3, values[:, 3], values[:, 4]
 
 
 def analysis_scene(

@@ -4,6 +4,7 @@ environment variables that break libraries. Each refusal is a ``DeltatolError`` 
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -278,3 +279,121 @@ def test_closed_form_keeps_good_batches(delta: deltatol.Robot) -> None:
     batch = closed_form.perturbed(g, ["upper_arm_1"], np.zeros((4, 1)))
     assert closed_form.forward(batch, q)[0].shape == (4, 3)
     assert np.allclose(closed_form.forward(batch, np.tile(q, (4, 1)))[0], x, atol=1e-12)
+
+
+# --- study and analysis folders read back by view --study ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def analysis_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An analyze folder of the revolute Delta on a 2^3 grid (8 poses)."""
+    out = tmp_path_factory.mktemp("analysis") / "o"
+    argv = ["analyze", "delta_revolute", "--grid", "2", "--tol", "upper_arm_?=30um", "--out", str(out), "--quiet"]
+    assert main([*argv, "--in-process"]) == 0
+    return out
+
+
+def _copy(folder: Path, to: Path) -> Path:
+    import shutil
+
+    shutil.copytree(folder, to, symlinks=True)
+    return to
+
+
+def _cell(text: str, column: str, value: str) -> str:
+    """``text`` (a CSV table) with row 2's cell of ``column`` replaced by ``value``."""
+    lines = text.splitlines(keepends=True)
+    cells = lines[1].rstrip("\n").split(",")
+    cells[lines[0].rstrip("\n").split(",").index(column)] = value
+    lines[1] = ",".join(cells) + "\n"
+    return "".join(lines)
+
+
+def _view(folder: Path, tmp_path: Path) -> int:
+    return main(["view", "delta_revolute", "--study", str(folder), "--html", str(tmp_path / "s.html")])
+
+
+@pytest.mark.parametrize(
+    ("edit", "expected"),
+    [
+        (lambda text: text[:300], r"worst_case.csv has \d pose rows, summary.json says 8 poses"),
+        (lambda text: text.rstrip("\n")[:-3] + "\n", r"worst_case.csv row 9 has \d+ cells"),
+        (lambda text: _cell(text, "error_um", "nan"), r"row 2, column 'error_um': 'nan'"),
+        (lambda text: _cell(text, "x_mm", "1_0"), r"row 2, column 'x_mm': '1_0'"),
+        (lambda text: text.replace("error_um", "err", 1), r"no column error_um"),
+    ],
+    ids=["cut-rows", "cut-cell", "nan", "underscore", "header"],
+)
+def test_view_validates_an_analysis_table(
+    analysis_dir: Path, tmp_path: Path, edit: object, expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = _copy(analysis_dir, tmp_path / "o")
+    table = folder / "worst_case.csv"
+    table.write_text(edit(table.read_text()))  # type: ignore[operator]
+    assert _view(folder, tmp_path) == 2
+    err = capsys.readouterr().err
+    assert re.search(expected, err), err
+    assert err.count("\n") == 1 and not (tmp_path / "s.html").exists()
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        ({"poses": "8"}, r"entry 'poses' is '8', not a whole number"),
+        ({"poses": True}, r"entry 'poses' is True"),
+        ({"robot": None}, r"entry 'robot' is None, not a robot's name"),
+        ({"parameters": {"upper_arm_1": "0.4"}}, r"entry 'parameters'"),
+        ({"worst_pose_joints": {"motor_1": 0.1}}, r"'worst_pose_joints' names motor_1, not the robot's actuated"),
+    ],
+)
+def test_view_validates_an_analysis_summary(
+    analysis_dir: Path, tmp_path: Path, change: dict[str, object], expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    folder = _copy(analysis_dir, tmp_path / "o")
+    summary = folder / "summary.json"
+    summary.write_text(json.dumps({**json.loads(summary.read_text()), **change}))
+    assert _view(folder, tmp_path) == 2
+    err = capsys.readouterr().err
+    assert "summary.json" in err and re.search(expected, err), err
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ('{"robot": NaN}', r"summary.json is not standard JSON \(NaN is not a JSON number\)"),
+        ('{"study": "delta-tolerance", "poses": Infinity}', r"not standard JSON \(Infinity"),
+        ('{"format_version": 1}', r"summary.json has no entry 'study'"),
+        ('{"study": 5}', r"entry 'study' is 5, not a study's name"),
+    ],
+)
+def test_view_validates_a_study_summary(
+    tmp_path: Path, text: str, expected: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "st"
+    folder.mkdir()
+    (folder / "summary.json").write_text(text)
+    (folder / "worst_case.csv").write_text("x\n1\n")
+    assert _view(folder, tmp_path) == 2
+    err = capsys.readouterr().err
+    assert re.search(expected, err), err
+
+
+def test_view_validates_a_study_workspace(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    import numpy as np
+
+    from deltatol.study_files import STUDY_FORMAT_VERSION
+
+    folder = tmp_path / "st"
+    folder.mkdir()
+    summary = {"study": "delta-tolerance", "format_version": STUDY_FORMAT_VERSION, "poses": 4}
+    (folder / "summary.json").write_text(json.dumps(summary))
+    four = np.zeros((4, 3))
+    np.savez(
+        folder / "workspace.npz", q=four, nominal=four, tolerances=np.ones(2), deviated=four, errors=np.zeros((2, 5))
+    )
+    assert _view(folder, tmp_path) == 2
+    assert re.search(r"workspace.npz: errors is float64 of shape \(2, 5\).*\(2, 4\)", capsys.readouterr().err)
