@@ -1000,9 +1000,14 @@ def _check_paths(args: argparse.Namespace) -> None:
 
 def _check_options(args: argparse.Namespace) -> None:
     """A person's network addresses and worker count, checked where they are read (before any
-    work, any process): their option names the error."""
+    work, any process): their option names the error; so is the environment numba reads when the
+    first command module imports it (``NUMBA_NUM_THREADS=0`` fails inside that import)."""
     from ._addresses import check_host, check_scheduler
+    from ._environment import check_numba_threads, drop_plot_backend
     from .limits import check_workers
+
+    check_numba_threads()
+    drop_plot_backend()  # figures are drawn on the Agg canvas, whatever the user's MPLBACKEND
 
     if getattr(args, "host", None) is not None:
         check_host(args.host, "--host")
