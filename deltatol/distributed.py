@@ -42,6 +42,7 @@ import numpy as np
 
 from ._addresses import check_scheduler
 from ._bundled import bundled_robots, robots_dir
+from ._environment import dask_start_error
 from ._signals import deferred
 from .analysis.chunks import ChunkFunction
 from .analysis.error_model import ErrorModel
@@ -396,19 +397,22 @@ def cluster(
                 # closes: nothing is left in TMPDIR, after Ctrl-C too
                 scratch = tempfile.mkdtemp(prefix="deltatol-dask-")
                 settings.enter_context(dask.config.set({"temporary-directory": scratch}))  # scheduler, nannies
-                local = LocalCluster(
-                    local_directory=scratch,
-                    n_workers=workers or min(os.cpu_count() or 1, max_workers()),
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,  # no dashboard; its small HTTP server on any free port:
-                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                    silence_logs=logging.CRITICAL,  # a closing worker's heartbeat errors are no news
-                    # bounds a worker's start (else a worker that cannot start is waited for without
-                    # end) and makes a worker whose scheduler has gone close itself
-                    death_timeout=START_TIMEOUT,
-                )
+                try:
+                    local = LocalCluster(
+                        local_directory=scratch,
+                        n_workers=workers or min(os.cpu_count() or 1, max_workers()),
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=None,  # no dashboard; its small HTTP server on any free port:
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                        silence_logs=logging.CRITICAL,  # a closing worker's heartbeat errors are no news
+                        # bounds a worker's start (else a worker that cannot start is waited for without
+                        # end) and makes a worker whose scheduler has gone close itself
+                        death_timeout=START_TIMEOUT,
+                    )
+                except Exception as exc:  # Dask's message names no setting: name the DASK_ variables
+                    raise dask_start_error(exc) from None
                 client = Client(local)
         yield DaskChunks(client, recipe)
     finally:

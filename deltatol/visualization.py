@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from . import packages
 from ._addresses import check_host
+from ._environment import import_quietly
 from .errors import DeltatolError
 from .output import GENERATOR_META, write_text
 from .robot import Robot
@@ -126,6 +127,7 @@ class SceneRecorder:
     server_proc = None
 
     def __init__(self) -> None:
+        import_quietly("meshcat")  # its import-time DeprecationWarning is no error of the user's
         from meshcat.servers.tree import SceneTree
 
         self.tree: Any = SceneTree()
@@ -214,7 +216,7 @@ class Scene:
         host: str = LOCAL_HOST,
         serve: bool = True,
     ) -> None:
-        import meshcat
+        meshcat = import_quietly("meshcat")  # its import-time DeprecationWarning is no error of the user's
         from meshcat.visualizer import ViewerWindow
         from pinocchio.visualize import MeshcatVisualizer
 
