@@ -4,7 +4,10 @@ environment variables that break libraries. Each refusal is a ``DeltatolError`` 
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -397,3 +400,76 @@ def test_view_validates_a_study_workspace(tmp_path: Path, capsys: pytest.Capture
     )
     assert _view(folder, tmp_path) == 2
     assert re.search(r"workspace.npz: errors is float64 of shape \(2, 5\).*\(2, 4\)", capsys.readouterr().err)
+
+
+# --- environment variables that break libraries ------------------------------------------------
+
+
+def _run(argv: list[str], env: dict[str, str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    """``python -m deltatol ARGV`` in a fresh process with ``env`` added (libraries read it when imported)."""
+    full = {**os.environ, **env}
+    return subprocess.run(
+        [sys.executable, "-P", "-m", "deltatol", *argv],
+        env=full,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+
+
+_ANALYZE = ["analyze", "delta_revolute", "--grid", "2", "--tol", "upper_arm_?=30um", "--out", "o", "--quiet"]
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "abc", "\uff12"])
+def test_a_bad_numba_thread_count_is_one_line_naming_it(tmp_path: Path, value: str) -> None:
+    run = _run([*_ANALYZE, "--in-process"], {"NUMBA_NUM_THREADS": value}, tmp_path)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
+    assert f"invalid value {value!r} for parameter 'NUMBA_NUM_THREADS (environment variable)'" in run.stderr
+
+
+def test_a_numba_thread_count_check_keeps_good_values(monkeypatch: pytest.MonkeyPatch) -> None:
+    from deltatol._environment import check_numba_threads
+
+    for value in ("1", " 2 ", "64"):
+        monkeypatch.setenv("NUMBA_NUM_THREADS", value)
+        check_numba_threads()
+    monkeypatch.delenv("NUMBA_NUM_THREADS")
+    check_numba_threads()
+
+
+def test_mplbackend_does_not_matter_to_the_figures(tmp_path: Path) -> None:
+    run = _run([*_ANALYZE, "--in-process"], {"MPLBACKEND": "nonsense"}, tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "o" / "worst_case.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_pythonwarnings_error_does_not_break_a_scene(tmp_path: Path) -> None:
+    """meshcat's import-time DeprecationWarning (pyzmq's old event loop) is no error of the user's;
+    deltatol's own code still runs under the user's filter."""
+    run = _run(["view", "delta_revolute", "--html", "s.html"], {"PYTHONWARNINGS": "error"}, tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "<html" in (tmp_path / "s.html").read_text().lower()
+
+
+def test_a_dask_start_failure_names_the_dask_variables(monkeypatch: pytest.MonkeyPatch) -> None:
+    from deltatol._environment import EnvironmentVariableError, dask_start_error
+
+    for name in [n for n in os.environ if n.startswith("DASK_")]:
+        monkeypatch.delenv(name)
+    failure = RuntimeError("Nanny failed to start.")
+    assert dask_start_error(failure) is failure  # nothing of the user's to name: Dask's own error
+    monkeypatch.setenv("DASK_DISTRIBUTED__WORKER__MEMORY__TARGET", "banana")
+    error = dask_start_error(failure)
+    assert isinstance(error, EnvironmentVariableError)
+    assert "DASK_DISTRIBUTED__WORKER__MEMORY__TARGET='banana'" in str(error) and "Nanny failed" in str(error)
+
+
+def test_a_bad_dask_variable_is_one_line_naming_it(tmp_path: Path) -> None:
+    env = {"DASK_DISTRIBUTED__WORKER__MEMORY__TARGET": "banana"}
+    run = _run([*_ANALYZE, "--workers", "1"], env, tmp_path)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.count("\n") == 1 and "DASK_DISTRIBUTED__WORKER__MEMORY__TARGET='banana'" in run.stderr
+    assert not (tmp_path / "o").exists()
