@@ -345,7 +345,7 @@ def expand(
             return str(robots_dir())
         return str(find_package(package, paths))
 
-    with _XACRO_LOCK, Sandbox(Path(path), [robots_dir(), *paths], find, trusted=trusted) as sandbox:
+    with _XACRO_LOCK, Sandbox(Path(path), [robots_dir()], find, trusted=trusted, package_folders=paths) as sandbox:
         try:
             document = xacro.process_file(str(path), mappings=mappings)
             text = sandbox.serialize(document)

@@ -137,6 +137,34 @@ def find_package(name: str, paths: Sequence[Path]) -> Path:
     raise PackageNotFoundError(name, [Path(p) for p in paths])
 
 
+def in_real_package(full: str | os.PathLike[str], paths: Sequence[str | os.PathLike[str]]) -> bool:
+    """True if the file ``full`` (symlinks resolved) lies in a ROS package under one of the package
+    folders ``paths``: some folder between it and that package folder (the package folder itself
+    included) holds a package.xml. A package folder is where packages are looked for, not a
+    place reads may happen: a loose file in it (or anywhere under ``ROS_PACKAGE_PATH=/``) is no
+    package's file."""
+    target = os.path.realpath(full)
+    for base in paths:
+        root = os.path.realpath(base)
+        if not _inside(target, root):
+            continue
+        folder = os.path.dirname(target)
+        while _inside(folder, root):
+            if os.path.isfile(os.path.join(folder, "package.xml")):
+                return True
+            if folder == root:
+                break
+            folder = os.path.dirname(folder)
+    return False
+
+
+def _inside(path: str, root: str) -> bool:
+    try:
+        return os.path.commonpath([path, root]) == root
+    except ValueError:  # one relative, one absolute
+        return False
+
+
 def inside_package(folder: Path, rel: str, reference: str) -> Path:
     """``folder / rel``, refused with PackageReferenceError (naming ``reference``) if it resolves,
     symlinks followed, outside the package ``folder``."""
@@ -179,16 +207,18 @@ def resolve_uri(uri: str, base_dir: Path, paths: Sequence[Path]) -> Path | None:
 
 def _check_allowed(path: Path, uri: str, base_dir: Path, paths: Sequence[Path]) -> None:
     """Refuse a mesh file outside the trees a description may read: its own folder (or the ROS
-    package holding it), the package folders and the bundled robots, symlinks resolved; as
-    the restricted xacro expansion reads (``deltatol.xacro_sandbox``)."""
+    package holding it), the bundled robots and the real packages under the package folders
+    (:func:`in_real_package`), symlinks resolved; as the restricted xacro expansion reads
+    (``deltatol.xacro_sandbox``)."""
     from ._bundled import robots_dir
 
     own = Path(os.path.realpath(base_dir))
-    roots = [os.path.realpath(r) for r in (package_root(own) or own, *paths, robots_dir())]
+    roots = [os.path.realpath(r) for r in (package_root(own) or own, robots_dir())]
     full = os.path.realpath(path)
-    if not any(os.path.commonpath([full, root]) == root for root in roots):
+    if not any(_inside(full, root) for root in roots) and not in_real_package(full, paths):
         raise PackageReferenceError(
             uri,
-            f"it reads {full}, outside the description's folder {roots[0]} and the package folders "
-            f"({', '.join(roots[1:-1]) or 'none'}; add one with --package-path)",
+            f"it reads {full}, outside the description's folder {roots[0]} and the ROS packages (folders with a "
+            f"package.xml) under the package folders ({', '.join(map(str, paths)) or 'none'}; add one with "
+            "--package-path)",
         )

@@ -45,7 +45,7 @@ from xacro import substitution_args
 
 from .errors import DeltatolError, ExpansionLimitError, PackageReferenceError, UnsafeDescriptionError
 from .packages import PACKAGE_LEVELS as PACKAGE_LEVELS
-from .packages import package_root
+from .packages import in_real_package, package_root
 from .urdf_checks import read_description
 from .user_files import MAX_TEXT_BYTES, read_text
 
@@ -672,11 +672,21 @@ class Sandbox:
         roots: folders reads may happen in, besides the description's own folder (or its ROS
             package) and the folders ``find`` returns.
         find: ``$(find pkg)``: the package's folder.
+        package_folders: where packages are looked for; a read may happen in a real package
+            under one of them (``packages.in_real_package``), never in a loose file there.
         trusted: keep xacro's own evaluator and unrestricted reads (the bounds still hold).
     """
 
-    def __init__(self, path: Path, roots: Sequence[Path], find: Callable[[str], str], trusted: bool = False) -> None:
+    def __init__(
+        self,
+        path: Path,
+        roots: Sequence[Path],
+        find: Callable[[str], str],
+        trusted: bool = False,
+        package_folders: Sequence[Path] = (),
+    ) -> None:
         self.path = Path(path)
+        self.package_folders = [os.path.realpath(p) for p in package_folders]
         own = Path(os.path.realpath(self.path)).parent
         self.roots = [str(package_root(own) or own)] + [os.path.realpath(r) for r in roots]
         self._find = find
@@ -830,15 +840,16 @@ class Sandbox:
     def check_read(self, filename: str, what: str, where: str) -> None:
         """Refuse reading ``filename`` (relative to xacro's root_dir) outside the roots."""
         full = os.path.realpath(os.path.join(xacro.root_dir, filename))
-        if any(_inside(full, root) for root in self.roots):
+        if any(_inside(full, root) for root in self.roots) or in_real_package(full, self.package_folders):
             return
-        shown = ", ".join(dict.fromkeys(self.roots[1:6])) + (", ..." if len(self.roots) > 6 else "")
+        shown = ", ".join(dict.fromkeys(self.package_folders[:5])) + (", ..." if len(self.package_folders) > 5 else "")
         raise self.fail(
             UnsafeDescriptionError(
                 what,
                 where,
-                f"it reads {full}, outside the description's folder {self.roots[0]} and the package folders "
-                f"({shown or 'none'}; add one with --package-path)",
+                f"it reads {full}, outside the description's folder {self.roots[0]}, the packages it finds and the "
+                f"ROS packages (folders with a package.xml) under the package folders ({shown or 'none'}; add one "
+                "with --package-path)",
             )
         )
 

@@ -24,6 +24,7 @@ from deltatol.errors import (
     PackageReferenceError,
     TooLargeError,
     UnknownRobotError,
+    UnsafeDescriptionError,
 )
 from deltatol.urdf_checks import MAX_JOINTS, MAX_MOVABLE_JOINTS
 from deltatol.user_files import InputFileError
@@ -180,12 +181,19 @@ def test_package_uris_inside_their_package_resolve(tree: Path) -> None:
 @pytest.mark.parametrize("uri", ["file://{root}/secret/data.yaml", "{root}/secret/data.yaml", "../secret/data.yaml"])
 def test_mesh_files_stay_inside_the_allowed_trees(tree: Path, uri: str) -> None:
     """A mesh named by path or file:// is read only inside the description's folder (or its
-    package), the package folders and the bundled robots, as the xacro sandbox reads."""
+    package), the real packages under the package folders and the bundled robots, as the xacro
+    sandbox reads."""
     with pytest.raises(PackageReferenceError, match="outside the description's folder") as info:
         packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree / "pkgs"])
     assert CANARY not in str(info.value)
-    # the same file once its folder is given as a package folder
+    # its folder given as a package folder is where packages are looked for: a loose file there is no package's
+    with pytest.raises(PackageReferenceError, match="outside the description's folder") as info:
+        packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree / "secret"])
+    assert CANARY not in str(info.value)
+    # the same file once its folder is a ROS package there
+    (tree / "secret" / "package.xml").write_text("<package><name>secret</name></package>")
     assert packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree / "secret"]) is not None
+    assert packages.resolve_uri(uri.format(root=tree), tree / "desc", [tree]) is not None
 
 
 def test_mesh_files_inside_the_allowed_trees_resolve(tree: Path) -> None:
@@ -694,3 +702,40 @@ def test_a_plain_doctype_and_the_predefined_entities_still_load(tmp_path: Path) 
     path = tmp_path / "arm.urdf"
     path.write_text("<!DOCTYPE robot>" + TWO_LINK.replace('name="two_link"', 'name="a&amp;b &#233;"'))
     assert deltatol.load(path).parameters["j2.x"] == 0.5
+
+
+@pytest.mark.parametrize("where", ["package-path", "ROS_PACKAGE_PATH", "ROS_PACKAGE_PATH=/", "AMENT_PREFIX_PATH"])
+def test_a_package_folder_is_no_read_root(tmp_path: Path, where: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A folder packages are looked for in lets a xacro read the real packages under it (folders
+    with a package.xml), never its loose files, whichever way it is given."""
+    secret = tmp_path / "secret"
+    (secret / "share").mkdir(parents=True)
+    for folder in (secret, secret / "share"):
+        (folder / "canary.xacro").write_text(f'<robot {_XACRO_NS}><link name="{CANARY}"/></robot>')
+    target = secret / ("share" if where == "AMENT_PREFIX_PATH" else "") / "canary.xacro"
+    desc = tmp_path / "desc" / "arm.urdf.xacro"
+    desc.parent.mkdir()
+    desc.write_text(
+        TWO_LINK.replace("<robot ", f"<robot {_XACRO_NS} ", 1).replace(
+            "</robot>", f'<xacro:include filename="{target}"/></robot>'
+        )
+    )
+    paths: list[Path] = []
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    if where == "package-path":
+        paths = [secret]
+    elif where == "ROS_PACKAGE_PATH":
+        monkeypatch.setenv("ROS_PACKAGE_PATH", str(secret))
+    elif where == "ROS_PACKAGE_PATH=/":
+        monkeypatch.setenv("ROS_PACKAGE_PATH", "/")
+    else:
+        monkeypatch.setenv("AMENT_PREFIX_PATH", str(secret))
+    with pytest.raises(UnsafeDescriptionError, match="outside the description's folder") as info:
+        deltatol.load(desc, package_paths=paths)
+    assert CANARY not in str(info.value)
+    (target.parent / "package.xml").write_text("<package><name>secret</name></package>")
+    # a real package now: its file is read (and the two-link model stays loadable)
+    with pytest.raises(DeltatolError) as info:
+        deltatol.load(desc, package_paths=paths)
+    assert "outside the description's folder" not in str(info.value)
