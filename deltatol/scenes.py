@@ -33,7 +33,6 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
     study = _entry(meta, "study", summary)
     if study != "delta-tolerance":
         raise StudyFolderError(f"{path} holds a {study!r} study; --study needs a delta-tolerance one")
-    _entry(meta, "poses", summary)
     if _entry(meta, "format_version", summary) != STUDY_FORMAT_VERSION:
         raise StudyFolderError(
             f"{path} was written by another deltatol version (format "
@@ -49,7 +48,9 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
     missing = sorted({"q", "nominal", "tolerances", "errors", "deviated"} - set(arrays))
     if missing:
         raise StudyFolderError(f"{path / 'workspace.npz'} lacks {', '.join(missing)}; run the study again")
-    n, levels = len(arrays["q"]), len(np.atleast_1d(arrays["tolerances"]))
+    # a 0-d array has no len(): its shape is refused below
+    n = arrays["q"].shape[0] if arrays["q"].ndim else 0
+    levels = len(np.atleast_1d(arrays["tolerances"]))
     shapes = {"q": (n, 3), "nominal": (n, 3), "tolerances": (levels,), "errors": (levels, n), "deviated": (n, 3)}
     for key, shape in shapes.items():
         if arrays[key].shape != shape or arrays[key].dtype.kind not in "fi":
@@ -59,7 +60,7 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
             )
     if not (np.isfinite(arrays["q"]).all() and np.isfinite(arrays["tolerances"]).all()):
         raise StudyFolderError(f"{path / 'workspace.npz'}: q or tolerances hold NaN or infinity; run the study again")
-    if meta.get("poses") != len(arrays["q"]):  # files of two runs side by side
+    if _entry(meta, "poses", summary) != len(arrays["q"]):  # files of two runs side by side
         raise StudyFolderError(
             f"{path} mixes two runs: summary.json is for {meta.get('poses')} poses, workspace.npz holds "
             f"{len(arrays['q'])}; run the study again"
