@@ -13,6 +13,7 @@ Everything is vectorised over poses: ``q`` is (N, 3), results (N, 3) or (N, 3, 3
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,10 +76,28 @@ class DeltaGeometry:
             )
 
     @classmethod
-    def from_parameters(cls, kind: str, values: dict[str, float]) -> DeltaGeometry:
+    def from_parameters(cls, kind: str, values: Mapping[str, float]) -> DeltaGeometry:
         """Geometry from a bundled Delta's parameter values (both rods of a leg equal)."""
+        if not isinstance(kind, str) or kind not in KINDS:
+            raise InvalidParameterError("kind", kind, f"valid kinds are {', '.join(KINDS)}")
+        if not isinstance(values, Mapping):
+            raise InvalidParameterError(
+                "values", values, "a mapping of parameter -> value [m or rad] (robot.parameters)"
+            )
         radius_key = "base_radius" if kind == "revolute" else "rail_radius"
         legs = range(1, 4)
+        needed = [
+            name
+            for i in legs
+            for name in (f"{radius_key}_{i}", f"platform_radius_{i}", f"lower_arm_{i}a", f"lower_arm_{i}b")
+        ]
+        missing = [n for n in needed if n not in values]
+        if missing:
+            raise InvalidParameterError(
+                "values",
+                ", ".join(missing),
+                f"the {kind} Delta's closed form needs these parameters (robot.parameters)",
+            )
         for i in legs:
             a, b = values[f"lower_arm_{i}a"], values[f"lower_arm_{i}b"]
             if a != b:
@@ -119,6 +138,14 @@ def _batch(geom: DeltaGeometry, values: object, what: str, function: str) -> np.
     rows = max(arr.shape[0], geometries)
     check_batch(rows, 3, f"closed_form.{function}'s {what}", FLOAT * _ROW_FLOATS[function])
     return arr
+
+
+def _points(geom: DeltaGeometry, p: object, q: np.ndarray, function: str) -> np.ndarray:
+    """Platform centres ``p`` given with poses ``q`` (N, 3): (N, 3) finite-shaped floats, one per pose."""
+    points = _batch(geom, p, "p", function)
+    if points.shape[0] != q.shape[0]:
+        raise ShapeError(f"closed_form.{function}'s p", points.shape, f"({q.shape[0]}, 3): one point per pose of q")
+    return points
 
 
 def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -208,8 +235,7 @@ def jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = None) ->
     ``(B_i - C_i)^T`` and ``D = diag((B_i - C_i) . dB_i/dq_i)``, ``dp/dq = A^-1 D``.
     """
     q = _batch(geom, q, "q", "jacobian")
-    if p is None:
-        p, _ = forward(geom, q)
+    p = forward(geom, q)[0] if p is None else _points(geom, p, q, "jacobian")
     b, db = elbows(geom, q)
     cpts = p[:, None, :] + geom.platform_radius[..., None] * geom.directions[None]
     a = b - cpts
@@ -223,8 +249,7 @@ def inverse_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = 
     ``(B_i - C_i) . dB_i/dq_i``); [rad/m] for revolute input, [m/m] for prismatic. Infinite where
     a leg's actuator cannot move the platform (a singular pose)."""
     q = _batch(geom, q, "q", "inverse_jacobian")
-    if p is None:
-        p, _ = forward(geom, q)
+    p = forward(geom, q)[0] if p is None else _points(geom, p, q, "inverse_jacobian")
     b, db = elbows(geom, q)
     a = b - (p[:, None, :] + geom.platform_radius[..., None] * geom.directions[None])
     diag = np.einsum("nij,nij->ni", a, db)
@@ -244,8 +269,7 @@ def parameter_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None 
     and ``w_i = dB_i / dL_i`` (zero for prismatic input).
     """
     q = _batch(geom, q, "q", "parameter_jacobian")
-    if p is None:
-        p, _ = forward(geom, q)
+    p = forward(geom, q)[0] if p is None else _points(geom, p, q, "parameter_jacobian")
     b, _ = elbows(geom, q)
     u = geom.directions[None]
     a = b - (p[:, None, :] + geom.platform_radius[..., None] * u)  # (N, 3 legs, 3)
@@ -312,6 +336,11 @@ def perturbed(geom: DeltaGeometry, names: list[str], deviations: np.ndarray) -> 
 
 def parameter_columns(geom: DeltaGeometry, names: list[str], g: np.ndarray) -> np.ndarray:
     """(N, 3, k) columns of :func:`parameter_jacobian`'s (N, 3, 4, 3) output for the named parameters."""
+    if isinstance(names, str) or not isinstance(names, list | tuple):
+        raise InvalidParameterError("names", names, "a list of parameter names, such as ['upper_arm_1']")
+    g = real_array(g, "g", "(N, 3, 4, 3)")
+    if g.ndim != 4 or g.shape[1:] != (3, len(LEG_PARAMETERS), 3):
+        raise ShapeError("closed_form.parameter_columns's g", g.shape, "(N, 3, 4, 3), parameter_jacobian's output")
     out = np.zeros((g.shape[0], 3, len(names)))
     for col, name in enumerate(names):
         for field_name, leg in leg_columns(geom.kind, name):

@@ -93,6 +93,8 @@ class Tolerance:
     sigma: float | None = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidParameterError("name", self.name, "a tolerance names its parameter (a non-empty str)")
         for label, value in (("lower bound", self.lower), ("upper bound", self.upper), ("sigma", self.sigma)):
             if value is not None and not is_number(value):
                 raise InvalidParameterError(
@@ -152,6 +154,13 @@ class ToleranceSpec:
     tolerances: tuple[Tolerance, ...]
 
     def __post_init__(self) -> None:
+        if isinstance(self.tolerances, str) or not isinstance(self.tolerances, Sequence):
+            raise InvalidParameterError("tolerances", self.tolerances, "a tuple of Tolerance")
+        for item in self.tolerances:
+            if not isinstance(item, Tolerance):
+                raise InvalidParameterError(
+                    "tolerances", item, f"each item is a deltatol.tolerance.Tolerance, not a {type(item).__name__}"
+                )
         names = [t.name for t in self.tolerances]
         if not names:
             raise InvalidParameterError("tolerances", (), "name at least one parameter")
@@ -227,6 +236,16 @@ class ToleranceSpec:
         cls, nominal: Mapping[str, float], reference: str, reference_tolerance: float, names: list[str]
     ) -> ToleranceSpec:
         """The serial-robot paper's eq. (4): ``delta_j = delta_ref * length_j / length_ref``."""
+        if not isinstance(nominal, Mapping):
+            raise InvalidParameterError("nominal", nominal, "a mapping of parameter -> nominal value [m or rad]")
+        if not is_number(reference_tolerance):
+            raise InvalidParameterError(
+                "reference_tolerance",
+                reference_tolerance,
+                "a number [m or rad], not a " + type(reference_tolerance).__name__,
+            )
+        if isinstance(names, str) or not isinstance(names, Sequence):
+            raise InvalidParameterError("names", names, "a list of parameter names, such as ['upper_arm_2']")
         if reference not in nominal:
             raise UnknownParameterError(reference, list(nominal))
         ratio = reference_tolerance / nominal[reference]

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ._arguments import file_path, instance, whole
-from .arrays import check_seed
+from .arrays import check_count, check_seed
 from .errors import (
     DeltatolError,
     DeltatolWarning,
@@ -158,6 +158,7 @@ def joint_grid(
         max_poses: a grid larger than this is refused before any allocation.
     """
     instance(robot, Robot, "robot", "deltatol.load gives one")
+    max_poses = check_count(max_poses, "max_poses")
     names = list(robot.actuated)
     lo, hi = _joint_ranges(robot, ranges)
     if counts is None and len(names) > GRID_JOINTS:
@@ -287,12 +288,13 @@ def cartesian_grid(
     joint limits, is kept with ``ok=False``, NaN joints and the IK's reason.
     """
     instance(robot, Robot, "robot", "deltatol.load gives one")
+    max_poses = check_count(max_poses, "max_poses")
     if (box is None) == (plane is None):
         raise InvalidParameterError(
             "box/plane", (box, plane), "give exactly one of box=(lo, hi) and plane=(z, lo_xy, hi_xy)"
         )
     if box is not None:
-        if len(box) != 2:
+        if not isinstance(box, Sequence) or isinstance(box, str) or len(box) != 2:
             raise InvalidParameterError("box", box, "write box=(lo, hi) with lo, hi three lengths each")
         lo = _lengths(box[0], 3, "box lo")
         hi = _lengths(box[1], 3, "box hi")
@@ -300,7 +302,7 @@ def cartesian_grid(
         kind = "box"
     else:
         assert plane is not None
-        if len(plane) != 3:
+        if not isinstance(plane, Sequence) or isinstance(plane, str) or len(plane) != 3:
             raise InvalidParameterError("plane", plane, "write plane=(z, lo_xy, hi_xy)")
         z = _lengths([plane[0]], 1, "plane z")
         lo = np.concatenate([_lengths(plane[1], 2, "plane lo_xy"), z])
@@ -321,6 +323,9 @@ def cartesian_grid(
 def serpentine(shape: Sequence[int]) -> np.ndarray:
     """A visiting order of a C-order grid of ``shape`` in which consecutive points are neighbours
     (boustrophedon: every other sub-path runs backwards, recursively): a permutation of its rows."""
+    if isinstance(shape, str) or not isinstance(shape, Sequence):
+        raise InvalidParameterError("shape", shape, "a grid's shape is a sequence of whole numbers >= 1")
+    shape = [check_count(n, "shape") for n in shape]
     return _snake(np.arange(math.prod(shape)).reshape(shape))
 
 
@@ -358,7 +363,7 @@ def _classify(reason: str) -> str:
 
 
 def _lengths(values: Sequence[Quantity], n: int, label: str) -> np.ndarray:
-    if isinstance(values, (str, bytes)) or len(values) != n:
+    if not isinstance(values, Sequence | np.ndarray) or isinstance(values, (str, bytes)) or len(values) != n:
         raise InvalidParameterError(label, values, f"give {n} lengths [m, or with units: '100mm']")
     out = np.array([parse_quantity(v, "offset", label) for v in values])
     if not np.isfinite(out).all():

@@ -196,7 +196,7 @@ def _api_calls(robot: deltatol.Robot) -> dict[str, tuple[object, str]]:
     import numpy as np
 
     from deltatol import closed_form, workspace
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol.tolerance import Tolerance, ToleranceSpec
 
     g = robot.closed_form()
     return {
@@ -245,6 +245,35 @@ def _api_calls(robot: deltatol.Robot) -> dict[str, tuple[object, str]]:
             "'robot'",
         ),
         "csv-int-path": (lambda: workspace.from_csv(5, robot), "value 5 for parameter 'path'"),  # type: ignore[arg-type]
+        "tolerance-name": (lambda: Tolerance(5, -1e-5, 1e-5), "value 5 for parameter 'name'"),  # type: ignore[arg-type]
+        "spec-items": (lambda: ToleranceSpec((1, 2)), "each item is a deltatol.tolerance.Tolerance, not a int"),  # type: ignore[arg-type]
+        "proportional-str": (
+            lambda: ToleranceSpec.proportional(robot.parameters, "upper_arm_1", "1e-5", ["upper_arm_2"]),  # type: ignore[arg-type]
+            "'reference_tolerance'",
+        ),
+        "proportional-names": (
+            lambda: ToleranceSpec.proportional(robot.parameters, "upper_arm_1", 1e-5, "upper_arm_2"),  # type: ignore[arg-type]
+            "'names'.*list",
+        ),
+        "from-parameters-kind": (
+            lambda: closed_form.DeltaGeometry.from_parameters("x", robot.parameters),
+            "'x' for parameter 'kind'.*revolute, prismatic",
+        ),
+        "from-parameters-missing": (
+            lambda: closed_form.DeltaGeometry.from_parameters("revolute", {}),
+            "base_radius_1.*'values'.*needs these parameters",
+        ),
+        "jacobian-points": (
+            lambda: closed_form.jacobian(g, np.zeros((2, 3)), np.zeros((3, 3))),
+            r"\(2, 3\): one point",
+        ),
+        "parameter-columns": (
+            lambda: closed_form.parameter_columns(g, ["upper_arm_1"], np.zeros((2, 3))),
+            r"\(N, 3, 4, 3\)",
+        ),
+        "plane-numbers": (lambda: workspace.cartesian_grid(robot, plane=(0, 1, 2)), "'plane lo_xy'"),  # type: ignore[arg-type]
+        "serpentine-str": (lambda: workspace.serpentine("abc"), "'shape'"),  # type: ignore[arg-type]
+        "max-poses": (lambda: workspace.joint_grid(robot, counts=2, max_poses="x"), "'max_poses'"),  # type: ignore[arg-type]
     }
 
 
@@ -252,6 +281,9 @@ _CALLS = [
     "parse-str-description", "parse-robot-description", "toml-int-path", "check-str", "symmetric-list",
     "forward-shape", "inverse-3d", "forward-empty", "forward-geometry", "geometry-rows", "geometry-field",
     "perturbed-str-names", "perturbed-columns", "grid-str-robot", "box-str-robot", "csv-int-path",
+    "tolerance-name", "spec-items", "proportional-str", "proportional-names", "from-parameters-kind",
+    "from-parameters-missing", "jacobian-points", "parameter-columns", "plane-numbers", "serpentine-str",
+    "max-poses",
 ]  # fmt: skip
 
 
