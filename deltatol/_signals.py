@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -54,13 +55,62 @@ Handler = Callable[[int, Any], Any] | int | None
 
 def install() -> dict[int, Handler]:
     """Make SIGINT and SIGTERM raise :class:`Interrupted` (from the main thread only; elsewhere
-    nothing changes); returns the previous handlers, for :func:`restore`."""
+    nothing changes); returns the previous handlers, for :func:`restore`.
+
+    Python cannot propagate an exception raised in a garbage-collector or weakref callback or a
+    ``__del__`` (Dask's GC diagnosis runs one): it prints "Exception ignored" and goes on, and
+    the signal would be lost. The unraisable hook installed here delivers such a signal again.
+    """
     if threading.current_thread() is not threading.main_thread():
         return {}
     previous: dict[int, Handler] = {number: signal.getsignal(number) for number in SIGNALS}
     for number in SIGNALS:
         signal.signal(number, _raise)
+    if sys.unraisablehook is not _unraisable:
+        global _previous_hook
+        _previous_hook = sys.unraisablehook
+        sys.unraisablehook = _unraisable
     return previous
+
+
+_previous_hook: Callable[[Any], object] = sys.__unraisablehook__
+
+
+def _unraisable(info: Any) -> None:
+    """An :class:`Interrupted` raised where it cannot propagate: send the signal again, from
+    another thread, for the handler to raise it where it can (at a later bytecode of the main
+    thread; raised from here it would be ignored again)."""
+    if isinstance(info.exc_value, Interrupted):
+        signum = info.exc_value.signum
+        signal.signal(signum, _raise)
+        resend = threading.Timer(0.05, os.kill, (os.getpid(), signum))  # after this hook has returned
+        resend.daemon = True
+        resend.start()
+        return
+    _previous_hook(info)
+
+
+def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
+    """The interrupt behind ``exc``, if a signal caused it. A signal whose handler raises while a
+    compiled function returns (numba's dispatcher) surfaces as a ``SystemError`` whose cause is
+    the interrupt."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, KeyboardInterrupt):
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
+def until_exit() -> None:
+    """After the command: a signal while the interpreter exits (Dask's and meshcat's exit hooks)
+    ends the process at once with the line and its status, instead of Python's default (killed
+    by SIGTERM with no word, or a KeyboardInterrupt traceback)."""
+    if threading.current_thread() is threading.main_thread():
+        for number in SIGNALS:
+            signal.signal(number, _exit_now)
 
 
 def restore(previous: dict[int, Handler]) -> None:

@@ -1076,7 +1076,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     SIGINT / SIGTERM ended it (one ``deltatol: interrupted`` line; whatever it was writing is left
     as it was before), :data:`READER_GONE` (141, nothing printed) when the reader of its output
     closed the pipe before the end (``| head``): the command stops there, as tools ended by
-    SIGPIPE do."""
+    SIGPIPE do.
+
+    Without ``argv`` (the process's own command line) the process ends here, once its exit hooks
+    have run: the interpreter's teardown of numba, Pinocchio and the rest takes about a second
+    and runs with Python's default signal handlers, so a SIGTERM then would kill it silently.
+    """
+    status = _command(argv)
+    if argv is None:
+        _end_process(status)
+    return status
+
+
+def _end_process(status: int) -> None:
+    """End the process with ``status`` as the interpreter would, without its module teardown:
+    other threads' shutdown and the ``atexit`` hooks first (meshcat's server, logging), then the
+    standard streams flushed."""
+    import atexit
+    import contextlib
+    import threading
+
+    shutdown = getattr(threading, "_shutdown", None)  # what Python's own exit runs first
+    if shutdown is not None:
+        shutdown()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(status)
+
+
+def _command(argv: Sequence[str] | None) -> int:
+    """:func:`main`'s command, in this process."""
     from . import _signals
 
     previous = _signals.install()
@@ -1098,9 +1129,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as exc:
         print(_signals.MESSAGE, file=sys.stderr, flush=True)
         return _signals.exit_status(exc)
+    except Exception as exc:
+        interrupt = _signals.interrupt_in(exc)
+        if interrupt is None:
+            raise
+        print(_signals.MESSAGE, file=sys.stderr, flush=True)
+        return _signals.exit_status(interrupt)
     finally:
         sys.stdout = real
-        _signals.restore(previous)
+        if argv is None:  # the process's own command line: the process ends next
+            _signals.until_exit()
+        else:
+            _signals.restore(previous)
 
 
 def _flush(guard: _Stdout) -> bool:

@@ -438,3 +438,72 @@ def test_a_local_cluster_leaves_no_scratch_folder(interrupt: bool, tmp_path: Pat
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == (130 if interrupt else 0), err.decode()[-2000:]
     assert list(scratch.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- signals where Python swallows them
+
+_GC_SIGNAL = """
+import gc, os, signal, time
+from deltatol import _signals
+_signals.install()
+def callback(phase, info):
+    if phase == "start" and not hasattr(callback, "done"):
+        callback.done = True
+        os.kill(os.getpid(), signal.SIGTERM)  # its handler runs inside this callback: "Exception ignored"
+        time.sleep(0.01)
+gc.callbacks.append(callback)
+try:
+    gc.collect()
+    for _ in range(300):
+        time.sleep(0.01)
+    print("not interrupted")
+except KeyboardInterrupt as exc:
+    print("interrupted", exc.signum)
+"""
+
+
+def test_a_signal_raised_inside_a_gc_callback_is_delivered_again() -> None:
+    """Python ignores an exception raised in a garbage-collector callback (Dask runs one): the
+    signal must still end the command, without an 'Exception ignored' traceback."""
+    proc = subprocess.run([sys.executable, "-c", _GC_SIGNAL], capture_output=True, text=True, timeout=60)
+    assert proc.stdout.strip() == f"interrupted {int(signal.SIGTERM)}", proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr and "ignored" not in proc.stderr
+
+
+def test_an_interrupt_behind_a_system_error_is_an_interrupt(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A handler that raises while a compiled (numba) function returns surfaces as a SystemError
+    whose cause is the interrupt: the command ends as interrupted (143), in one line."""
+    from deltatol import _signals, cli
+
+    def compiled(args: object) -> None:
+        try:
+            raise _signals.Interrupted(int(signal.SIGTERM))
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher(<function kernel>) returned a result with an exception set") from exc
+
+    monkeypatch.setattr(cli, "_info", compiled)  # the parser is built per call: it takes this one
+    assert main(["info", "delta_revolute"]) == 143
+    assert capsys.readouterr().err.strip() == _signals.MESSAGE
+    assert _signals.interrupt_in(ValueError("x")) is None  # any other error is no interrupt
+
+
+_ENDS_HERE = """
+import atexit, sys
+atexit.register(lambda: print("exit hook ran", flush=True))
+sys.argv = ["deltatol", "info", "delta_revolute"]
+from deltatol.cli import main
+main()
+print("after main")
+"""
+
+
+def test_the_command_line_ends_the_process_after_its_exit_hooks() -> None:
+    """``main()`` on the process's own command line ends the process with the command's status
+    once the exit hooks have run (no second of module teardown under Python's default handlers,
+    where a late SIGTERM killed the process silently)."""
+    proc = subprocess.run([sys.executable, "-c", _ENDS_HERE], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "tool frame: tool0" in proc.stdout and proc.stdout.rstrip().endswith("exit hook ran")
+    assert "after main" not in proc.stdout
