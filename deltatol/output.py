@@ -217,7 +217,7 @@ def _link_text(path: Path) -> str:
 def check_file(path: str | Path) -> Path:
     """Refuse (:class:`OutputError`) to write the file ``path`` over anything but a regular file
     that deltatol wrote; a missing ``path`` is fine. Returns ``path`` made absolute."""
-    target = Path(os.path.abspath(os.fspath(path)))
+    target = _check_name(Path(os.path.abspath(os.fspath(path))))
     st = _lstat(target)
     if st is None:
         return target
@@ -547,6 +547,28 @@ def _target(path: str | Path) -> Path:
     target = Path(os.path.abspath(os.fspath(path)))
     if not target.name:
         raise OutputError(target, "the file system's root cannot be an output folder")
+    return _check_name(target)
+
+
+#: [bytes] what the hidden siblings of an output add to its name (``.NAME.XXXXXXXX.partial``)
+_SIBLING_BYTES = 18
+
+
+def _check_name(target: Path) -> Path:
+    """``target``, refused (:class:`OutputError`) if its name leaves no room for the hidden
+    siblings deltatol writes beside it (the file system's longest name, usually 255 bytes)."""
+    try:
+        longest = os.pathconf(target.parent, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        longest = 255
+    size = len(os.fsencode(target.name))
+    if size + _SIBLING_BYTES > longest:
+        raise OutputError(
+            target,
+            f"its name is {size} bytes long; the file system takes names of at most {longest} bytes and deltatol "
+            f"writes beside it under its name and {_SIBLING_BYTES} more: give a name of at most "
+            f"{longest - _SIBLING_BYTES} bytes",
+        )
     return target
 
 

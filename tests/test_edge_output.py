@@ -671,3 +671,26 @@ def test_an_empty_output_path_is_refused(
     err = capsys.readouterr().err
     assert err.startswith("deltatol: error: ") and "an empty path" in err and "--" in err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("option", ["--out", "--html"])
+def test_a_name_too_long_for_the_siblings_is_refused_and_nothing_is_left(
+    tmp_path: Path, option: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A name that fits the file system (255 bytes) but not with the hidden siblings deltatol
+    writes beside it (``.NAME.XXXXXXXX.partial``) is one error line, before any work (it was
+    ENAMETOOLONG from the lock's creation); a name 18 bytes shorter works."""
+    monkeypatch.chdir(tmp_path)
+    longest = os.pathconf(tmp_path, "PC_NAME_MAX")
+    name = "x" * (longest - 15)
+    argv = (
+        ["view", "delta_revolute", "--html", name]
+        if option == "--html"
+        else ["analyze", "delta_revolute", "--grid", "3", *TOL, "--out", name, "--quiet"]
+    )
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("deltatol: error:") and "\n" not in err and f"at most {longest - 18} bytes" in err
+    assert os.listdir(tmp_path) == []
+    if option == "--out":
+        assert main([*argv[:-2], "x" * (longest - 18), "--quiet"]) == 0
