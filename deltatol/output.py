@@ -454,12 +454,24 @@ def write_json(path: str | Path, data: object) -> Path:
 
 
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
-    """Write a CSV table (a header row, then ``rows``) to ``path`` whole (:func:`atomic_open`)."""
+    """Write a CSV table (a header row, then ``rows``) to ``path`` whole (:func:`atomic_open`).
+
+    A cell with no value (a NaN or infinite number: a pose that was not solved, whose row says
+    why) is left empty, as spreadsheets and CSV readers take a missing value; ``nan`` is no
+    number in the grammar deltatol reads (``units.NUMBER``) and would not read back."""
     with atomic_open(path, newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
-        writer.writerows(rows)
+        writer.writerows([_cell(value) for value in row] for row in rows)
     return Path(path)
+
+
+def _cell(value: object) -> object:
+    """``value`` for a CSV cell: a non-finite float (numpy's too) as an empty cell."""
+    floating = isinstance(value, float) or getattr(getattr(value, "dtype", None), "kind", "") == "f"
+    if floating and not math.isfinite(float(value)):  # type: ignore[arg-type]
+        return ""
+    return value
 
 
 def write_xlsx(path: str | Path, sheet: str, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:

@@ -694,3 +694,14 @@ def test_a_name_too_long_for_the_siblings_is_refused_and_nothing_is_left(
     assert os.listdir(tmp_path) == []
     if option == "--out":
         assert main([*argv[:-2], "x" * (longest - 18), "--quiet"]) == 0
+
+
+def test_a_csv_cell_without_a_value_is_empty(tmp_path: Path) -> None:
+    """NaN and infinities (poses not solved, whose row says why) are written as empty cells, not
+    as 'nan', which no CSV reader of deltatol's (nor a spreadsheet) takes for a number."""
+    path = output.write_csv(
+        tmp_path / "t.csv",
+        ["a", "b", "c", "status"],
+        [[1.5, float("nan"), np.float32("inf"), "not solved"], [np.float64("-inf"), 2, np.float64(0.25), "ok"]],
+    )
+    assert path.read_text().splitlines() == ["a,b,c,status", "1.5,,,not solved", ",2,0.25,ok"]
