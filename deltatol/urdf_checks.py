@@ -197,6 +197,10 @@ def check_urdf(urdf: str, where: object, lock: Mapping[str, float | str] | None 
     if tag != "robot":
         raise ModelError(f"{where}: the root element is <{tag}>, not <robot>; a URDF's root element is <robot>")
     link_names = [el.attrib.get("name", "") for el in root.findall("link")]
+    joint_names = [el.attrib.get("name", "") for el in root.findall("joint")]
+    for tag, named in (("link", link_names), ("joint", joint_names)):
+        if "" in named:  # urdfdom refuses an unnamed link or joint on its stderr only
+            raise ModelError(f"{where}: <{tag}> number {named.index('') + 1} has no name attribute; name every <{tag}>")
     links = set(link_names)
     if len(links) < len(link_names):
         twice = sorted({n for n in link_names if link_names.count(n) > 1})

@@ -54,6 +54,7 @@ _J2_LIMIT = '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint><joint
             r"'j2'.*no velocity",
         ),
         (ARM.replace("<robot ", "<robo ").replace("</robot>", "</robo>"), r"root element is <robo>, not <robot>"),
+        (ARM.replace('<link name="link2"/>', '<link name="link2"/><link/>'), r"<link> number 4 has no name attribute"),
         (ARM.replace('xyz="0.3 0 0"', 'xyz="0_3 0 0"'), r"joint 'j2'.*'0_3 0 0'.*three numbers"),
         (
             ARM.replace(
@@ -70,6 +71,7 @@ _J2_LIMIT = '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint><joint
         "no-effort",
         "no-velocity",
         "root",
+        "unnamed-link",
         "origin-underscore",
         "limit-underscore",
     ],
