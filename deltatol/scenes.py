@@ -199,7 +199,7 @@ def load_analysis(folder: str | Path, robot: Robot) -> dict[str, object]:
 def _read_worst_case(table: Path, poses: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tool points (N, 3) [m], worst-case errors and bounds (N,) [um] of an analysis'
     worst_case.csv, every row whole and every cell a number (:func:`units.parse_number`; a bound
-    may be ``inf``, one not proven finite), ``poses`` rows (summary.json's count): a
+    may be ``inf`` or empty, where none is finite: an empty one is the error), ``poses`` rows (summary.json's count): a
     :class:`StudyFolderError` naming the file, the row and the column otherwise."""
     import csv
     import io
@@ -238,8 +238,12 @@ def _read_worst_case(table: Path, poses: int) -> tuple[np.ndarray, np.ndarray, n
             )
         for j, (column, k) in enumerate(zip(columns, at, strict=True)):
             cell = row[k]
+            if column == "bound_um" and cell.strip() in ("", "inf"):
+                # no finite bound (an empty cell is how the CSV writer gives one): the error stands for it
+                values[i, j] = values[i, 3] if not cell.strip() else math.inf
+                continue
             try:
-                values[i, j] = math.inf if column == "bound_um" and cell.strip() == "inf" else parse_number(cell, where)
+                values[i, j] = parse_number(cell, where)
             except InvalidParameterError:
                 raise StudyFolderError(
                     f"{where}, column {column!r}: {cell!r} is not a finite number; run the analysis again"

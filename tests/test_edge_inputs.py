@@ -337,12 +337,12 @@ def _copy(folder: Path, to: Path) -> Path:
     return to
 
 
-def _cell(text: str, column: str, value: str) -> str:
-    """``text`` (a CSV table) with row 2's cell of ``column`` replaced by ``value``."""
+def _cell(text: str, column: str, value: str, row: int = 2) -> str:
+    """``text`` (a CSV table) with the cell of ``column`` in ``row`` (the header is row 1) replaced by ``value``."""
     lines = text.splitlines(keepends=True)
-    cells = lines[1].rstrip("\n").split(",")
+    cells = lines[row - 1].rstrip("\n").split(",")
     cells[lines[0].rstrip("\n").split(",").index(column)] = value
-    lines[1] = ",".join(cells) + "\n"
+    lines[row - 1] = ",".join(cells) + "\n"
     return "".join(lines)
 
 
@@ -507,3 +507,16 @@ def test_a_bad_dask_variable_is_one_line_naming_it(tmp_path: Path) -> None:
     assert run.returncode == 2, run.stderr
     assert run.stderr.count("\n") == 1 and "DASK_DISTRIBUTED__WORKER__MEMORY__TARGET='banana'" in run.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_view_takes_an_analysis_bound_without_a_finite_value(analysis_dir: Path, tmp_path: Path) -> None:
+    """An empty bound_um cell (the CSV writer's NaN or infinity) is a bound not known: the error stands for it."""
+    folder = _copy(analysis_dir, tmp_path / "o")
+    table = folder / "worst_case.csv"
+    table.write_text(_cell(_cell(table.read_text(), "bound_um", "inf"), "bound_um", "", row=3))
+    assert _view(folder, tmp_path) == 0
+    from deltatol import scenes
+
+    found = scenes.load_analysis(folder, deltatol.load("delta_revolute"))
+    bound, error = found["bound_um"], found["error_um"]
+    assert bound[0] == float("inf") and bound[1] == error[1]  # type: ignore[index]
