@@ -147,8 +147,16 @@ def typed_quantity(value: object, kind: str, where: str, name: str | None = None
         )
     try:
         si = parse_quantity(value, kind, name, f"{where}: {what}")  # type: ignore[arg-type]
-    except UnitError:
-        raise
+    except UnitError as exc:  # a unit of the wrong dimension: say which option or row gave it
+        text = str(exc).replace(f"; a bare number is {SI[dim]}", "")  # typed here, a bare number is refused
+        raise UnitError(
+            text if where in text else f"{where}: {text}",
+            name=exc.name,
+            value=exc.value,
+            kind=exc.kind,
+            unit=exc.unit,
+            accepted=exc.accepted,
+        ) from None
     except InvalidParameterError as exc:  # a malformed quantity: say which option or row gave it
         raise InvalidParameterError(where, value, reason(exc)) from None
     if not math.isfinite(si) or abs(si) > MAX_TYPED[dim]:

@@ -363,3 +363,21 @@ def test_unit_error_is_the_class_for_a_bare_number() -> None:
     with pytest.raises(UnitError) as info:
         units.typed_quantity("80", "angle", "--set motor_upper=80", "motor_upper")
     assert info.value.accepted == list(units.ANGLE_UNITS) and info.value.value == "80"
+
+
+@pytest.mark.parametrize(
+    ("argv", "where"),
+    [
+        (["--tol", "upper_arm_1=30um", "--require", "1deg"], "--require"),
+        (["--tol", "upper_arm_1=1deg"], "--tol upper_arm_1=1deg"),
+    ],
+)
+def test_a_wrong_unit_typed_names_the_option_and_no_bare_si(
+    argv: list[str], where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A typed value in a unit of the other dimension names the option that gave it, and does not
+    offer a bare number (which is refused there) as the way out."""
+    assert main(["analyze", "delta_revolute", "--grid", "3", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"deltatol: error: {where}") and "\n" not in err
+    assert "an angle unit" in err and "bare number" not in err
