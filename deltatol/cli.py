@@ -498,13 +498,13 @@ def _read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
             values[name] = cell.strip()  # refused by the model with its parameters listed
         elif column == "value":
             values[name] = cell.strip()  # checked here, converted by the model as typed
-            typed_quantity(values[name], kinds[name], f"--as-built {where}, column 'value'", name)
+            typed_quantity(values[name], kinds[name], f"--as-built {where}, {name} (column 'value')", name)
         else:
             try:
                 values[name] = parse_number(cell, where)
             except InvalidParameterError:
                 raise InvalidParameterError(
-                    "--as-built", where, f"identified_m = {cell!r} is not a number [m or rad]"
+                    "--as-built", where, f"{name}: identified_m = {cell!r} is not a number [m or rad]"
                 ) from None
     return values
 

@@ -158,7 +158,7 @@ def typed_quantity(value: object, kind: str, where: str, name: str | None = None
             accepted=exc.accepted,
         ) from None
     except InvalidParameterError as exc:  # a malformed quantity: say which option or row gave it
-        raise InvalidParameterError(where, value, reason(exc)) from None
+        raise InvalidParameterError(where, value, reason(exc).replace(f"; a bare number is {SI[dim]}", "")) from None
     if not math.isfinite(si) or abs(si) > MAX_TYPED[dim]:
         raise InvalidParameterError(
             name or where,

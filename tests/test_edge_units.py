@@ -381,3 +381,15 @@ def test_a_wrong_unit_typed_names_the_option_and_no_bare_si(
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"deltatol: error: {where}") and "\n" not in err
     assert "an angle unit" in err and "bare number" not in err
+
+
+@pytest.mark.parametrize(("header", "cell"), [("value", "nanm"), ("identified_m", "nan"), ("value", "0.4deg")])
+def test_an_as_built_cell_that_is_refused_names_its_parameter(
+    header: str, cell: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    built = tmp_path / "b.csv"
+    built.write_text(f"parameter,{header}\nupper_arm_1,{cell}\n")
+    argv = ["compensate", "delta_revolute", "--as-built", str(built), "--grid", "3", "--out", str(tmp_path / "c")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "row 2" in err and "upper_arm_1" in err and "\n" not in err and "bare number" not in err
