@@ -50,6 +50,11 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
         raise StudyFolderError(f"{path / 'workspace.npz'} lacks {', '.join(missing)}; run the study again")
     # a 0-d array has no len(): its shape is refused below
     n = arrays["q"].shape[0] if arrays["q"].ndim else 0
+    if arrays["q"].ndim and _entry(meta, "poses", summary) != n:  # files of two runs side by side
+        raise StudyFolderError(
+            f"{path} mixes two runs: summary.json is for {meta.get('poses')} poses, workspace.npz holds "
+            f"{n}; run the study again"
+        )
     levels = len(np.atleast_1d(arrays["tolerances"]))
     shapes = {"q": (n, 3), "nominal": (n, 3), "tolerances": (levels,), "errors": (levels, n), "deviated": (n, 3)}
     for key, shape in shapes.items():
@@ -60,11 +65,6 @@ def load_workspace_study(folder: str | Path) -> dict[str, np.ndarray]:
             )
     if not (np.isfinite(arrays["q"]).all() and np.isfinite(arrays["tolerances"]).all()):
         raise StudyFolderError(f"{path / 'workspace.npz'}: q or tolerances hold NaN or infinity; run the study again")
-    if _entry(meta, "poses", summary) != len(arrays["q"]):  # files of two runs side by side
-        raise StudyFolderError(
-            f"{path} mixes two runs: summary.json is for {meta.get('poses')} poses, workspace.npz holds "
-            f"{len(arrays['q'])}; run the study again"
-        )
     return arrays
 
 
