@@ -44,7 +44,12 @@ def resolve(name_or_path: str | os.PathLike[str]) -> Path:
     # a FIFO or a device named like a description is found here, and refused with what it is
     # when read (``user_files.read_bytes``)
     if path.suffix in (".urdf", ".xacro") and path.exists() and not path.is_dir():
-        return path.resolve()
+        real = path.resolve()
+        if real.suffix not in (".urdf", ".xacro") and not real.is_file():  # a link to /dev/null: name the link too
+            from .user_files import read_bytes
+
+            read_bytes(real, f"robot description {text} (a link to {real})")
+        return real
     raise UnknownRobotError(text, bundled_robots())
 
 

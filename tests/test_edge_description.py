@@ -739,3 +739,12 @@ def test_a_package_folder_is_no_read_root(tmp_path: Path, where: str, monkeypatc
     with pytest.raises(DeltatolError) as info:
         deltatol.load(desc, package_paths=paths)
     assert "outside the description's folder" not in str(info.value)
+
+
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/zero"])
+def test_a_description_that_is_a_link_to_a_device_names_the_link(tmp_path: Path, device: str) -> None:
+    """``arm.urdf -> /dev/null``: refused at once, naming the file the user gave as well as the device."""
+    link = tmp_path / "arm.urdf"
+    link.symlink_to(device)
+    with pytest.raises(InputFileError, match=r"arm\.urdf \(a link to /dev/(null|zero)\).*it is a device"):
+        deltatol.load(link)
