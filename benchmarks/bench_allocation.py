@@ -22,9 +22,9 @@ import numpy as np
 from scipy import optimize
 
 import deltatol
-from deltatol import workspace
 from deltatol.analysis import allocation as al
 from deltatol.analysis.engine import error_model
+from deltatol.tolerance import workspace
 
 LENGTHS = (
     [f"base_radius_{i}" for i in (1, 2, 3)]

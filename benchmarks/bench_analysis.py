@@ -23,11 +23,11 @@ import numba
 import numpy as np
 
 import deltatol
-from deltatol import workspace
 from deltatol.analysis.engine import analyze
 from deltatol.analysis.rod_platform_model import RodPlatformErrorModel
 from deltatol.analysis.statistics import probability
-from deltatol.tolerance import ToleranceSpec
+from deltatol.tolerance import workspace
+from deltatol.tolerance.spec import ToleranceSpec
 
 T = TypeVar("T")
 ARMS = [f"upper_arm_{i}" for i in (1, 2, 3)] + [f"lower_arm_{i}" for i in (1, 2, 3)]

@@ -25,13 +25,12 @@ from dataclasses import fields
 import numpy as np
 
 import deltatol
-from deltatol import distributed
-from deltatol.analysis import statistics
+from deltatol.analysis import distributed, statistics
 from deltatol.analysis.chunks import pose_step
 from deltatol.analysis.engine import error_model
 from deltatol.analysis.statistics import Probability, probability
-from deltatol.tolerance import Tolerance, ToleranceSpec
-from deltatol.variants import monte_carlo
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
+from deltatol.tolerance.variants import monte_carlo
 
 SPEC = ToleranceSpec(
     (

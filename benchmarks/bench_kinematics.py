@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 import deltatol
-from deltatol import closed_form
+from deltatol.kinematics import closed_form
 
 
 def grid(robot: deltatol.Robot, n: int = 31) -> np.ndarray:

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 import deltatol
-from deltatol import rod_platform
+from deltatol.kinematics import rod_platform
 from deltatol.studies import delta_tolerance as dt
 
 ALL_LENGTHS = [

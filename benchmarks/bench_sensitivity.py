@@ -31,7 +31,7 @@ def main() -> None:
         q_pin = robot.ik(m.points[sub])
         jac_pin = robot.jacobian(q_pin)
         t_pin = (time.perf_counter() - start) / len(sub) * m.ok.sum()
-        from deltatol import closed_form
+        from deltatol.kinematics import closed_form
 
         gap = np.abs(jac_pin - closed_form.jacobian(robot.closed_form(), m.q[sub])).max()
         jac = closed_form.jacobian(robot.closed_form(), m.q[m.ok])

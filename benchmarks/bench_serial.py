@@ -35,13 +35,13 @@ from types import ModuleType
 import numpy as np
 
 import deltatol
-from deltatol import corner_search
 from deltatol.analysis import engine
 from deltatol.analysis import worst_case as worst_case_module
+from deltatol.analysis.corners import search as corner_search
 from deltatol.analysis.pinocchio_model import PinocchioErrorModel
 from deltatol.analysis.statistics import probability
 from deltatol.analysis.worst_case import CHUNK
-from deltatol.tolerance import ToleranceSpec
+from deltatol.tolerance.spec import ToleranceSpec
 
 OLD_COMMIT = "d33b7b5"
 UR5 = Path(

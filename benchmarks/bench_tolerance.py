@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 import deltatol
-from deltatol import worst_case
-from deltatol.parameter_jacobian import ParameterJacobian
+from deltatol.analysis.corners import zonotope as worst_case
+from deltatol.kinematics.parameter_jacobian import ParameterJacobian
 from deltatol.studies import delta_tolerance as dt
 from deltatol.studies import serial_links as sl
 

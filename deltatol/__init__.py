@@ -10,8 +10,8 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from ._bundled import bundled_robots
-from .errors import (
+from deltatol.description.bundled import bundled_robots
+from deltatol.errors import (
     AssemblyError,
     ClosedFormError,
     DeltatolError,
@@ -38,8 +38,8 @@ from .errors import (
 )
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
-    from .description import describe
-    from .robot import Robot, Solution, load
+    from deltatol.description.models import describe
+    from deltatol.kinematics.robot import Robot, Solution, load
 
 __version__ = "0.1.0"
 
@@ -75,11 +75,16 @@ __all__ = [
 ]
 
 #: public name -> the submodule that defines it, imported on first access
-_LAZY = {"Robot": "robot", "Solution": "robot", "load": "robot", "describe": "description"}
+_LAZY = {
+    "Robot": "kinematics.robot",
+    "Solution": "kinematics.robot",
+    "load": "kinematics.robot",
+    "describe": "description.models",
+}
 
 
 def __getattr__(name: str) -> Any:
-    """``deltatol.load`` and the other heavy names (PEP 562), and any submodule (``deltatol.description``)."""
+    """``deltatol.load`` and the other heavy names (PEP 562), and any submodule (``deltatol.description.models``)."""
     if name in _LAZY:
         value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
         globals()[name] = value  # later look-ups do not come here

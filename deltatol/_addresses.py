@@ -11,7 +11,7 @@ from __future__ import annotations
 import ipaddress
 import re
 
-from .errors import InvalidParameterError
+from deltatol.errors import InvalidParameterError
 
 #: one label of a host name (RFC 1123): letters, digits and inner hyphens, at most 63 characters
 _LABEL = re.compile(r"^(?!-)[A-Za-z0-9-]{1,63}(?<!-)$")

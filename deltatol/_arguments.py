@@ -16,8 +16,8 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 
-from ._bundled import bundled_robots
-from .errors import InvalidParameterError, UnknownRobotError
+from deltatol.description.bundled import bundled_robots
+from deltatol.errors import InvalidParameterError, UnknownRobotError
 
 #: the one number grammar for a typed number or a CSV cell (ASCII digits only: ``float()`` would
 #: also take other scripts' digits, underscores, inf and nan); defined in this light module because

@@ -1,6 +1,6 @@
 """Choices the command line offers, kept free of numpy so ``deltatol --help`` starts fast.
 
-``deltatol.tolerance.DISTRIBUTIONS`` and ``deltatol.variants.MODES`` are these tuples.
+``deltatol.tolerance.spec.DISTRIBUTIONS`` and ``deltatol.tolerance.variants.MODES`` are these tuples.
 """
 
 #: the distributions a tolerance can have

@@ -18,7 +18,7 @@ import sys
 import warnings
 from types import ModuleType
 
-from .errors import InvalidParameterError
+from deltatol.errors import InvalidParameterError
 
 NUMBA_THREADS = "NUMBA_NUM_THREADS"
 #: the prefix of the variables Dask reads its configuration from (``DASK_A__B=1`` sets ``a.b``)

@@ -8,8 +8,8 @@ from numbers import Real
 
 import numpy as np
 
-from .errors import InvalidParameterError, ModelError, NonFiniteError, NotNumbersError, ShapeError
-from .limits import FLOAT, check_rows
+from deltatol.errors import InvalidParameterError, ModelError, NonFiniteError, NotNumbersError, ShapeError
+from deltatol.limits import FLOAT, check_rows
 
 #: floats per row a batched call keeps besides its input (results, temporaries) when it does not
 #: say: an upper estimate for the light per-row results (a point, a configuration)

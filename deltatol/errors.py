@@ -274,7 +274,7 @@ class UnsafeDescriptionError(ModelError):
 class ExpansionLimitError(ModelError):
     """A xacro expansion that outgrew a bound (nodes, characters, seconds, the size of one value):
     names the file (and the expression), the quantity, the amount reached and the limit, a
-    ``deltatol.xacro_sandbox`` constant. The bounds hold in trusted mode too."""
+    ``deltatol.description.xacro_sandbox`` constant. The bounds hold in trusted mode too."""
 
     def __init__(self, where: object, quantity: str, reached: float, limit: float, constant: str) -> None:
         self.where = where
@@ -284,7 +284,7 @@ class ExpansionLimitError(ModelError):
         self.constant = constant
         super().__init__(
             f"{where}: {quantity} reached {_number(reached)}, more than the limit of {_number(limit)} "
-            f"(deltatol.xacro_sandbox.{constant}): the expansion is refused"
+            f"(deltatol.description.xacro_sandbox.{constant}): the expansion is refused"
         )
 
 

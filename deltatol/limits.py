@@ -29,7 +29,7 @@ import os
 import shutil
 from pathlib import Path
 
-from .errors import TooLargeError
+from deltatol.errors import TooLargeError
 
 #: fraction of the available memory one command may plan to use
 MEMORY_FRACTION = 0.5
@@ -173,7 +173,7 @@ def check_output(files: int, nbytes: float, folder: str | Path, what: str, advic
 
 
 def check_deviations(rows: int, k: int, what: str) -> None:
-    """Refuse a deviation table of ``rows`` x ``k`` floats (``deltatol.variants``) that would not
+    """Refuse a deviation table of ``rows`` x ``k`` floats (``deltatol.tolerance.variants``) that would not
     fit: three copies are counted (the columns, the stacked table, the caller's overrides)."""
     check_memory(
         3.0 * FLOAT * float(rows) * max(k, 1),

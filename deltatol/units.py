@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from ._arguments import NUMBER
-from .errors import InvalidParameterError, UnitError
+from deltatol._arguments import NUMBER
+from deltatol.errors import InvalidParameterError, UnitError
 
 #: parameter kind -> the dimension of its values
 KINDS = {"length": "length", "offset": "length", "angle": "angle"}

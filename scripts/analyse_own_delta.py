@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 
 import deltatol
-from deltatol import analysis_files, workspace
 from deltatol.analysis.engine import analyze
-from deltatol.tolerance import ToleranceSpec
+from deltatol.folders import analysis as analysis_files
+from deltatol.tolerance import workspace
+from deltatol.tolerance.spec import ToleranceSpec
 
 HERE = Path(__file__).resolve().parent / "my_delta"
 

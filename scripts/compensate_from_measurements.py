@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 import deltatol
-from deltatol import analysis_files, calibration
+from deltatol.analysis import calibration
 from deltatol.analysis.compensation import compensate
+from deltatol.folders import analysis as analysis_files
 
 NAMES = [f"upper_arm_{i}" for i in (1, 2, 3)] + [f"lower_arm_{i}{r}" for i in (1, 2, 3) for r in "ab"]
 

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 import deltatol
-from deltatol import analysis_files
 from deltatol.analysis.engine import analyze
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.folders import analysis as analysis_files
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 
 def default_urdf() -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import deltatol
-from deltatol import closed_form
+from deltatol.kinematics import closed_form
 
 
 def standard_mode_poses(robot: deltatol.Robot, n: int, seed: int) -> np.ndarray:

@@ -16,11 +16,13 @@ import pytest
 from scipy import optimize
 
 import deltatol
-from deltatol import allocation_files, closed_form, workspace
 from deltatol.analysis import allocation as al
 from deltatol.analysis.engine import error_model
 from deltatol.cli import main
 from deltatol.errors import InvalidParameterError, ToleranceFileError
+from deltatol.folders import allocation as allocation_files
+from deltatol.kinematics import closed_form
+from deltatol.tolerance import workspace
 
 ARMS = [f"upper_arm_{i}" for i in (1, 2, 3)] + [f"lower_arm_{i}" for i in (1, 2, 3)]
 LENGTHS = (

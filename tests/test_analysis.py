@@ -9,7 +9,7 @@ import pytest
 
 from deltatol.analysis import contributions, statistics, worst_case
 from deltatol.analysis.error_model import hessian_remainder
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 
 class QuadraticModel:

@@ -14,10 +14,12 @@ import pytest
 from PIL import Image
 
 import deltatol
-from deltatol import analysis_files, scenes, workspace
 from deltatol.analysis.engine import Analysis, analyze
 from deltatol.cli import main
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.folders import analysis as analysis_files
+from deltatol.tolerance import workspace
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
+from deltatol.view import scenes
 
 
 @pytest.fixture(scope="module")

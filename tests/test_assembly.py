@@ -22,8 +22,8 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 import deltatol
-from deltatol import closed_form
-from deltatol.assembly import GeometryPath, interpolate_se3, same_structure
+from deltatol.kinematics import closed_form
+from deltatol.kinematics.assembly import GeometryPath, interpolate_se3, same_structure
 
 TOL = 1e-9  # [m] agreement required at every solved pose
 N_GEOMETRIES = 100  # per kind: 200 geometries x 24 poses (about 55 s of CPU for the file)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import closed_form
-from deltatol.workspace import WorkspaceError
+from deltatol.kinematics import closed_form
+from deltatol.tolerance.workspace import WorkspaceError
 
 
 def test_unknown_robot_lists_bundled() -> None:
@@ -101,7 +101,7 @@ def test_every_error_is_a_deltatol_error() -> None:
 def test_study_sizes_must_be_sensible(delta_revolute: deltatol.Robot) -> None:
     from deltatol.studies import delta_tolerance as dt
     from deltatol.studies import serial_links as sl
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol.tolerance.spec import ToleranceSpec
 
     with pytest.raises(deltatol.InvalidParameterError, match=">= 2"):
         dt.motor_grid(delta_revolute, 0)
@@ -186,7 +186,7 @@ class Ctx:
     """What the cases act on: the revolute Delta, a serial arm, the files and a tolerance spec."""
 
     def __init__(self, delta: deltatol.Robot, arm: deltatol.Robot, files: dict[str, str]) -> None:
-        from deltatol.tolerance import ToleranceSpec
+        from deltatol.tolerance.spec import ToleranceSpec
 
         self.delta, self.arm, self.files = delta, arm, files
         self.spec = ToleranceSpec.parse(["upper_arm_1=30um"], delta.description)
@@ -199,13 +199,13 @@ def ctx(delta_revolute: deltatol.Robot, arm: deltatol.Robot, files: dict[str, st
 
 
 def _spec(ctx: Ctx, *items: str) -> object:
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol.tolerance.spec import ToleranceSpec
 
     return ToleranceSpec.parse(list(items), ctx.delta.description)
 
 
 def _tol(*args: object) -> object:
-    from deltatol.tolerance import Tolerance
+    from deltatol.tolerance.spec import Tolerance
 
     return Tolerance(*args)  # type: ignore[arg-type]
 
@@ -217,7 +217,7 @@ def _analyze(ctx: Ctx, q: object = None, spec: object = None, **kwargs: object) 
 
 
 def _identify(ctx: Ctx, names: object, measured: object = None) -> object:
-    from deltatol.calibration import identify
+    from deltatol.analysis.calibration import identify
 
     q = np.radians([[10.0, 20.0, 30.0], [40.0, 10.0, 5.0], [0.0, 0.0, 0.0], [60.0, 30.0, 10.0]])
     points = ctx.delta.fk(q) if measured is None else measured
@@ -225,37 +225,37 @@ def _identify(ctx: Ctx, names: object, measured: object = None) -> object:
 
 
 def _variants(mode: str, spec: object, n: int = 4, seed: int = 0) -> object:
-    from deltatol import variants
+    from deltatol.tolerance import variants
 
     return variants.generate(spec, mode, n, seed)  # type: ignore[arg-type]
 
 
 def _flat(distribution: str) -> object:
-    from deltatol.tolerance import Tolerance, ToleranceSpec
+    from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
     return ToleranceSpec((Tolerance("upper_arm_1", 0.0, 0.0, distribution),))
 
 
 def _toml(ctx: Ctx, name: str) -> object:
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol.tolerance.spec import ToleranceSpec
 
     return ToleranceSpec.from_toml(ctx.files[name], ctx.delta.description)
 
 
 def _ws() -> object:
-    from deltatol import workspace
+    from deltatol.tolerance import workspace
 
     return workspace
 
 
 def _parse(ctx: Ctx, items: object) -> object:
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol.tolerance.spec import ToleranceSpec
 
     return ToleranceSpec.parse(items, ctx.delta.description)  # type: ignore[arg-type]
 
 
 def _measured(ctx: Ctx, name: str) -> object:
-    from deltatol.measurements import read_measurements
+    from deltatol.io.measurements import read_measurements
 
     return read_measurements(ctx.files[name], ctx.delta.actuated, ["angle"] * 3)
 
@@ -518,8 +518,9 @@ def test_bad_input_is_refused_naming_the_value(ctx: Ctx, action: object, error: 
 def test_size_limits_state_the_estimate_and_the_limit(
     delta_revolute: deltatol.Robot, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from deltatol import limits, variants, workspace
-    from deltatol.tolerance import ToleranceSpec
+    from deltatol import limits
+    from deltatol.tolerance import variants, workspace
+    from deltatol.tolerance.spec import ToleranceSpec
 
     # a grid is refused by its pose count, with the bytes of its joint values: 1e15 poses x 3 joints x 8 bytes
     with pytest.raises(deltatol.errors.TooLargeError) as grid:
@@ -538,8 +539,8 @@ def test_size_limits_state_the_estimate_and_the_limit(
 
 
 def test_duplicated_pose_and_measurement_rows_are_warned_about(delta_revolute: deltatol.Robot, tmp_path: Path) -> None:
-    from deltatol.measurements import read_measurements
-    from deltatol.workspace import from_csv
+    from deltatol.io.measurements import read_measurements
+    from deltatol.tolerance.workspace import from_csv
 
     poses = tmp_path / "poses.csv"
     poses.write_text("motor_1_deg,motor_2_deg,motor_3_deg\n10,20,30\n40,50,60\n10,20,30\n")

@@ -67,7 +67,7 @@ FILES: dict[str, str | bytes] = {
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from deltatol.study_files import STUDY_FORMAT_VERSION
+    from deltatol.folders.studies import STUDY_FORMAT_VERSION
 
     folder = tmp_path_factory.mktemp("bad_cli")
     for name, content in FILES.items():

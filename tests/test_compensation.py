@@ -12,10 +12,10 @@ import pytest
 from helpers import standard_mode_poses
 
 import deltatol
-from deltatol import closed_form
-from deltatol.calibration import identify
+from deltatol.analysis.calibration import identify
 from deltatol.cli import main
-from deltatol.measurements import MeasurementError, read_measurements
+from deltatol.io.measurements import MeasurementError, read_measurements
+from deltatol.kinematics import closed_form
 from deltatol.studies import compensation as cp
 from deltatol.studies import delta_tolerance as dt
 from deltatol.studies import papers

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import closed_form
 from deltatol.analysis.compensation import compensate
 from deltatol.cli import main
+from deltatol.kinematics import closed_form
 
 
 def test_commands_equal_the_as_built_closed_form_ik() -> None:

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from deltatol import corner_search
+from deltatol.analysis.corners import search as corner_search
 
 
 def _all_corners(k: int) -> np.ndarray:

@@ -8,7 +8,7 @@ import pytest
 from helpers import standard_mode_poses
 
 import deltatol
-from deltatol import closed_form
+from deltatol.kinematics import closed_form
 from deltatol.studies import papers
 
 TABLE1_Q = np.radians(papers.TABLE1_INPUT_DEG)

@@ -12,7 +12,7 @@ from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol.cli import main
-from deltatol.description import XACRO_NAMESPACES
+from deltatol.description.models import XACRO_NAMESPACES
 from deltatol.studies import papers
 
 

@@ -21,11 +21,11 @@ import pytest
 from distributed import Client
 
 import deltatol
-from deltatol import distributed
+from deltatol.analysis import distributed
 from deltatol.analysis.engine import Analysis, analyze
 from deltatol.cli import main
 from deltatol.errors import InvalidParameterError, ModelError
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 DASK = str(Path(sys.executable).with_name("dask"))
 #: two links' lengths and a twist, and two joint-origin-free parameters: 2^5 = 32 corners

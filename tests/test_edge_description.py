@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 
 import deltatol
-from deltatol import packages
 from deltatol.cli import main
-from deltatol.description import describe, expand
+from deltatol.description import packages
+from deltatol.description.models import describe, expand
+from deltatol.description.urdf_checks import MAX_JOINTS, MAX_MOVABLE_JOINTS
 from deltatol.errors import (
     DeltatolError,
     DeltatolWarning,
@@ -26,8 +27,7 @@ from deltatol.errors import (
     UnknownRobotError,
     UnsafeDescriptionError,
 )
-from deltatol.urdf_checks import MAX_JOINTS, MAX_MOVABLE_JOINTS
-from deltatol.user_files import InputFileError
+from deltatol.io.user_files import InputFileError
 
 #: the content of a file outside every allowed tree: it must never reach output or errors
 CANARY = "CANARY_b7e1c94d"

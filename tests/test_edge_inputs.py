@@ -197,8 +197,9 @@ def _api_calls(robot: deltatol.Robot) -> dict[str, tuple[object, str]]:
     message must hold)."""
     import numpy as np
 
-    from deltatol import closed_form, workspace
-    from deltatol.tolerance import Tolerance, ToleranceSpec
+    from deltatol.kinematics import closed_form
+    from deltatol.tolerance import workspace
+    from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
     g = robot.closed_form()
     return {
@@ -248,7 +249,7 @@ def _api_calls(robot: deltatol.Robot) -> dict[str, tuple[object, str]]:
         ),
         "csv-int-path": (lambda: workspace.from_csv(5, robot), "value 5 for parameter 'path'"),  # type: ignore[arg-type]
         "tolerance-name": (lambda: Tolerance(5, -1e-5, 1e-5), "value 5 for parameter 'name'"),  # type: ignore[arg-type]
-        "spec-items": (lambda: ToleranceSpec((1, 2)), "each item is a deltatol.tolerance.Tolerance, not a int"),  # type: ignore[arg-type]
+        "spec-items": (lambda: ToleranceSpec((1, 2)), "each item is a deltatol.tolerance.spec.Tolerance, not a int"),  # type: ignore[arg-type]
         "proportional-str": (
             lambda: ToleranceSpec.proportional(robot.parameters, "upper_arm_1", "1e-5", ["upper_arm_2"]),  # type: ignore[arg-type]
             "'reference_tolerance'",
@@ -301,7 +302,7 @@ def test_closed_form_keeps_good_batches(delta: deltatol.Robot) -> None:
     from an independent sphere intersection (Newton on |B_i - C_i(p)| = l_i)."""
     import numpy as np
 
-    from deltatol import closed_form
+    from deltatol.kinematics import closed_form
 
     g = delta.closed_form()
     q = np.radians([20.0, 30.0, 40.0])
@@ -422,7 +423,7 @@ def test_view_validates_a_study_workspace(tmp_path: Path, capsys: pytest.Capture
 
     import numpy as np
 
-    from deltatol.study_files import STUDY_FORMAT_VERSION
+    from deltatol.folders.studies import STUDY_FORMAT_VERSION
 
     folder = tmp_path / "st"
     folder.mkdir()
@@ -515,7 +516,7 @@ def test_view_takes_an_analysis_bound_without_a_finite_value(analysis_dir: Path,
     table = folder / "worst_case.csv"
     table.write_text(_cell(_cell(table.read_text(), "bound_um", "inf"), "bound_um", "", row=3))
     assert _view(folder, tmp_path) == 0
-    from deltatol import scenes
+    from deltatol.view import scenes
 
     found = scenes.load_analysis(folder, deltatol.load("delta_revolute"))
     bound, error = found["bound_um"], found["error_um"]

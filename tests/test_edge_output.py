@@ -20,9 +20,12 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import cli, output, report, scenes
+from deltatol import cli
 from deltatol.cli import main
-from deltatol.output import OutputError, atomic_dir, clean_leftovers, lock_dir, open_dir, write_text
+from deltatol.folders import reproduce as report
+from deltatol.io import output
+from deltatol.io.output import OutputError, atomic_dir, clean_leftovers, lock_dir, open_dir, write_text
+from deltatol.view import scenes
 
 D = "delta_revolute"
 TOL = ["--tol", "upper_arm_?=30um"]

@@ -20,10 +20,13 @@ import psutil
 import pytest
 
 import deltatol
-from deltatol import closed_form, distributed, limits, output
+from deltatol import limits
+from deltatol.analysis import distributed
 from deltatol.cli import main
 from deltatol.errors import InvalidParameterError, TooLargeError
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.io import output
+from deltatol.kinematics import closed_form
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 TESTS = Path(__file__).resolve().parent
 GiB = 2**30
@@ -300,7 +303,7 @@ def test_a_host_with_junk_is_refused_where_it_is_read(host: str, capsys: pytest.
 
 
 def test_the_api_checks_the_host_too() -> None:
-    from deltatol.visualization import start_server
+    from deltatol.view.visualization import start_server
 
     with pytest.raises(InvalidParameterError, match=r"'localhost '.*parameter 'host'.*host name"):
         start_server("localhost ")
@@ -375,7 +378,7 @@ def test_the_distributed_fixtures_processes_die_with_the_test_process(tmp_path: 
 def test_a_meshcat_server_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
     script = """
         import time
-        from deltatol.visualization import start_server
+        from deltatol.view.visualization import start_server
         proc, _, _ = start_server()
         print(proc.pid, flush=True)
         time.sleep(600)

@@ -19,14 +19,16 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import analysis_files, analysis_plots, closed_form
 from deltatol.analysis import allocation as al
 from deltatol.analysis.compensation import compensate
 from deltatol.analysis.engine import analyze
 from deltatol.analysis.statistics import wilson
 from deltatol.cli import main
 from deltatol.errors import AssemblyError, DeltatolWarning
-from deltatol.tolerance import ToleranceSpec
+from deltatol.folders import analysis as analysis_files
+from deltatol.kinematics import closed_form
+from deltatol.tolerance.spec import ToleranceSpec
+from deltatol.view import analysis_plots
 
 ARMS = ["upper_arm_1", "upper_arm_2", "upper_arm_3"]
 #: joint poses [deg] of a Delta whose motor range is widened to 170 deg: the ones with a motor at

@@ -15,11 +15,13 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import allocation_files, units, workspace
+from deltatol import units
 from deltatol.cli import main
 from deltatol.errors import InvalidParameterError, ToleranceFileError, UnitError
-from deltatol.measurements import MeasurementError, read_measurements
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.folders import allocation as allocation_files
+from deltatol.io.measurements import MeasurementError, read_measurements
+from deltatol.tolerance import workspace
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 D = "delta_revolute"
 TOL = ["--tol", "upper_arm_1=30um"]

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import analysis_files
 from deltatol.analysis.engine import analyze
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.folders import analysis as analysis_files
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 
 @pytest.fixture(scope="module")

@@ -19,9 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from deltatol import scenes, study_files
 from deltatol.cli import main
 from deltatol.errors import DeltatolError
+from deltatol.folders import studies as study_files
+from deltatol.view import scenes
 
 #: a small analysis (a few seconds of CPU): 3 tolerances on a serial arm over 2^6 poses
 ANALYZE = ["analyze", "abb_irb2600", "--tol", "a?=40um", "--grid", "2", "--quiet"]
@@ -141,7 +142,7 @@ def test_variants_rerun_with_fewer_variants_leaves_no_stale_file(tmp_path: Path)
 
 @pytest.fixture(scope="module")
 def delta_study(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from deltatol.report import QUICK
+    from deltatol.folders.reproduce import QUICK
     from deltatol.studies import delta_tolerance as dt
 
     out = tmp_path_factory.mktemp("faults") / "delta"
@@ -204,12 +205,12 @@ def test_a_killed_variants_run_keeps_the_old_folder(tmp_path: Path) -> None:
 
 def test_reproduce_output_is_locked_and_cleaned(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A reproduce folder: leftovers of killed study writes inside it go when the next run starts."""
-    from deltatol import report
+    from deltatol.folders import reproduce as report
 
     results = tmp_path / "results"
     (results / ".delta_tolerance.a1b2c3d4.partial").mkdir(parents=True)
     (results / ".index.html.e5f6g7h8.tmp").write_text("<html>half")
-    from deltatol.output import mark
+    from deltatol.io.output import mark
 
     for made in (".delta_tolerance.a1b2c3d4.partial", ".index.html.e5f6g7h8.tmp"):
         mark(results / made)  # deltatol's own: marked when it made them
@@ -230,13 +231,13 @@ def test_reproduce_output_is_locked_and_cleaned(tmp_path: Path, monkeypatch: pyt
 def test_a_kill_during_the_xlsx_leaves_nothing_in_tmp(tmp_path: Path) -> None:
     """openpyxl spooled the 720,072-row workbook to /tmp: a kill left hundreds of MB there. Now
     the spool is inside the folder being built, which the next run removes."""
-    from deltatol.output import lock_dir
+    from deltatol.io.output import lock_dir
 
     spool = tmp_path / "tmpdir"
     spool.mkdir()
     out = tmp_path / "study"
     code = (
-        "from deltatol.output import atomic_dir, write_xlsx\n"
+        "from deltatol.io.output import atomic_dir, write_xlsx\n"
         f"with atomic_dir({str(out)!r}) as build:\n"
         "    rows = ([i, i * 0.25, i / 3.0, -i] for i in range(10**7))\n"
         "    write_xlsx(build / 'deviations.xlsx', 'deviations', ['No.', 'a', 'b', 'c'], rows)\n"

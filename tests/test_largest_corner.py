@@ -7,7 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from deltatol import corner_search, largest_corner
+from deltatol.analysis.corners import largest as largest_corner
+from deltatol.analysis.corners import search as corner_search
 from deltatol.errors import InvalidParameterError
 
 

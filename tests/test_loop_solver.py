@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import deltatol
-from deltatol import workspace
+from deltatol.tolerance import workspace
 
 
 def test_variant_from_the_nominal_assembly_is_the_continued_one() -> None:

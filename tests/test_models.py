@@ -11,7 +11,7 @@ import yourdfpy
 from helpers import TWO_LINK_URDF
 
 import deltatol
-from deltatol.description import describe
+from deltatol.description.models import describe
 from deltatol.studies import papers
 
 BUNDLED = ["abb_irb2600", "delta_prismatic", "delta_revolute", "kuka_kr6"]
@@ -78,7 +78,7 @@ def test_round_trip_through_yourdfpy(name: str, tmp_path: Path) -> None:
     again = tmp_path / f"{name}_again.urdf"
     again.write_bytes(urdf.write_xml_string())
     # yourdfpy drops the <loop_closure> elements; the frame-pair names still carry the loops
-    from deltatol.structure import parse_closures
+    from deltatol.description.structure import parse_closures
 
     assert [c.name for c in parse_closures(again.read_text())] == [c.name for c in robot.closures]
     model = pin.buildModelFromUrdf(str(again))

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from deltatol import output
-from deltatol.output import OutputError, OutputLockedError, atomic_dir, clean_leftovers, lock_dir
+from deltatol.io import output
+from deltatol.io.output import OutputError, OutputLockedError, atomic_dir, clean_leftovers, lock_dir
 
 
 def tree(path: Path) -> dict[str, bytes]:
@@ -27,7 +27,7 @@ def hidden(folder: Path) -> list[str]:
 def hold_lock_in_child(path: Path) -> subprocess.Popen[str]:
     """Another process holding ``path``'s lock (until its stdin closes)."""
     code = (
-        "import sys\nfrom deltatol.output import lock_dir\n"
+        "import sys\nfrom deltatol.io.output import lock_dir\n"
         f"with lock_dir({str(path)!r}):\n    print('held', flush=True)\n    sys.stdin.read()\n"
     )
     child = subprocess.Popen(

@@ -1,4 +1,4 @@
-"""ROS package lookup without ROS (deltatol.packages) and the viewer's meshes."""
+"""ROS package lookup without ROS (deltatol.description.packages) and the viewer's meshes."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 import deltatol
-from deltatol import packages
+from deltatol.description import packages
 from deltatol.errors import DeltatolError, PackageNotFoundError
-from deltatol.visualization import resolve_meshes
+from deltatol.view.visualization import resolve_meshes
 
 #: a 10 mm tetrahedron, ASCII STL written by hand
 STL = """solid part

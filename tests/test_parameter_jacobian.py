@@ -7,8 +7,8 @@ import pytest
 from helpers import TWO_LINK_URDF
 
 import deltatol
-from deltatol import closed_form
-from deltatol.parameter_jacobian import ParameterJacobian
+from deltatol.kinematics import closed_form
+from deltatol.kinematics.parameter_jacobian import ParameterJacobian
 
 
 def fd_of_variants(robot: deltatol.Robot, names: list[str], q: np.ndarray, h: float) -> np.ndarray:
@@ -76,8 +76,8 @@ def test_lengths_do_not_rotate_an_arm_and_enter_affinely() -> None:
 
 def test_a_users_urdf_joint_origins_are_tolerance_parameters(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """A plain URDF (a planar 2-link arm): joint-origin parameters, their Jacobian and worst corner."""
-    from deltatol.tolerance import ToleranceSpec
-    from deltatol.worst_case import worst_corner
+    from deltatol.analysis.corners.zonotope import worst_corner
+    from deltatol.tolerance.spec import ToleranceSpec
 
     path = tmp_path / "arm.urdf"
     path.write_text(TWO_LINK_URDF)

@@ -16,8 +16,8 @@ from deltatol.analysis.error_model import REMAINDER_FLOOR
 from deltatol.analysis.pinocchio_model import PinocchioErrorModel
 from deltatol.analysis.statistics import moments, probability
 from deltatol.analysis.worst_case import worst_case
-from deltatol.structure import build_model
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.description.structure import build_model
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 UR5 = Path(
     str(

@@ -12,10 +12,10 @@ import pytest
 from helpers import TWO_LINK_URDF
 
 import deltatol
-from deltatol import closed_form, rod_platform
+from deltatol.kinematics import closed_form, rod_platform
 from deltatol.studies import delta_tolerance as dt
 
-ROBOTS = deltatol.description.robots_dir()  # the installed robots folder (a wheel or the repository)
+ROBOTS = deltatol.description.models.robots_dir()  # the installed robots folder (a wheel or the repository)
 #: per-leg length parameters of each bundled Delta (rods of a leg kept equal)
 LEG_PARAMETERS = {
     "delta_revolute": ["base_radius", "platform_radius", "upper_arm", "lower_arm"],

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import closed_form, sensitivity
+from deltatol.kinematics import closed_form
+from deltatol.kinematics import indices as sensitivity
 from deltatol.studies import sensitivity as ss
 
 
@@ -109,7 +110,7 @@ def revolute_study() -> ss.SensitivityResult:
 
 
 def test_sensitivity_study_files(tmp_path: Path, revolute_study: ss.SensitivityResult) -> None:
-    from deltatol import study_files
+    from deltatol.folders import studies as study_files
 
     result = revolute_study
     study_files.write_sensitivity(result, tmp_path)
@@ -282,7 +283,7 @@ def test_claim_table_by_direction_and_height(tmp_path: Path, revolute_study: ss.
     # the manipulability claim holds in exactly one direction wherever the plane is usable
     m = claims.claims.index("manipulability grows to the edges")
     assert np.all(claims.holds[m, 0] != claims.holds[m, 1])
-    from deltatol import study_files
+    from deltatol.folders import studies as study_files
 
     study_files.write_sensitivity(result, tmp_path)
     rows = (tmp_path / "claims_by_direction_height.csv").read_text().splitlines()

@@ -12,19 +12,20 @@ import pytest
 
 import deltatol
 from deltatol.cli import main
+from deltatol.description.models import Description
 from deltatol.errors import ParameterConflictError, ToleranceFileError
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.units import parse_quantity
 
 DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module")
-def revolute() -> deltatol.description.Description:
+def revolute() -> Description:
     return deltatol.describe("delta_revolute")
 
 
-def test_globs_expand_to_the_right_names(revolute: deltatol.description.Description) -> None:
+def test_globs_expand_to_the_right_names(revolute: Description) -> None:
     spec = ToleranceSpec.parse(["upper_arm_?=30um", "lower_arm_[12]?=10um", "platform_radius_3=5um"], revolute)
     assert spec.names == [
         "upper_arm_1",
@@ -53,7 +54,7 @@ def test_globs_expand_to_the_right_names(revolute: deltatol.description.Descript
     ]
 
 
-def test_a_pattern_matching_nothing_lists_the_parameters(revolute: deltatol.description.Description) -> None:
+def test_a_pattern_matching_nothing_lists_the_parameters(revolute: Description) -> None:
     with pytest.raises(deltatol.UnknownParameterError, match="pattern 'forearm_\\*' matches no parameter") as info:
         ToleranceSpec.parse(["forearm_*=30um"], revolute)
     assert "upper_arm_1" in info.value.choices
@@ -61,7 +62,7 @@ def test_a_pattern_matching_nothing_lists_the_parameters(revolute: deltatol.desc
         ToleranceSpec.parse(["upper_arm_4=30um"], revolute)
 
 
-def test_asymmetric_bounds_units_and_distributions_are_exact(revolute: deltatol.description.Description) -> None:
+def test_asymmetric_bounds_units_and_distributions_are_exact(revolute: Description) -> None:
     spec = ToleranceSpec.parse(
         [
             "lower_arm_1a=-20um:40um",
@@ -97,13 +98,13 @@ def test_asymmetric_bounds_units_and_distributions_are_exact(revolute: deltatol.
     ],
 )
 def test_bad_items_are_refused(
-    revolute: deltatol.description.Description, item: str, error: type[Exception], match: str
+    revolute: Description, item: str, error: type[Exception], match: str
 ) -> None:
     with pytest.raises(error, match=match):
         ToleranceSpec.parse([item], revolute)
 
 
-def test_a_parameter_matched_twice_names_both_items(revolute: deltatol.description.Description) -> None:
+def test_a_parameter_matched_twice_names_both_items(revolute: Description) -> None:
     with pytest.raises(ParameterConflictError) as info:
         ToleranceSpec.parse(["upper_arm_?=30um", "upper_arm_2=10um"], revolute)
     assert "'upper_arm_?=30um'" in str(info.value) and "'upper_arm_2=10um'" in str(info.value)
@@ -119,7 +120,7 @@ def test_a_parameter_matched_twice_names_both_items(revolute: deltatol.descripti
     ],
 )
 def test_derived_conflicts_are_refused(
-    revolute: deltatol.description.Description, items: list[str], leader: str, follower: str
+    revolute: Description, items: list[str], leader: str, follower: str
 ) -> None:
     with pytest.raises(ParameterConflictError, match="double counting") as info:
         ToleranceSpec.parse(items, revolute)
@@ -130,7 +131,7 @@ def test_derived_conflicts_are_refused(
         ToleranceSpec.symmetric({leader: 1e-5, follower: 1e-5}).check(revolute, revolute.defaults)
 
 
-def test_limit_parameters_cannot_be_toleranced(revolute: deltatol.description.Description) -> None:
+def test_limit_parameters_cannot_be_toleranced(revolute: Description) -> None:
     with pytest.raises(deltatol.InvalidParameterError, match=r"joint-range .* cannot be toleranced"):
         ToleranceSpec.parse(["motor_lower=0.01deg"], revolute)
     with pytest.raises(deltatol.InvalidParameterError, match="only joint-range parameters"):
@@ -139,7 +140,7 @@ def test_limit_parameters_cannot_be_toleranced(revolute: deltatol.description.De
         ToleranceSpec.symmetric({"motor_upper": 1e-4}).check(revolute, revolute.defaults)
 
 
-def test_toml_file_and_round_trip(revolute: deltatol.description.Description, tmp_path: Path) -> None:
+def test_toml_file_and_round_trip(revolute: Description, tmp_path: Path) -> None:
     file = tmp_path / "tol.toml"
     file.write_text(
         "[defaults]\n"
@@ -217,7 +218,7 @@ BAD_TOML = [
 
 @pytest.mark.parametrize(("text", "entry", "choices"), BAD_TOML)
 def test_bad_toml_entries_name_file_entry_and_choices(
-    revolute: deltatol.description.Description, tmp_path: Path, text: str, entry: str, choices: str
+    revolute: Description, tmp_path: Path, text: str, entry: str, choices: str
 ) -> None:
     file = tmp_path / "bad.toml"
     file.write_text(text)
@@ -229,7 +230,7 @@ def test_bad_toml_entries_name_file_entry_and_choices(
     assert choices in message
 
 
-def test_binary_missing_and_conflicting_toml_files(revolute: deltatol.description.Description, tmp_path: Path) -> None:
+def test_binary_missing_and_conflicting_toml_files(revolute: Description, tmp_path: Path) -> None:
     binary = tmp_path / "tol.toml"
     binary.write_bytes(bytes(range(256)))
     with pytest.raises(ToleranceFileError, match="not a text file"):

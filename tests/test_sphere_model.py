@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import closed_form, rod_platform, workspace
 from deltatol.analysis.engine import analyze, error_model
 from deltatol.analysis.rod_platform_model import RodPlatformErrorModel
 from deltatol.analysis.sphere_model import SphereErrorModel
-from deltatol.tolerance import ToleranceSpec
+from deltatol.kinematics import closed_form, rod_platform
+from deltatol.tolerance import workspace
+from deltatol.tolerance.spec import ToleranceSpec
 
 ARMS = [f"upper_arm_{i}" for i in (1, 2, 3)] + [f"lower_arm_{i}" for i in (1, 2, 3)]
 

@@ -45,7 +45,7 @@ def _imported_modules(code: str) -> set[str]:
 )
 def test_heavy_libraries_are_not_imported(code: str) -> None:
     names = _imported_modules(code)
-    assert "deltatol.robot" not in names and "deltatol.description" not in names
+    assert "deltatol.kinematics.robot" not in names and "deltatol.description.models" not in names
     assert not {name.split(".")[0] for name in names} & HEAVY, sorted(n for n in names if n.split(".")[0] in HEAVY)
 
 
@@ -68,7 +68,7 @@ def test_star_import_and_lazy_attributes() -> None:
     exec("from deltatol import *", namespace)
     assert set(deltatol.__all__) <= set(namespace)
     assert deltatol.load is namespace["load"] and deltatol.Robot is namespace["Robot"]
-    assert deltatol.bundled_robots is deltatol.description.bundled_robots  # a submodule by attribute
+    assert deltatol.bundled_robots is deltatol.description.bundled.bundled_robots  # a submodule by attribute
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         deltatol.no_such_name  # noqa: B018
 

@@ -13,7 +13,9 @@ import pytest
 from openpyxl import load_workbook
 
 import deltatol
-from deltatol import closed_form, study_files, worst_case
+from deltatol.analysis.corners import zonotope as worst_case
+from deltatol.folders import studies as study_files
+from deltatol.kinematics import closed_form
 from deltatol.studies import delta_tolerance as dt
 from deltatol.studies import papers
 from deltatol.studies import serial_links as sl

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import variants
 from deltatol.cli import main
-from deltatol.output import OutputError
+from deltatol.io.output import OutputError
 from deltatol.studies.papers import SERIAL_TABLE2_MM as PAPER_TABLE2_MM
 from deltatol.studies.serial_links import LINKS
-from deltatol.tolerance import Tolerance, ToleranceSpec, parse_quantity
+from deltatol.tolerance import variants
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec, parse_quantity
 
 
 @pytest.mark.parametrize(
@@ -147,7 +147,7 @@ def test_cli_bad_input_is_a_clear_message(tmp_path: Path, capsys: pytest.Capture
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with pytest.raises(OutputError):
-        from deltatol.output import prepare_dir
+        from deltatol.io.output import prepare_dir
 
         prepare_dir(blocker / "sub")
     assert main(["variants", "abb_irb2600", "--tol", "d1=0.25mm", "--out", str(blocker / "sub")]) == 2

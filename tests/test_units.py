@@ -13,8 +13,8 @@ import pytest
 
 import deltatol
 from deltatol.cli import main
-from deltatol.measurements import MeasurementError, read_measurements
-from deltatol.tolerance import Tolerance, ToleranceSpec
+from deltatol.io.measurements import MeasurementError, read_measurements
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.units import parse_quantity, unit_factor
 
 

@@ -18,9 +18,10 @@ import pytest
 from PIL import Image
 
 import deltatol
-from deltatol import scenes, study_files
 from deltatol.cli import main
-from deltatol.scenes import StudyFolderError
+from deltatol.folders import studies as study_files
+from deltatol.view import scenes
+from deltatol.view.scenes import StudyFolderError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 needs_browser = pytest.mark.skipif(
@@ -123,7 +124,7 @@ def test_study_folder_errors(tmp_path: Path, study_dir: Path) -> None:
 
 
 def test_reproduce_quick_writes_the_report(tmp_path: Path) -> None:
-    from deltatol import report
+    from deltatol.folders import reproduce as report
 
     index = report.reproduce(tmp_path, xlsx=False, progress=False, quick=True)
     page = index.read_text()
@@ -154,7 +155,7 @@ def test_reproduce_quick_writes_the_report(tmp_path: Path) -> None:
 
 
 def test_a_taken_port_moves_the_server_to_the_next_one() -> None:
-    from deltatol.visualization import Scene
+    from deltatol.view.visualization import Scene
 
     robot = deltatol.load("kuka_kr6")
     first = Scene(robot)
@@ -298,7 +299,7 @@ def test_another_host_is_warned_about_and_only_the_page_listens_there() -> None:
 
 
 def test_html_export_starts_no_server(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from deltatol import visualization
+    from deltatol.view import visualization
 
     def refuse(*args: object, **kwargs: object) -> None:
         raise AssertionError("view --html started a meshcat server")

@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import workspace
-from deltatol.workspace import WorkspaceError, cartesian_grid, from_csv, joint_grid, parse_workspace, serpentine
+from deltatol.tolerance import workspace
+from deltatol.tolerance.workspace import (
+    WorkspaceError,
+    cartesian_grid,
+    from_csv,
+    joint_grid,
+    parse_workspace,
+    serpentine,
+)
 
 
 def test_joint_grid_default_size_order_and_limits(delta_revolute: deltatol.Robot) -> None:

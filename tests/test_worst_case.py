@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from deltatol import worst_case
+from deltatol.analysis.corners import zonotope as worst_case
 
 
 def brute(g: np.ndarray, centre: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The restricted xacro expansion (deltatol.xacro_sandbox): what a description may not do, and
+"""The restricted xacro expansion (deltatol.description.xacro_sandbox): what a description may not do, and
 that every description that did nothing wrong expands exactly as xacro itself expands it.
 
 Each payload below is live: expanded with ``trusted=True`` (xacro's own evaluator, as deltatol
@@ -25,10 +25,11 @@ import xacro
 from xacro import substitution_args
 
 import deltatol
-from deltatol import description, xacro_sandbox
 from deltatol.cli import build_parser, main
+from deltatol.description import models as description
+from deltatol.description import xacro_sandbox
+from deltatol.description.packages import search_paths
 from deltatol.errors import ExpansionLimitError, ModelError, UnsafeDescriptionError
-from deltatol.packages import search_paths
 
 NS = "http://www.ros.org/wiki/xacro"
 #: one revolute joint 0.25 m along x from the base: a robot deltatol loads
@@ -605,7 +606,7 @@ def test_the_cached_lexer_gives_xacros_tokens_and_errors(text: str) -> None:
 
 def test_the_cached_lexer_leaves_expansions_unchanged(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every bundled xacro expands to the same text with xacro's own lexer."""
-    from deltatol._bundled import bundled_robots
+    from deltatol.description.bundled import bundled_robots
 
     cached = {name: deltatol.load(name).description.urdf({}) for name in bundled_robots()}
     monkeypatch.setattr(xacro_sandbox, "_CachedLexer", xacro.QuickLexer)

@@ -64,15 +64,15 @@ import numba
 import numpy as np
 from scipy import optimize, stats
 
-from ..arrays import as_rows
-from ..errors import AssemblyError, InvalidParameterError
-from ..robot import Robot
-from ..tolerance import Tolerance, ToleranceSpec
-from .chunks import ChunkMap
-from .error_model import ErrorModel
-from .failures import SHOWN, failures_text
-from .statistics import Probability, probability
-from .worst_case import worst_case
+from deltatol.analysis.chunks import ChunkMap
+from deltatol.analysis.error_model import ErrorModel
+from deltatol.analysis.failures import SHOWN, failures_text
+from deltatol.analysis.statistics import Probability, probability
+from deltatol.analysis.worst_case import worst_case
+from deltatol.arrays import as_rows
+from deltatol.errors import AssemblyError, InvalidParameterError
+from deltatol.kinematics.robot import Robot
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
 #: the certified worst case must lie in [requirement (1 - TIGHTNESS), requirement]
 TIGHTNESS = 0.0005
@@ -381,9 +381,9 @@ def allocate(
         compare: also the uniform and proportional designs that meet the requirement.
         progress: called with a short message per stage.
         map_chunks: what runs the certificates' exact worst cases and Monte Carlo in chunks of
-            poses (``deltatol.distributed``; default: this process). The result is the same.
+            poses (``deltatol.analysis.distributed``; default: this process). The result is the same.
     """
-    from .engine import error_model, warn_inert
+    from deltatol.analysis.engine import error_model, warn_inert
 
     parameters = tuple(parameters)
     if not parameters:

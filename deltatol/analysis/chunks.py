@@ -1,5 +1,5 @@
 """How the analysis hands its chunks of poses to whatever runs them: the in-process loop here,
-a Dask cluster in ``deltatol.distributed`` (which this module does not import).
+a Dask cluster in ``deltatol.analysis.distributed`` (which this module does not import).
 
 A chunk function ``fn(model, chunk)`` is pure: its result depends only on the error model
 (rebuilt from the same description wherever it runs) and the chunk's arrays, so a chunk gives
@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
-from .error_model import ErrorModel
+from deltatol.analysis.error_model import ErrorModel
 
 #: a pure chunk function: ``fn(model, chunk) -> result``
 ChunkFunction = Callable[[ErrorModel, Any], Any]

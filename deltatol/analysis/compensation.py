@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..arrays import as_rows
-from ..errors import AssemblyError
-from ..robot import Robot
+from deltatol.arrays import as_rows
+from deltatol.errors import AssemblyError
+from deltatol.kinematics.robot import Robot
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ estimate with its bound), first-order moments (RSS, covariance), and with ``samp
 Monte Carlo probability of meeting the requirement on the exact model; per parameter, its
 part of the worst case and of the variance. The error model is chosen from the robot's
 structure: the rod-platform fast path for Delta-type closed loops, Pinocchio placement
-edits for serial chains. Pure math, no I/O (``deltatol.analysis_files`` writes results).
+edits for serial chains. Pure math, no I/O (``deltatol.folders.analysis`` writes results).
 """
 
 from __future__ import annotations
@@ -18,18 +18,18 @@ from typing import TypeVar
 
 import numpy as np
 
-from ..arrays import as_rows, check_count, check_seed
-from ..errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
-from ..limits import analysis_bytes, check_memory
-from ..robot import Robot
-from ..tolerance import ToleranceSpec
-from ..units import is_number
-from .chunks import ChunkMap
-from .contributions import Contributions, contributions
-from .error_model import ErrorModel
-from .failures import SHOWN, failures_text
-from .statistics import Moments, Probability, moments, probability
-from .worst_case import WorstCase, worst_case
+from deltatol.analysis.chunks import ChunkMap
+from deltatol.analysis.contributions import Contributions, contributions
+from deltatol.analysis.error_model import ErrorModel
+from deltatol.analysis.failures import SHOWN, failures_text
+from deltatol.analysis.statistics import Moments, Probability, moments, probability
+from deltatol.analysis.worst_case import WorstCase, worst_case
+from deltatol.arrays import as_rows, check_count, check_seed
+from deltatol.errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
+from deltatol.kinematics.robot import Robot
+from deltatol.limits import analysis_bytes, check_memory
+from deltatol.tolerance.spec import ToleranceSpec
+from deltatol.units import is_number
 
 Progress = Callable[[int], None]
 _T = TypeVar("_T", WorstCase, Probability)
@@ -136,12 +136,12 @@ def error_model(
     """The error model that fits the robot's structure, and its name; ``box`` (centre,
     half-width) [m] is the tolerance box whose remainder will be asked for (a hint)."""
     if not robot.is_closed_loop:
-        from .pinocchio_model import PinocchioErrorModel
+        from deltatol.analysis.pinocchio_model import PinocchioErrorModel
 
         return PinocchioErrorModel(robot, names), "pinocchio-serial"
-    from .. import rod_platform as rp
-    from .rod_platform_model import RodPlatformErrorModel
-    from .sphere_model import SphereErrorModel
+    from deltatol.analysis.rod_platform_model import RodPlatformErrorModel
+    from deltatol.analysis.sphere_model import SphereErrorModel
+    from deltatol.kinematics import rod_platform as rp
 
     geometry = robot.rod_platform
     if geometry is None:
@@ -177,7 +177,7 @@ def analyze(
         seed: the Monte Carlo seed.
         progress: called with the number of poses done, per chunk of the Monte Carlo.
         map_chunks: what runs the chunks of poses of the exact worst cases and the Monte Carlo
-            (``deltatol.distributed``: a Dask cluster that rebuilds this error model from the
+            (``deltatol.analysis.distributed``: a Dask cluster that rebuilds this error model from the
             robot's description); default: this process. The results are the same bit for bit.
     """
     if not isinstance(spec, ToleranceSpec):

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..robot import Robot
+from deltatol.kinematics.robot import Robot
 
 #: poses named in a one-line account of the poses left out
 SHOWN = 5

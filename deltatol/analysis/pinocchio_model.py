@@ -26,12 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ModelError
-from ..parameter_jacobian import ParameterJacobian
-from ..robot import Robot
-from ..structure import build_model, parse_joints
-from . import serial_kernels as kernels
-from .error_model import REMAINDER_FLOOR
+from deltatol.analysis import serial_kernels as kernels
+from deltatol.analysis.error_model import REMAINDER_FLOOR
+from deltatol.description.structure import build_model, parse_joints
+from deltatol.errors import ModelError
+from deltatol.kinematics.parameter_jacobian import ParameterJacobian
+from deltatol.kinematics.robot import Robot
 
 #: an edited placement this close to the expanded model's counts as exact [m, rad]
 EXACT_TOLERANCE = 1e-12

@@ -5,7 +5,7 @@ At a pose, the nominal platform pose ``(p0, R0)`` meets the six rod constraints
     f_k = 1/2 (|p + R b_k - E_k|^2 - l_k^2) = 0,   R = exp([theta]) R0,
 
 with world elbow points ``E_k`` (the actuator's motion folded in). A variant changes the
-geometry vector by ``g`` (:func:`deltatol.rod_platform.geometry_vector`'s layout: elbows in
+geometry vector by ``g`` (:func:`deltatol.kinematics.rod_platform.geometry_vector`'s layout: elbows in
 their joint frames, platform points, lengths, base translations, base rotation increments
 (world), tool point); its elbows are ``E_k = t_a + dt_a + exp([dw_a]) (E0_k - t_a + M_k de_k)``
 with ``M_k`` the actuator's frame at the pose. :func:`solve_rows` solves each (pose, variant)

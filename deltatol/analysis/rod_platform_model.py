@@ -14,10 +14,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .. import rod_platform as rp
-from ..robot import Robot
-from . import rod_platform_kernels as kernels
-from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
+from deltatol.analysis import rod_platform_kernels as kernels
+from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
+from deltatol.kinematics import rod_platform as rp
+from deltatol.kinematics.robot import Robot
 
 #: poses whose second derivatives are held at once (k = 15: 44 MB)
 HESSIAN_CHUNK = 4096

@@ -1,7 +1,7 @@
 """The error model of Delta robots whose legs stay parallelograms of equal rods (closed form).
 
 Such a robot is three spheres: the platform keeps its rotation and its origin is where the
-spheres about the actuators' centres meet (:func:`deltatol.rod_platform.spheres`). When the
+spheres about the actuators' centres meet (:func:`deltatol.kinematics.rod_platform.spheres`). When the
 nominal geometry has that form and every toleranced parameter keeps it (moves both rods of a
 leg alike, turns no actuator's base), each (pose, variant) row is solved by trilateration
 and the derivatives are the implicit ones of three sphere constraints
@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rod_platform as rp
-from ..robot import Robot
-from . import sphere_kernels as kernels
-from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
+from deltatol.analysis import sphere_kernels as kernels
+from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
+from deltatol.kinematics import rod_platform as rp
+from deltatol.kinematics.robot import Robot
 
 #: poses whose second derivatives are held at once (k = 15: 22 MB)
 HESSIAN_CHUNK = 4096

@@ -19,10 +19,10 @@ import numba
 import numpy as np
 from scipy import stats
 
-from ..tolerance import Tolerance, ToleranceSpec
-from ..variants import monte_carlo
-from .chunks import ChunkMap, InProcess, pose_step
-from .error_model import REMAINDER_FLOOR, REMAINDER_SAFETY, ErrorModel
+from deltatol.analysis.chunks import ChunkMap, InProcess, pose_step
+from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY, ErrorModel
+from deltatol.tolerance.spec import Tolerance, ToleranceSpec
+from deltatol.tolerance.variants import monte_carlo
 
 #: z value of a two-sided 95 % interval
 Z95 = float(stats.norm.ppf(0.975))

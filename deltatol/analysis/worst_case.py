@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import corner_search
-from ..largest_corner import LargestCorner, largest_corner
-from .chunks import ChunkMap, InProcess, pose_step
-from .error_model import ErrorModel
+from deltatol.analysis.chunks import ChunkMap, InProcess, pose_step
+from deltatol.analysis.corners import search as corner_search
+from deltatol.analysis.corners.largest import LargestCorner, largest_corner
+from deltatol.analysis.error_model import ErrorModel
 
 
 @dataclass(frozen=True)

@@ -13,5 +13,5 @@ arrays, and the computations it is made of:
 - :mod:`.calibration`: identify, then compensate (a simulated laser tracker);
 - :mod:`.papers`: every value the papers print, with its source.
 
-``deltatol.study_files`` writes the results; ``deltatol.report`` reads them into one page.
+``deltatol.folders.studies`` writes the results; ``deltatol.folders.reproduce`` reads them into one page.
 """

@@ -2,11 +2,11 @@
 
 A preset: the bundled revolute Delta built within +-``tolerance`` on its 12 per-leg lengths
 (seeded), tool points measured with Gaussian noise per coordinate at ``counts`` poses of an
-11^3 motor grid, the parameters identified (:func:`deltatol.calibration.identify`), then the
+11^3 motor grid, the parameters identified (:func:`deltatol.analysis.calibration.identify`), then the
 desired points of ``test_poses`` other poses commanded through the identified model's
 closed-form IK and their error measured on the true robot. Not in the papers: deltatol's
 answer to the Delta paper's compensation when the as-built geometry is unknown. Pure
-computation: ``deltatol.study_files`` writes the files.
+computation: ``deltatol.folders.studies`` writes the files.
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import closed_form
-from ..calibration import identify
-from ..robot import Robot, load
-from ._progress import Bar, no_bar
-from .delta_tolerance import motor_grid
+from deltatol.analysis.calibration import identify
+from deltatol.kinematics import closed_form
+from deltatol.kinematics.robot import Robot, load
+from deltatol.studies._progress import Bar, no_bar
+from deltatol.studies.delta_tolerance import motor_grid
 
 #: the identified parameters: each leg's hip radius, platform radius, upper arm and rod length
 PARAMETERS = tuple(f"{p}_{i}" for p in ("base_radius", "platform_radius", "upper_arm", "lower_arm") for i in (1, 2, 3))

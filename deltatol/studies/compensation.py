@@ -13,12 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import closed_form
-from ..closed_form import DeltaGeometry
-from ..robot import Robot
-from ..rotations import rotation_angle
-from . import delta_tolerance as dt
-from . import papers
+from deltatol.kinematics import closed_form
+from deltatol.kinematics.closed_form import DeltaGeometry
+from deltatol.kinematics.robot import Robot
+from deltatol.rotations import rotation_angle
+from deltatol.studies import delta_tolerance as dt
+from deltatol.studies import papers
 
 #: a compensated command is refused within this condition number of the Jacobian (near-singular)
 MAX_CONDITION = 1e6

@@ -8,7 +8,7 @@ rod-platform solver); the closed form of the as-built geometry checks it by brut
 subset, and Pinocchio's closed-loop FK checks the closed form. Beyond the paper: all 15
 geometric parameters at once (the engine again, re-solved on Pinocchio), the kinematic
 reliability of the paper's conclusion (first-order Monte Carlo), and the compensation of every
-pose (:mod:`deltatol.studies.compensation`). Pure computation: ``deltatol.study_files`` writes
+pose (:mod:`deltatol.studies.compensation`). Pure computation: ``deltatol.folders.studies`` writes
 the files and figures.
 """
 
@@ -22,16 +22,17 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import stats
 
-from .. import closed_form, worst_case
-from ..closed_form import DeltaGeometry
-from ..robot import Robot, load
-from ..rotations import rotation_angle
-from ..tolerance import ToleranceSpec
-from . import papers
-from ._progress import Bar, no_bar
+from deltatol.analysis.corners import zonotope as worst_case
+from deltatol.kinematics import closed_form
+from deltatol.kinematics.closed_form import DeltaGeometry
+from deltatol.kinematics.robot import Robot, load
+from deltatol.rotations import rotation_angle
+from deltatol.studies import papers
+from deltatol.studies._progress import Bar, no_bar
+from deltatol.tolerance.spec import ToleranceSpec
 
 if TYPE_CHECKING:
-    from .compensation import DeltaCompensation
+    from deltatol.studies.compensation import DeltaCompensation
 
 ARM_LENGTHS = ["upper_arm_1", "upper_arm_2", "upper_arm_3", "lower_arm_1", "lower_arm_2", "lower_arm_3"]
 #: every geometric parameter of the bundled Delta: hip and platform radii, upper arms, each rod
@@ -88,7 +89,7 @@ PRESET = DeltaTolerancePreset()
 def motor_grid(robot: Robot, n: int = papers.DELTA_GRID_PER_MOTOR) -> np.ndarray:
     """(n^3, 3) poses: ``n`` values per actuated joint over its limits, first joint slowest."""
     if not isinstance(n, (int, np.integer)) or n < 2:
-        from ..errors import InvalidParameterError
+        from deltatol.errors import InvalidParameterError
 
         raise InvalidParameterError("grid", n, "values per joint must be a whole number >= 2")
     axes = [np.linspace(lo, hi, n) for lo, hi in zip(robot.lower, robot.upper, strict=True)]
@@ -154,7 +155,7 @@ def worst_over_workspace(
     Each level is one run of the general engine (:func:`deltatol.analysis.engine.analyze`);
     ``progress`` is called with 1 per level done.
     """
-    from ..analysis.engine import analyze
+    from deltatol.analysis.engine import analyze
 
     start = time.perf_counter()
     names = list(names)
@@ -302,7 +303,7 @@ def all_parameters(
     and as a check. Returns the contributions at the worst pose and the (M,) exact worst error
     per pose [m].
     """
-    from ..analysis.engine import analyze
+    from deltatol.analysis.engine import analyze
 
     names = list(names)
     found = analyze(robot, ToleranceSpec.symmetric({n: tolerance for n in names}), q)
@@ -384,7 +385,7 @@ def reliability(
 
 @dataclass(frozen=True)
 class DeltaToleranceResult:
-    """Everything the Delta-tolerance study found (``deltatol.study_files`` writes it).
+    """Everything the Delta-tolerance study found (``deltatol.folders.studies`` writes it).
 
     Attributes:
         preset: what was run.
@@ -417,7 +418,7 @@ class DeltaToleranceResult:
 
 def run(preset: DeltaTolerancePreset = PRESET, bar: Bar = no_bar) -> DeltaToleranceResult:
     """Run the study of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
-    from .compensation import delta_compensation
+    from deltatol.studies.compensation import delta_compensation
 
     started = time.perf_counter()
     robot = load(preset.robot)

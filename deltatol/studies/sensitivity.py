@@ -17,7 +17,7 @@ The indices of the inverse direction are those of ``J^-1``: its manipulability i
 of the forward one, its dexterity the same, its kinematic sensitivity ``max |J^-1 v|`` over a
 cube of platform displacements; its Sobol weights are those of equal, independent platform
 displacement errors. Every claim of the paper is checked for both directions and several plane
-heights (:class:`ClaimTable`). Pure computation: ``deltatol.study_files`` writes the files.
+heights (:class:`ClaimTable`). Pure computation: ``deltatol.folders.studies`` writes the files.
 """
 
 from __future__ import annotations
@@ -31,15 +31,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import optimize
 
-from .. import closed_form, sensitivity
-from ..closed_form import DeltaGeometry
-from ..errors import InvalidParameterError
-from ..robot import Robot, load
-from . import papers
-from ._progress import Bar, no_bar
+from deltatol.errors import InvalidParameterError
+from deltatol.kinematics import closed_form
+from deltatol.kinematics import indices as sensitivity
+from deltatol.kinematics.closed_form import DeltaGeometry
+from deltatol.kinematics.robot import Robot, load
+from deltatol.studies import papers
+from deltatol.studies._progress import Bar, no_bar
 
 if TYPE_CHECKING:
-    from ..distributed import DaskChunks
+    from deltatol.analysis.distributed import DaskChunks
 
 INDICES = ("manipulability", "manipulability_det", "dexterity", "kinematic_sensitivity", "weighted_sensitivity")
 #: forward: joint rates -> platform velocity (dp/dq); inverse: platform velocity -> joint rates (dq/dp)
@@ -114,8 +115,8 @@ KIND_PRESETS = {"revolute": PRESETS["delta_revolute"], "prismatic": PRESETS["del
 def preset_for(robot: Robot) -> SensitivityPreset:
     """The preset of the robot's kind of Delta (its closed-form structure), for this robot's
     description (its bundled name, else its file)."""
-    from .._bundled import bundled_robots
-    from ..errors import ModelError
+    from deltatol.description.bundled import bundled_robots
+    from deltatol.errors import ModelError
 
     try:
         kind = robot.closed_form().kind
@@ -596,7 +597,7 @@ def claim_table(
 
 @dataclass(frozen=True)
 class SensitivityResult:
-    """Everything the sensitivity study found for one Delta (``deltatol.study_files`` writes it).
+    """Everything the sensitivity study found for one Delta (``deltatol.folders.studies`` writes it).
 
     Attributes:
         preset: what was run.
@@ -645,7 +646,7 @@ class SensitivityResult:
 def sweep_seconds(robot: Robot, preset: SensitivityPreset) -> float:
     """Rough time [s] in this process of the study's design sweeps (``distributed``'s size rule):
     the main sweep's weighted maps and each direction and height's two unweighted ends."""
-    from .. import distributed
+    from deltatol.analysis import distributed
 
     links = len(papers.DESIGN_LINKS[robot.closed_form().kind])
     points = preset.design_grid**2

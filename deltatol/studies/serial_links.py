@@ -9,7 +9,7 @@ paper's delta d1 (Table 2), the 12 seeded survey points and 10,001 samples per l
 comparison with the paper's Table 2 and ranking. Beyond the paper, the worst corner of all six
 lengths at once comes from the general engine (:func:`deltatol.analysis.engine.analyze`), with
 twist and joint-offset errors too from the exact re-solve of the zonotope's worst corner on
-as-built Pinocchio models. Pure computation: ``deltatol.study_files`` writes the files.
+as-built Pinocchio models. Pure computation: ``deltatol.folders.studies`` writes the files.
 """
 
 from __future__ import annotations
@@ -19,14 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import worst_case
-from ..parameter_jacobian import ParameterJacobian
-from ..robot import Robot
-from ..rotations import rotation_angle
-from ..tolerance import ToleranceSpec
-from . import papers
-from ._progress import Bar, no_bar
-from .compensation import ArmCompensation, compensate_arm
+from deltatol.analysis.corners import zonotope as worst_case
+from deltatol.kinematics.parameter_jacobian import ParameterJacobian
+from deltatol.kinematics.robot import Robot
+from deltatol.rotations import rotation_angle
+from deltatol.studies import papers
+from deltatol.studies._progress import Bar, no_bar
+from deltatol.studies.compensation import ArmCompensation, compensate_arm
+from deltatol.tolerance.spec import ToleranceSpec
 
 LINKS = list(papers.SERIAL_LINKS)
 TWISTS = [f"twist_{i}" for i in range(1, 7)]
@@ -36,7 +36,7 @@ OFFSETS = [f"offset_{i}" for i in range(1, 7)]
 def survey_points(robot: Robot, n: int = papers.SERIAL_POINTS, seed: int = 0) -> np.ndarray:
     """(n, 6) seeded random joint values inside the joint limits [rad]."""
     if not isinstance(n, (int, np.integer)) or n < 1:
-        from ..errors import InvalidParameterError
+        from deltatol.errors import InvalidParameterError
 
         raise InvalidParameterError("points", n, "the survey needs a whole number of points >= 1")
     return np.random.default_rng(seed).uniform(robot.lower, robot.upper, size=(n, robot.n_actuated))
@@ -83,7 +83,7 @@ class Sweep:
 def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = papers.SERIAL_SAMPLES) -> Sweep:
     """The swept rows of every link at the survey points ``q`` (exact: the lengths enter affinely)."""
     if not isinstance(samples, (int, np.integer)) or samples < 1:
-        from ..errors import InvalidParameterError
+        from deltatol.errors import InvalidParameterError
 
         raise InvalidParameterError("samples", samples, "samples per link must be a whole number >= 1")
     start = time.perf_counter()
@@ -167,12 +167,12 @@ def worst_lengths(robot: Robot, q: np.ndarray, spec: ToleranceSpec) -> AllAtOnce
     """The worst corner of ``spec`` at each survey point ``q`` from the general engine (every
     corner solved exactly, proven; for lengths, whose edits are exact, the exact worst corner),
     position and rotation."""
-    from ..analysis.engine import analyze
+    from deltatol.analysis.engine import analyze
 
     found = analyze(robot, spec, q)
     rot = found.worst_rotation
     if rot is None:
-        from ..errors import ModelError
+        from deltatol.errors import ModelError
 
         raise ModelError(f"{robot.name}: the engine reports no tool rotation (not a serial chain)")
     return AllAtOnce(
@@ -232,7 +232,7 @@ PRESETS = {
 
 @dataclass(frozen=True)
 class SerialLinksResult:
-    """Everything the serial-links study found for one arm (``deltatol.study_files`` writes it).
+    """Everything the serial-links study found for one arm (``deltatol.folders.studies`` writes it).
 
     Attributes:
         preset: what was run; robot: the nominal arm; spec: the six links' tolerances.
@@ -260,7 +260,7 @@ class SerialLinksResult:
 
 def run(preset: SerialLinksPreset, bar: Bar = no_bar) -> SerialLinksResult:
     """Run the survey of ``preset``; ``bar(description, total, unit)`` makes progress bars."""
-    from ..robot import load
+    from deltatol.kinematics.robot import load
 
     started = time.perf_counter()
     robot = load(preset.robot)

@@ -1,0 +1,3 @@
+"""Robot descriptions: xacro expanded without running code, ROS packages, URDF checks, loop
+closures.
+"""

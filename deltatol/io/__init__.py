@@ -1,0 +1,3 @@
+"""Safe file primitives any layer may use: bounded reads of what a person hands in, output written
+whole, measurement files.
+"""

@@ -1,0 +1,1 @@
+"""What deviates and where: tolerance specifications, workspaces, variants."""

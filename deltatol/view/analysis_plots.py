@@ -1,0 +1,294 @@
+"""Figures of an analysis: pure functions of an :class:`~deltatol.analysis.engine.Analysis` to a
+matplotlib :class:`~matplotlib.figure.Figure` (the object API, no pyplot state; Agg canvas).
+
+- :func:`worst_case_figure`: the workspace's worst-case error (3 actuators: a 3-D scatter of the
+  nominal tool points and the XZ projection, coloured by error; others: a histogram over the
+  poses and the worst poses), poses that exceed the requirement marked.
+- :func:`contributions_figure`: each parameter's part of the worst case [um], ranked, with its
+  percent of the variance.
+- :func:`probability_figure`: with Monte Carlo, ``P(|error| <= requirement)`` over the workspace
+  (same layout as the worst case) or its histogram.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.layout_engine import ConstrainedLayoutEngine
+from matplotlib.ticker import MaxNLocator
+
+from deltatol.analysis.engine import Analysis
+
+UM = 1e6
+MM = 1e3
+#: worst poses listed beside the histogram (robots with other than three actuators)
+WORST_LISTED = 10
+#: at most this many points in a 3-D scatter (a coarser subset beyond; the worst are always kept)
+SCATTER_LIMIT = 8000
+
+
+def _spec_text(analysis: Analysis) -> str:
+    """A short tolerance summary for a title: ``8 parameters, +-30 um``-style."""
+    names = analysis.spec.names
+    return f"{len(names)} toleranced parameter{'s' if len(names) != 1 else ''}"
+
+
+def _joint_text(analysis: Analysis, i: int) -> str:
+    robot = analysis.robot
+    parts = []
+    for v, prismatic in zip(analysis.q[i], robot.solver.prismatic, strict=True):
+        parts.append(f"{v * MM:.1f}" if prismatic else f"{np.degrees(v):.1f}")
+    unit = "mm" if all(robot.solver.prismatic) else ("deg" if not any(robot.solver.prismatic) else "deg/mm")
+    return f"({', '.join(parts)}) {unit}"
+
+
+def _failed_text(analysis: Analysis) -> str:
+    """`` (3 poses not solved, left out)`` where some poses given were not solved, else ""."""
+    failed = len(analysis.failed_rows)
+    return f" ({failed:,} pose{'s' if failed != 1 else ''} not solved, left out)" if failed else ""
+
+
+def _three_actuators(analysis: Analysis) -> bool:
+    return len(analysis.robot.actuated) == 3
+
+
+def _subset(n: int, keep: np.ndarray) -> np.ndarray:
+    """Indices of at most ``SCATTER_LIMIT`` poses, evenly strided, plus ``keep``."""
+    step = max(1, n // SCATTER_LIMIT)
+    return np.union1d(np.arange(0, n, step), keep)
+
+
+def _workspace_panels(
+    fig: Figure,
+    analysis: Analysis,
+    values: np.ndarray,
+    cmap: str,
+    label: str,
+    vmin: float,
+    vmax: float,
+    marked: np.ndarray,
+    marked_label: str,
+    star: int,
+    star_label: str,
+) -> None:
+    """3-D scatter and XZ projection of the nominal tool points [mm] coloured by ``values``."""
+    p = analysis.points * MM
+    ok = np.isfinite(p).all(axis=1) & np.isfinite(values)
+    marked = marked & ok
+    idx = _subset(len(p), np.flatnonzero(marked | (np.arange(len(p)) == star)))
+    idx = idx[ok[idx]]
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    order = idx[np.argsort(values[idx])] if cmap != "RdYlGn" else idx[np.argsort(-values[idx])]
+    size = 14 if len(order) < 3000 else 4
+    sc = ax3.scatter(
+        p[order, 0],
+        p[order, 1],
+        p[order, 2],
+        c=values[order],
+        cmap=cmap,
+        vmin=vmin,
+        vmax=vmax,
+        s=size,
+        depthshade=False,
+    )
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    ax3.tick_params(labelsize=8)
+    ax3.set_xlabel("x [mm]", labelpad=6)
+    ax3.set_ylabel("y [mm]", labelpad=6)
+    ax3.set_zlabel("z [mm]", labelpad=10)
+    ax3.set_box_aspect(None, zoom=0.85)
+    ax3.set_title("nominal tool points (3-D)")
+    ax3.view_init(elev=22, azim=-60)
+    ax2: Axes = fig.add_subplot(1, 2, 2)
+    ax2.scatter(p[order, 0], p[order, 2], c=values[order], cmap=cmap, vmin=vmin, vmax=vmax, s=size, rasterized=True)
+    m = np.flatnonzero(marked)
+    cross = {"marker": "x", "c": "k", "s": 18, "linewidths": 0.8, "label": marked_label}
+    star_style = {"marker": "*", "s": 220, "c": "none", "edgecolors": "k", "linewidths": 1.4, "label": star_label}
+    if m.size:
+        ax3.scatter(p[m, 0], p[m, 1], p[m, 2], **cross)  # type: ignore[arg-type]
+        ax2.scatter(p[m, 0], p[m, 2], **cross)  # type: ignore[arg-type]
+    ax3.scatter(p[star, 0:1], p[star, 1:2], p[star, 2:3], **star_style)  # type: ignore[arg-type]
+    ax2.scatter(p[star, 0:1], p[star, 2:3], **star_style)  # type: ignore[arg-type]
+    ax2.set_xlabel("x [mm]")
+    ax2.set_ylabel("z [mm]")
+    ax2.set_title("XZ projection (all y)")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.grid(alpha=0.3)
+    ax2.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    fig.colorbar(sc, ax=[ax3, ax2], shrink=0.8, pad=0.02, label=label)
+
+
+def worst_case_figure(analysis: Analysis) -> Figure:
+    """The workspace's worst-case position error [um], requirement breaches marked."""
+    robot = analysis.robot
+    err = analysis.worst.error * UM
+    n = len(err)
+    pose = analysis.worst_pose
+    req = analysis.requirement
+    meets = analysis.meets_requirement
+    exceed = ~meets if meets is not None else np.zeros(n, dtype=bool)
+    state = "proven" if analysis.worst.proven.all() else f"{int(analysis.worst.proven.sum())} of {n} poses proven"
+    headline = f"worst case {err[pose]:.2f} um ({state})"
+    if req is not None:
+        headline += f"; requirement {req * UM:.0f} um met at {n - int(exceed.sum()):,} of {n:,} poses"
+    title = (
+        f"{robot.name}: worst-case position error over {n:,} poses{_failed_text(analysis)}, "
+        f"{_spec_text(analysis)}\n{headline}"
+    )
+    if _three_actuators(analysis):
+        fig = Figure(figsize=(14, 6), layout=ConstrainedLayoutEngine(wspace=0.08))
+        finite = err[np.isfinite(err)]
+        _workspace_panels(
+            fig,
+            analysis,
+            err,
+            "inferno",
+            "worst-case position error [um]",
+            float(finite.min()),
+            float(finite.max()),
+            exceed,
+            f"worst case above {req * UM:.0f} um ({int(exceed.sum()):,} poses)" if req is not None else "",
+            pose,
+            f"worst pose: {err[pose]:.2f} um",
+        )
+        fig.suptitle(title)
+        return fig
+    fig = Figure(figsize=(14, 5.4), layout="constrained")
+    ax, ax2 = fig.subplots(1, 2, width_ratios=[1.1, 1])
+    finite = err[np.isfinite(err)]
+    bins = int(np.clip(np.sqrt(len(finite)) * 2, 10, 60))
+    ax.hist(finite, bins=bins, color="tab:blue", edgecolor="white", linewidth=0.5)
+    if req is not None:
+        ax.axvline(req * UM, color="tab:red", ls="--", lw=1.5, label=f"requirement {req * UM:.0f} um")
+    ax.axvline(err[pose], color="k", ls=":", lw=1.5, label=f"worst pose {err[pose]:.2f} um")
+    ax.set_xlabel("worst-case position error at a pose [um]")
+    ax.set_ylabel("poses")
+    ax.set_title("distribution over the poses")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=9)
+    worst = np.argsort(-np.nan_to_num(err, nan=-np.inf))[:WORST_LISTED]
+    colors = ["tab:red" if exceed[i] else "tab:blue" for i in worst]
+    ax2.barh(range(len(worst))[::-1], err[worst], color=colors)
+    ax2.set_yticks(
+        list(range(len(worst))[::-1]), [f"pose {i}: q = {_joint_text(analysis, i)}" for i in worst], fontsize=8
+    )
+    for k, i in enumerate(worst):
+        ax2.text(0.01 * err[worst[0]], len(worst) - 1 - k, f"{err[i]:.2f} um", va="center", fontsize=8, color="white")
+    if req is not None:
+        ax2.axvline(req * UM, color="k", ls="--", lw=1.2, label=f"requirement {req * UM:.0f} um")
+        ax2.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    top = max(float(np.nanmax(err[worst])), req * UM if req is not None else 0.0)
+    ax2.set_xlim(0, top * 1.05 if top > 0 else 1.0)  # every error 0 (zero tolerances): a 1 um axis
+    ax2.set_xlabel("worst-case position error [um]" + (" (red: above the requirement)" if exceed.any() else ""))
+    ax2.set_title(f"the {len(worst)} worst poses")
+    ax2.grid(axis="x", alpha=0.3)
+    fig.suptitle(title)
+    return fig
+
+
+def contributions_figure(analysis: Analysis) -> Figure:
+    """Each parameter's part of the worst case at the worst pose [um], ranked, with its percent of
+    the variance over the workspace beside the bar."""
+    c = analysis.contributions
+    names = analysis.spec.names
+    order = np.argsort(c.rank)  # rank 1 first
+    values = c.worst_case[order] * UM
+    k = len(names)
+    fig = Figure(figsize=(9, 0.38 * k + 2.0), layout="constrained")
+    ax = fig.add_subplot()
+    y = np.arange(k)[::-1]
+    ax.barh(y, values, color=["tab:blue" if v >= 0 else "tab:orange" for v in values])
+    ax.set_yticks(list(y), [names[i] for i in order], fontsize=9)
+    span = float(max(np.abs(values).max(), 1e-12))
+    lo, hi = min(0.0, float(values.min())), max(0.0, float(values.max()))
+    ax.set_xlim(lo - (0.45 * span if lo < 0 else 0.0), hi + 0.45 * span)
+    for yy, v, i in zip(y, values, order, strict=True):
+        ax.text(
+            v + (0.01 * span if v >= 0 else -0.01 * span),
+            yy,
+            f"{v:.2f} um | {c.percent_variance[i]:.1f} % of variance",
+            va="center",
+            ha="left" if v >= 0 else "right",
+            fontsize=8,
+        )
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("part of the worst-case error at the worst pose, along its direction [um]")
+    ax.set_title(
+        f"{analysis.robot.name}: contributions at the worst pose (pose {c.pose}, "
+        f"{analysis.worst.error[c.pose] * UM:.2f} um)\nranked; beside each bar: its percent of the "
+        "error variance over the workspace"
+    )
+    ax.grid(axis="x", alpha=0.3)
+    return fig
+
+
+def probability_figure(analysis: Analysis) -> Figure | None:
+    """``P(|error| <= requirement)`` per pose (Monte Carlo); None without Monte Carlo."""
+    prob = analysis.probability
+    if prob is None or analysis.requirement is None:
+        return None
+    p = prob.p_within
+    low = int(np.argmin(p))
+    req_um = analysis.requirement * UM
+    n = len(p)
+    title = (
+        f"{analysis.robot.name}: P(|error| <= {req_um:.0f} um) over {n:,} poses{_failed_text(analysis)}, "
+        f"{int(np.median(prob.samples))} Monte Carlo samples per pose\n"
+        f"lowest: {p[low]:.3f} at pose {low} (95 % interval {prob.p_low[low]:.3f} - {prob.p_high[low]:.3f}); "
+        f"mean {p.mean():.3f}" + ("; every sample within the requirement" if p.min() == 1.0 else "")
+    )
+    if _three_actuators(analysis):
+        fig = Figure(figsize=(14, 6), layout=ConstrainedLayoutEngine(wspace=0.08))
+        below = p < 1.0
+        _workspace_panels(
+            fig,
+            analysis,
+            p,
+            "RdYlGn",
+            f"P(|error| <= {req_um:.0f} um)",
+            min(float(p.min()), 0.99),
+            1.0,
+            np.zeros(n, dtype=bool),
+            "",
+            low,
+            f"lowest: {p[low]:.3f} [{prob.p_low[low]:.3f}, {prob.p_high[low]:.3f}]",
+        )
+        fig.axes[1].set_title(f"XZ projection (all y); {int(below.sum()):,} poses below 1")
+        fig.suptitle(title)
+        return fig
+    fig = Figure(figsize=(9, 5), layout="constrained")
+    ax = fig.add_subplot()
+    step = 1.0 / max(int(np.median(prob.samples)), 1)  # the estimates' resolution
+    lo = min(float(p.min()), 1.0 - 5 * step)
+    edges = np.arange(1.0 + step / 2, lo - step, -step)[::-1]
+    ax.hist(p, bins=edges.tolist(), color="tab:green", edgecolor="white", linewidth=0.5)
+    ax.set_yscale("log")
+    ax.set_ylim(bottom=0.7)
+    ax.axvline(p[low], color="tab:red", ls="--", lw=1.2)
+    top = ax.get_ylim()[1]
+    ax.errorbar(
+        [p[low]],
+        [top * 0.5],
+        xerr=[[max(0.0, p[low] - prob.p_low[low])], [max(0.0, prob.p_high[low] - p[low])]],
+        fmt="o",
+        color="tab:red",
+        capsize=5,
+        label=f"lowest pose {p[low]:.3f} with its 95 % interval",
+    )
+    ax.set_xlabel(f"P(|error| <= {req_um:.0f} um) at a pose")
+    ax.set_ylabel("poses (log scale)")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=9)
+    fig.suptitle(title)
+    return fig
+
+
+def figures(analysis: Analysis) -> dict[str, Figure]:
+    """The analysis' figures by file name (``probability.png`` only with Monte Carlo)."""
+    out = {"worst_case.png": worst_case_figure(analysis), "contributions.png": contributions_figure(analysis)}
+    prob = probability_figure(analysis)
+    if prob is not None:
+        out["probability.png"] = prob
+    return out

@@ -1,0 +1,286 @@
+"""``report.html`` of an analysis folder: one self-contained page read from the top (the robot,
+the spec, the workspace, the headline figures, the figures inlined as PNG data URIs, the
+contributions, the method). Pure function of the result and the PNGs' bytes."""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from deltatol._format import length
+from deltatol.analysis.engine import Analysis
+
+UM = 1e6
+MM = 1e3
+
+METHOD = (
+    "The first-order error of a corner s of the tolerance box is g0 + Z s; the exact error differs "
+    "from it by at most a remainder rho (on Deltas the second-order Taylor term bounded over the box, "
+    "times 2; on serial chains a bound of every order). Every corner whose first-order error is within "
+    "2 rho of the largest is solved exactly (up to 16 parameters a Gray-code walk over every corner, "
+    "beyond a branch and bound over directions); the largest exact error among them is the worst "
+    "corner, marked proven. A pose the search cannot resolve is marked unproven with its bound. "
+    "The RSS is first order: sqrt(|mean|^2 + trace C) from the parameters' variances. With Monte Carlo, "
+    "P(|error| <= requirement) is counted on the exact model (a sample the remainder bound cannot decide "
+    "is solved), with its 95 % Wilson interval. A "
+    "parameter's contribution is its first-order part of the worst error at the worst pose, along the "
+    "error's direction (the parts add up to the first-order worst error), and its percent of the error "
+    "variance summed over the workspace."
+)
+
+CAPTIONS = {
+    "worst_case.png": "Worst-case position error over the workspace (x: above the requirement; star: worst pose).",
+    "contributions.png": "Each parameter's part of the worst case at the worst pose, ranked, with its percent of "
+    "the variance.",
+    "probability.png": "Monte Carlo probability of meeting the requirement at each pose.",
+}
+
+STYLE = (
+    "body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;color:#222}"
+    "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}"
+    "td.n{text-align:right;font-variant-numeric:tabular-nums}th{background:#f3f4f6}"
+    "dl.head{display:grid;grid-template-columns:max-content auto;gap:4px 16px;font-size:15px}"
+    "dl.head dt{font-weight:bold}dl.head dd{margin:0}figure{margin:1em 0}figcaption{font-size:13px;color:#555}"
+    ".bad{color:#b91c1c}.ok{color:#15803d}p.note{font-size:13px;color:#444}"
+    "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 460px;min-width:0}"
+)
+
+
+def _e(value: object) -> str:
+    return html.escape(str(value))
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[object]], numeric: Sequence[bool]) -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>"
+        + "".join(f"<td class='n'>{_e(v)}</td>" if n else f"<td>{_e(v)}</td>" for v, n in zip(r, numeric, strict=True))
+        + "</tr>"
+        for r in rows
+    )
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _mm(value: float) -> str:
+    """A coordinate [mm] to 0.01 mm, without a negative zero."""
+    return f"{value:.2f}".replace("-0.00", "0.00")
+
+
+def _bound(value: float, kind: str) -> str:
+    """A tolerance bound [m or rad] in um or deg."""
+    if kind == "angle":
+        return f"{np.degrees(value):.6g} deg"
+    return f"{value * UM:.6g} um"
+
+
+def _spec_rows(analysis: Analysis) -> list[list[object]]:
+    rows: list[list[object]] = []
+    description = analysis.robot.description
+    for t in analysis.spec.tolerances:
+        kind = description.kind(t.name)
+        dist = t.distribution if t.distribution == "uniform" else f"{t.distribution} (sigma {_bound(t.std, kind)})"
+        rows.append([t.name, kind, _bound(t.lower, kind), _bound(t.upper, kind), dist])
+    return rows
+
+
+def _joint_ranges(analysis: Analysis) -> list[list[object]]:
+    robot = analysis.robot
+    rows: list[list[object]] = []
+    for j, (name, prismatic) in enumerate(zip(robot.actuated, robot.solver.prismatic, strict=True)):
+        v = analysis.q[:, j] * (MM if prismatic else np.degrees(1.0))
+        unit = "mm" if prismatic else "deg"
+        rows.append([name, f"{v.min():.2f} {unit}", f"{v.max():.2f} {unit}", len(np.unique(np.round(v, 9)))])
+    return rows
+
+
+def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
+    """(label, value, css class) of the figures a person reads first."""
+    w = analysis.worst
+    n = len(analysis.q)
+    pose = analysis.worst_pose
+    proven = int(w.proven.sum())
+    if proven == n:
+        state = "proven (exact worst corner at every pose)"
+    else:
+        state = (
+            f"proven at {proven:,} of {n:,} poses, an estimate with its bound at the others; "
+            f"largest bound {np.nanmax(w.upper_bound) * UM:.2f} um"
+        )
+    out = [
+        ("Worst case", f"{w.error[pose] * UM:.2f} um at pose {pose}, {state}", ""),
+        ("Largest RSS", f"{analysis.largest_rss * UM:.2f} um (first order)", ""),
+    ]
+    meets = analysis.meets_requirement
+    if analysis.requirement is not None and meets is not None:
+        m = int(meets.sum())
+        out.append(
+            (
+                "Requirement",
+                f"{length(analysis.requirement)}: the worst case meets it at {m:,} of {n:,} poses",
+                "ok" if m == n else "bad",
+            )
+        )
+    if len(analysis.failed_rows):
+        out.append(("Poses not solved", analysis.failures(), "bad"))
+    prob = analysis.probability
+    if prob is not None:
+        low = int(np.argmin(prob.p_within))
+        out.append(
+            (
+                "Lowest P(|error| <= requirement)",
+                f"{prob.p_within[low]:.4f} at pose {low} (95 % interval {prob.p_low[low]:.4f} - "
+                f"{prob.p_high[low]:.4f}, {int(prob.samples[low]):,} samples); mean over the poses "
+                f"{prob.p_within.mean():.4f}",
+                "",
+            )
+        )
+    return out
+
+
+def _figure(name: str, pngs: Mapping[str, bytes], robot_actuated: int) -> str:
+    """One figure inlined as a data URI (empty when it was not drawn)."""
+    if name not in pngs:
+        return ""
+    uri = "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii")
+    caption = CAPTIONS.get(name, name)
+    if name == "worst_case.png" and robot_actuated != 3:
+        caption = (
+            "Worst-case position error: histogram over the poses and the worst poses (red: above the requirement)."
+        )
+    return (
+        f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
+        f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
+    )
+
+
+def _pair(left: str, right: str) -> str:
+    """A table (or text) with its figure beside it; the figure goes below on a narrow page."""
+    if not right:
+        return left
+    return f"<div class='pair'><div>{left}</div><div>{right}</div></div>"
+
+
+def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
+    """The page, read from the top: the headline results beside the worst-case figure, the
+    contributions beside theirs, the probability, the robot at its worst pose, then what was
+    analysed (robot, tolerances, workspace) and how. ``pngs``: figure file name -> PNG bytes,
+    inlined as data URIs (other names are appended at the end); ``scene``: a self-contained
+    meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
+    robot = analysis.robot
+    w = analysis.worst
+    pose = analysis.worst_pose
+    n_act = len(robot.actuated)
+    p = analysis.points * MM
+    parts: list[str] = [f"<h1>Tolerance analysis: {_e(robot.name)}</h1>"]
+    parts.append(
+        f"<p class='note'>{len(analysis.spec)} toleranced parameters over {len(analysis.q):,} poses; the "
+        "tables of this page are in worst_case.csv, statistics.csv, contributions.csv and summary.json.</p>"
+    )
+    head = ["<dl class='head'>"]
+    for label, value, css in headline(analysis):
+        head.append(f"<dt>{_e(label)}</dt><dd class='{css}'>{_e(value)}</dd>")
+    head.append("</dl>")
+    q = analysis.q[pose]
+    joints = ", ".join(
+        f"{n} = {v * MM:.2f} mm" if pr else f"{n} = {np.degrees(v):.2f} deg"
+        for n, v, pr in zip(robot.actuated, q, robot.solver.prismatic, strict=True)
+    )
+    corner = ", ".join(f"{n} {'+' if s > 0 else '-'}" for n, s in zip(analysis.spec.names, w.signs[pose], strict=True))
+    head.append(
+        f"<p class='note'>Worst pose {pose}: {_e(joints)}; tool point "
+        f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
+        f"- bound): {_e(corner)}.</p>"
+    )
+    parts.append("<h2>Results</h2>" + _pair("".join(head), _figure("worst_case.png", pngs, n_act)))
+    c = analysis.contributions
+    order = np.argsort(c.rank)
+    contributions = _table(
+        ["rank", "parameter", "part of the worst case", "percent of variance"],
+        [
+            [
+                int(c.rank[k]),
+                analysis.spec.names[k],
+                f"{c.worst_case[k] * UM:.2f} um",
+                f"{c.percent_variance[k]:.1f} %",
+            ]
+            for k in order
+        ],
+        [True, False, True, True],
+    )
+    parts.append(
+        f"<h2>Contributions (at the worst pose {c.pose})</h2>"
+        + _pair(contributions, _figure("contributions.png", pngs, n_act))
+    )
+    prob = analysis.probability
+    if prob is not None and analysis.requirement is not None:
+        low = int(np.argmin(prob.p_within))
+        rows = [
+            [
+                "lowest, at pose " + str(low),
+                f"{prob.p_within[low]:.4f}",
+                f"{prob.p_low[low]:.4f} - {prob.p_high[low]:.4f}",
+            ],
+            ["mean over the poses", f"{prob.p_within.mean():.4f}", ""],
+            ["samples per pose", f"{int(prob.samples.min()):,}", f"{int(prob.failed.sum()):,} not solved"],
+        ]
+        table = _table(["", "P(|error| <= requirement)", "95 % interval"], rows, [False, True, True])
+        parts.append(
+            f"<h2>Probability of meeting {length(analysis.requirement)}</h2>"
+            + _pair(table, _figure("probability.png", pngs, n_act))
+        )
+    if scene is not None:
+        parts.append(
+            f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
+            "scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
+            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
+            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
+        )
+    parts.append(f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>")
+    parts.append(
+        _table(
+            ["parameter", "kind", "lower", "upper", "distribution"],
+            _spec_rows(analysis),
+            [False, False, True, True, False],
+        )
+    )
+    ok = np.isfinite(p).all(axis=1)
+    ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
+    left_out = f" ({len(analysis.failed_rows):,} more given, not solved: left out)" if len(analysis.failed_rows) else ""
+    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses{left_out}; nominal tool points {_e(ext)}.</p>")
+    parts.append(
+        _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
+    )
+    parts.append("<h2>Robot</h2>")
+    parts.append(
+        _table(
+            ["", "robot"],
+            [
+                ["name", robot.name],
+                ["description file", str(robot.description.path)],
+                ["tool frame", robot.tool_name],
+                ["actuated joints", ", ".join(robot.actuated)],
+                ["error model", str(analysis.method.get("error_model"))],
+            ],
+            [False, False],
+        )
+    )
+    inexact = analysis.method.get("inexact_geometry") or []
+    if inexact:
+        parts.append(
+            f"<p class='note'>Geometry edits only first order for: {_e(', '.join(map(str, inexact)))}</p>"  # type: ignore[call-overload]
+        )
+    shown = {"worst_case.png", "contributions.png", "probability.png"}
+    parts += [_figure(name, pngs, n_act) for name in pngs if name not in shown]
+    parts.append(f"<h2>Method</h2><p class='note'>{_e(METHOD)}</p>")
+    if analysis.timings:
+        parts.append(
+            "<p class='note'>Timings: " + _e(", ".join(f"{k} {v:.2f} s" for k, v in analysis.timings.items())) + ".</p>"
+        )
+    title = f"deltatol: tolerance analysis of {robot.name}"
+    return (
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{_e(title)}</title><style>{STYLE}</style>"
+        f"</head><body>{''.join(parts)}</body></html>\n"
+    )
