@@ -16,8 +16,7 @@ import re
 from collections.abc import Mapping
 from pathlib import Path
 
-from deltatol.description.bundled import bundled_robots
-from deltatol.errors import InvalidParameterError, UnknownRobotError
+from deltatol.errors import InvalidParameterError
 
 #: the one number grammar for a typed number or a CSV cell (ASCII digits only: ``float()`` would
 #: also take other scripts' digits, underscores, inf and nan); defined in this light module because
@@ -29,7 +28,7 @@ _WHOLE = re.compile(r"^\s*[-+]?[0-9]+\s*$")
 _REAL = re.compile(rf"^\s*{NUMBER}\s*$")
 
 
-def _brief(value: object) -> object:
+def brief(value: object) -> object:
     text = repr(value)
     return value if len(text) <= 80 else text[:77] + "..."
 
@@ -40,19 +39,19 @@ def path_list(value: object, name: str = "package_paths") -> tuple[Path, ...]:
     if isinstance(value, str | bytes | os.PathLike):
         raise InvalidParameterError(
             name,
-            _brief(value),
+            brief(value),
             f"a list of folder paths is expected, not one {type(value).__name__}; write [{value!r}]",
         )
     if not isinstance(value, list | tuple):
         raise InvalidParameterError(
             name,
-            _brief(value),
+            brief(value),
             f"a list or tuple of folder paths (str or pathlib.Path) is expected, not a {type(value).__name__}",
         )
     for item in value:
         if not isinstance(item, str | os.PathLike) or isinstance(item, bytes) or item == "":
             raise InvalidParameterError(
-                name, _brief(value), f"item {item!r} is not a folder path (a non-empty str or pathlib.Path)"
+                name, brief(value), f"item {item!r} is not a folder path (a non-empty str or pathlib.Path)"
             )
     return tuple(Path(os.fspath(item)) for item in value)
 
@@ -60,7 +59,7 @@ def path_list(value: object, name: str = "package_paths") -> tuple[Path, ...]:
 def flag(value: object, name: str) -> bool:
     """``value`` if it is a real ``bool`` (``"false"`` is a non-empty string, so truthy)."""
     if not isinstance(value, bool):
-        raise InvalidParameterError(name, _brief(value), f"True or False is expected, not a {type(value).__name__}")
+        raise InvalidParameterError(name, brief(value), f"True or False is expected, not a {type(value).__name__}")
     return value
 
 
@@ -68,7 +67,7 @@ def tool_frame(value: object, name: str = "tool_frame") -> str | None:
     """``value`` if it is a frame name (``str``) or None."""
     if value is not None and not isinstance(value, str):
         raise InvalidParameterError(
-            name, _brief(value), f"a frame name (str) or None is expected, not a {type(value).__name__}"
+            name, brief(value), f"a frame name (str) or None is expected, not a {type(value).__name__}"
         )
     return value
 
@@ -80,26 +79,18 @@ def lock(value: object, name: str = "lock") -> dict[str, float | str]:
         return {}
     if not isinstance(value, Mapping):
         raise InvalidParameterError(
-            name, _brief(value), f"a mapping of joint name -> value is expected, not a {type(value).__name__}"
+            name, brief(value), f"a mapping of joint name -> value is expected, not a {type(value).__name__}"
         )
     out: dict[str, float | str] = {}
     for key, item in value.items():
         if not isinstance(key, str):
-            raise InvalidParameterError(name, _brief(value), f"joint name {key!r} is not a str")
+            raise InvalidParameterError(name, brief(value), f"joint name {key!r} is not a str")
         if isinstance(item, bool) or not isinstance(item, numbers.Real | str):
             raise InvalidParameterError(
-                key, _brief(item), "a locked joint's value is a number [rad or m] or a string with a unit ('30deg')"
+                key, brief(item), "a locked joint's value is a number [rad or m] or a string with a unit ('30deg')"
             )
         out[key] = item if isinstance(item, str) else float(item)
     return out
-
-
-def description_name(value: object) -> str | os.PathLike[str]:
-    """``value`` if it is a bundled model's name or a file path (``str`` or ``os.PathLike``),
-    else UnknownRobotError naming it and the bundled models."""
-    if not isinstance(value, str | os.PathLike) or isinstance(value, bytes):
-        raise UnknownRobotError(str(_brief(value)), bundled_robots())
-    return value
 
 
 def whole(text: str) -> int:
@@ -130,7 +121,7 @@ def file_path(value: object, name: str = "path") -> Path:
     if not isinstance(value, str | os.PathLike) or isinstance(value, bytes) or value == "":
         raise InvalidParameterError(
             name,
-            _brief(value),
+            brief(value),
             f"a file path (a non-empty str or pathlib.Path) is expected, not a {type(value).__name__}",
         )
     return Path(os.fspath(value))
@@ -142,6 +133,6 @@ def instance(value: object, kind: type, name: str, hint: str) -> None:
     if not isinstance(value, kind):
         raise InvalidParameterError(
             name,
-            _brief(value),
+            brief(value),
             f"a {kind.__module__}.{kind.__name__} is expected ({hint}), not a {type(value).__name__}",
         )

@@ -3,6 +3,7 @@ into checked integers."""
 
 from __future__ import annotations
 
+import itertools
 from decimal import Decimal
 from numbers import Real
 
@@ -110,3 +111,8 @@ def three_numbers(text: str, what: str) -> list[float]:
         hint = " (URDF values are bare SI numbers, without units)" if any(c.isalpha() for c in text) else ""
         raise ModelError(f"{what} needs three numbers, got {text!r}{hint}")
     return values
+
+
+def all_corners(k: int) -> np.ndarray:
+    """(2^k, k) every sign vector of a k-dimensional box's corners."""
+    return np.array(list(itertools.product((-1.0, 1.0), repeat=k)))

@@ -17,9 +17,9 @@ import deltatol
 from deltatol.analysis.engine import Analysis, analyze
 from deltatol.cli import main
 from deltatol.folders import analysis as analysis_files
+from deltatol.folders import scenes
 from deltatol.tolerance import workspace
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
-from deltatol.view import scenes
 
 
 @pytest.fixture(scope="module")

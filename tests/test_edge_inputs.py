@@ -516,7 +516,7 @@ def test_view_takes_an_analysis_bound_without_a_finite_value(analysis_dir: Path,
     table = folder / "worst_case.csv"
     table.write_text(_cell(_cell(table.read_text(), "bound_um", "inf"), "bound_um", "", row=3))
     assert _view(folder, tmp_path) == 0
-    from deltatol.view import scenes
+    from deltatol.folders import scenes
 
     found = scenes.load_analysis(folder, deltatol.load("delta_revolute"))
     bound, error = found["bound_um"], found["error_um"]

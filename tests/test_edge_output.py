@@ -23,9 +23,9 @@ import deltatol
 from deltatol import cli
 from deltatol.cli import main
 from deltatol.folders import reproduce as report
+from deltatol.folders import scenes
 from deltatol.io import output
 from deltatol.io.output import OutputError, atomic_dir, clean_leftovers, lock_dir, open_dir, write_text
-from deltatol.view import scenes
 
 D = "delta_revolute"
 TOL = ["--tol", "upper_arm_?=30um"]

@@ -21,8 +21,8 @@ import pytest
 
 from deltatol.cli import main
 from deltatol.errors import DeltatolError
+from deltatol.folders import scenes
 from deltatol.folders import studies as study_files
-from deltatol.view import scenes
 
 #: a small analysis (a few seconds of CPU): 3 tolerances on a serial arm over 2^6 poses
 ANALYZE = ["analyze", "abb_irb2600", "--tol", "a?=40um", "--grid", "2", "--quiet"]

@@ -19,9 +19,9 @@ from PIL import Image
 
 import deltatol
 from deltatol.cli import main
+from deltatol.folders import scenes
 from deltatol.folders import studies as study_files
-from deltatol.view import scenes
-from deltatol.view.scenes import StudyFolderError
+from deltatol.folders.scenes import StudyFolderError
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 needs_browser = pytest.mark.skipif(

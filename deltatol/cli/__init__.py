@@ -719,8 +719,8 @@ def _calibrate(args: argparse.Namespace) -> None:
 def _view(args: argparse.Namespace) -> None:
     import numpy as np
 
+    from deltatol.folders import scenes
     from deltatol.units import joint_kinds, typed_quantity
-    from deltatol.view import scenes
 
     robot = _load_robot(args)
     q = None

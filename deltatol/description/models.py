@@ -202,7 +202,7 @@ def describe(name_or_path: str | Path, package_paths: Sequence[str | Path] = (),
     reads only inside the description's folder and the package folders; ``trusted=True``
     (``--trust``) uses xacro's own evaluator and unrestricted reads (``deltatol.description.xacro_sandbox``).
     """
-    path = resolve(_arguments.description_name(name_or_path))
+    path = resolve(_description_name(name_or_path))
     paths = tuple(p.expanduser().resolve() for p in _arguments.path_list(package_paths))
     trusted = _arguments.flag(trusted, "trusted")
     try:
@@ -363,3 +363,11 @@ def expand(
         if sandbox.failure is not None:  # refused, and the refusal swallowed on the way out
             raise sandbox.failure
         return text
+
+
+def _description_name(value: object) -> str | os.PathLike[str]:
+    """``value`` if it is a bundled model's name or a file path (``str`` or ``os.PathLike``),
+    else UnknownRobotError naming it and the bundled models."""
+    if not isinstance(value, str | os.PathLike) or isinstance(value, bytes):
+        raise UnknownRobotError(str(_arguments.brief(value)), bundled_robots())
+    return value

@@ -35,7 +35,7 @@ from deltatol.analysis.allocation import STATISTICAL, UNIT_VARIANCE, Allocation,
 from deltatol.description.models import Description
 from deltatol.errors import DeltatolError, InvalidParameterError, ToleranceFileError
 from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json
-from deltatol.tolerance.spec import _expand, _read_toml, parse_quantity
+from deltatol.tolerance.spec import expand_pattern, parse_quantity, read_toml
 from deltatol.units import is_number, typed_quantity
 
 UM = 1e6
@@ -84,7 +84,7 @@ def read_free(path: str | Path, description: Description) -> list[FreeParameter]
     ``user_files.read_text``, its values with units); every unusable entry is a
     ``ToleranceFileError`` naming the file, the entry and the valid choices."""
     file = Path(path)
-    doc = _read_toml(file, "free-range file")
+    doc = read_toml(file, "free-range file")
     for key in doc:
         if key not in _TOP_KEYS:
             raise ToleranceFileError(file, f"[{key}]", "unknown table; valid ones are [defaults], [free]")
@@ -154,7 +154,7 @@ def _free(
     """The free parameters ``pattern`` names; ``where`` (the option, or "" in a file whose entry the
     error names): a person typed the values, they need units; None: SI numbers allowed (the API)."""
     out = []
-    for name in _expand(pattern, description):
+    for name in expand_pattern(pattern, description):
         kind = description.kind(name)
         if where is None:
             low = parse_quantity(tightest, kind, name)

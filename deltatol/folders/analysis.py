@@ -169,7 +169,7 @@ def worst_pose_scene(analysis: Analysis) -> str | None:
     import warnings
 
     from deltatol.errors import DeltatolError
-    from deltatol.view import scenes
+    from deltatol.folders import scenes
 
     pose = analysis.worst_pose
     found: dict[str, object] = {

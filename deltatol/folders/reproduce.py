@@ -167,7 +167,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     cal = run("calibration", calibration_study)
     scenes_ok = True
     try:
-        from deltatol.view import scenes
+        from deltatol.folders import scenes
 
         data = scenes.load_workspace_study(out / "delta_tolerance")
         run(

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from deltatol.analysis.corners.zonotope import all_corners
+from deltatol.arrays import all_corners
 
 SINGULAR_CONDITION = 1e8  # a Jacobian this ill-conditioned is reported as singular
 

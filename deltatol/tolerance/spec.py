@@ -325,7 +325,7 @@ class ToleranceSpec:
         """
         file = file_path(path, "path")
         _check_description(description)
-        doc = _read_toml(file)
+        doc = read_toml(file)
         for key in doc:
             if key not in _TOP_KEYS:
                 raise ToleranceFileError(
@@ -453,7 +453,7 @@ class _Entry:
     def tolerances(self, description: Description) -> list[Tolerance]:
         out = []
         wheres = self.where or ("",) * len(self.bound)
-        for name in _expand(self.pattern, description):
+        for name in expand_pattern(self.pattern, description):
             kind = description.kind(name)
             if len(self.bound) == 1:
                 half = self._value(self.bound[0], kind, name, wheres[0])
@@ -498,7 +498,7 @@ def _check_finite(name: str, text: Value, value: float) -> None:
         )
 
 
-def _expand(pattern: str, description: Description) -> list[str]:
+def expand_pattern(pattern: str, description: Description) -> list[str]:
     """The parameters a name or glob names (globs: geometric parameters only, declaration order)."""
     valid = list(description.defaults)
     if not any(c in pattern for c in "*?["):
@@ -629,7 +629,7 @@ def _check_value_type(value: object, label: str) -> None:
         )
 
 
-def _read_toml(file: Path, what: str = "tolerance file") -> dict[str, object]:
+def read_toml(file: Path, what: str = "tolerance file") -> dict[str, object]:
     """The TOML document of the file a person gave, read through ``user_files.read_text`` (a regular
     file of at most ``MAX_TEXT_BYTES``: a FIFO, a device or a huge file is refused before reading)."""
     try:

@@ -15,8 +15,7 @@ import numpy as np
 from scipy import stats
 
 from deltatol._choices import MODES as MODES  # re-exported: defined without numpy for the CLI
-from deltatol.analysis.corners.zonotope import all_corners
-from deltatol.arrays import check_seed
+from deltatol.arrays import all_corners, check_seed
 from deltatol.errors import InvalidParameterError
 from deltatol.limits import check_deviations
 from deltatol.tolerance.spec import ToleranceSpec

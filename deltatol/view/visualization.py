@@ -67,8 +67,6 @@ def start_server(host: str = LOCAL_HOST) -> tuple[subprocess.Popen[bytes], str, 
     its zmq URL and its web URL."""
     import socket
 
-    import deltatol
-
     check_host(host, "host")  # a person's address, checked here: not deep inside the server
     try:
         socket.getaddrinfo(host[1:-1] if host.startswith("[") else host, None)
@@ -79,7 +77,7 @@ def start_server(host: str = LOCAL_HOST) -> tuple[subprocess.Popen[bytes], str, 
         # PR_SET_PDEATHSIG fires when the thread that started the child ends: only from the main thread
         cmd.append("--die-with-parent")
     env = dict(os.environ)
-    source = str(Path(deltatol.__file__).resolve().parent.parent)
+    source = str(Path(__file__).resolve().parents[2])  # the folder that holds deltatol/
     env["PYTHONPATH"] = os.pathsep.join([source, *filter(None, [env.get("PYTHONPATH")])])
     try:
         proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)

@@ -17,12 +17,9 @@ import itertools
 
 import numpy as np
 
+from deltatol.arrays import all_corners as all_corners  # re-exported: the corners of a box
+
 BRUTE_FORCE_MAX_PARAMETERS = 10  # up to 2^10 = 1,024 corners: enumerate them all
-
-
-def all_corners(k: int) -> np.ndarray:
-    """(2^k, k) every sign vector of the box's corners."""
-    return np.array(list(itertools.product((-1.0, 1.0), repeat=k)))
 
 
 def candidate_signs(z: np.ndarray) -> np.ndarray:
