@@ -23,6 +23,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from deltatol import _moved
 from deltatol.description.bundled import bundled_robots
 from deltatol.errors import (
     AssemblyError,
@@ -49,6 +50,8 @@ from deltatol.errors import (
     UnreachableError,
     UnsafeDescriptionError,
 )
+
+_moved.install()  # the paths of 0.1 (deltatol.workspace, ...), deprecated
 
 if TYPE_CHECKING:  # what the lazy names are, for type checkers and editors
     from deltatol.analysis.allocation import Allocation, CostModel, FreeParameter, Requirement, allocate
