@@ -375,8 +375,7 @@ def test_a_folded_platform_is_reported_not_returned() -> None:
             break
     else:
         pytest.fail("no other assembly branch found")
-    robot._warm = full  # a warm start on the wrong branch is not followed
-    p = robot.fk([0.0, 0.0, 0.0])
+    p = robot.fk([0.0, 0.0, 0.0], start=full)  # a start on the wrong branch is not followed
     p_cf, _ = closed_form.forward(robot.closed_form(), np.zeros((1, 3)))
     assert np.abs(p - p_cf[0]).max() < TOL
 

@@ -13,6 +13,8 @@ from helpers import TWO_LINK_URDF
 
 import deltatol
 from deltatol.kinematics import closed_form, rod_platform
+from deltatol.kinematics.rod_platform import rates as rate_module
+from deltatol.kinematics.rod_platform import recognition
 from deltatol.studies import delta_tolerance as dt
 
 ROBOTS = deltatol.description.models.robots_dir()  # the installed robots folder (a wheel or the repository)
@@ -266,8 +268,8 @@ def test_sparse_rates_equal_forward_differences_and_the_expanded_geometry() -> N
     robot = deltatol.load("delta_revolute")
     geom = robot.rod_platform
     assert geom is not None
-    sparse = rod_platform._sparse_rates(robot, geom, FIFTEEN)
-    forward = rod_platform._affine_rates(robot, geom, FIFTEEN)
+    sparse = rate_module._sparse_rates(robot, geom, FIFTEEN)
+    forward = rate_module._affine_rates(robot, geom, FIFTEEN)
     assert sparse is not None and forward is not None
     a = np.array([sparse[n][0] for n in FIFTEEN]).T
     b = np.array([forward[n][0] for n in FIFTEEN]).T
@@ -311,16 +313,16 @@ def test_rates_fall_back_when_the_recovery_refuses(monkeypatch: pytest.MonkeyPat
     forward differences: the same rates."""
     robot = deltatol.load("delta_revolute")
     sparse = rod_platform.parameter_rates(robot, FIFTEEN).matrix
-    rod_platform._cache(robot).pop("parameter_rates")
-    monkeypatch.setattr(rod_platform, "SPARSE_SUPPORT", 0)
+    robot.rod_platform_cache.pop("parameter_rates")
+    monkeypatch.setattr(rate_module, "SPARSE_SUPPORT", 0)
     calls = []
-    forward = rod_platform._affine_rates
+    forward = rate_module._affine_rates
 
     def counted(*args: object) -> object:
         calls.append(1)
         return forward(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(rod_platform, "_affine_rates", counted)
+    monkeypatch.setattr(rate_module, "_affine_rates", counted)
     fallback = rod_platform.parameter_rates(robot, FIFTEEN).matrix
     assert calls == [1]
     assert np.abs(fallback - sparse).max() < 1e-11
@@ -413,7 +415,7 @@ def test_start_and_verification(delta_revolute: deltatol.Robot) -> None:
     assert ok.all() and ok1.all() and ok2.all()
     assert np.abs(guessed - started).max() < 1e-13
     bad = replace(geom, length=geom.length + 1e-6)
-    assert "differs from Pinocchio" in rod_platform._verify(delta_revolute, bad)
+    assert "differs from Pinocchio" in recognition._verify(delta_revolute, bad)
 
 
 def test_parameter_rates_see_a_parameter_that_is_not_affine(tmp_path: Path) -> None:

@@ -19,7 +19,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-N_RODS = 6
+from deltatol.kinematics.rod_platform.geometry import N_RODS
+from deltatol.kinematics.rod_platform.kernels import BLOCK, exp3
+
 #: Newton stops when every rod length is met to this [m per m of the longest rod]
 POLISHED = 1e-14
 #: ... or to this [m] after a step under STEP_TOL [m or rad]
@@ -30,31 +32,6 @@ MAX_NEWTON = 30
 CHORD_STEPS = 4
 #: work space of one row's solve (floats)
 SCRATCH = 135
-#: rows per block of the parallel loops (work space allocated once a block)
-BLOCK = 256
-
-
-@numba.njit(cache=True)
-def _exp3(w: np.ndarray, out: np.ndarray) -> None:
-    """Rotation matrix of the rotation vector ``w`` (3,) into ``out`` (3, 3) (Rodrigues)."""
-    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    if t2 < 1e-10:  # the series' next terms are below 1e-21
-        a = 1.0 - t2 / 6.0
-        b = 0.5 - t2 / 24.0
-    else:
-        t = np.sqrt(t2)
-        a = np.sin(t) / t
-        b = (1.0 - np.cos(t)) / t2
-    x, y, z = w[0], w[1], w[2]
-    out[0, 0] = 1.0 - b * (y * y + z * z)
-    out[1, 1] = 1.0 - b * (x * x + z * z)
-    out[2, 2] = 1.0 - b * (x * x + y * y)
-    out[0, 1] = -a * z + b * x * y
-    out[1, 0] = a * z + b * x * y
-    out[0, 2] = a * y + b * x * z
-    out[2, 0] = -a * y + b * x * z
-    out[1, 2] = -a * x + b * y * z
-    out[2, 1] = a * x + b * y * z
 
 
 @numba.njit(cache=True)
@@ -147,7 +124,7 @@ def _solve_one(
             arm[r] = s
         for r in range(3):
             w[r] = g[o_bw + 3 * a + r]
-        _exp3(w, rot_a)
+        exp3(w, rot_a)
         for r in range(3):
             turned = rot_a[r, 0] * arm[0] + rot_a[r, 1] * arm[1] + rot_a[r, 2] * arm[2]
             e[k, r] = hip[k, r] + g[o_bt + 3 * a + r] + turned
@@ -158,7 +135,7 @@ def _solve_one(
     for r in range(3):
         p[r] = p0[i, r] + start[r]
         w[r] = start[3 + r]
-    _exp3(w, turn)
+    exp3(w, turn)
     for r in range(3):
         for c in range(3):
             rot[r, c] = turn[r, 0] * r0[i, 0, c] + turn[r, 1] * r0[i, 1, c] + turn[r, 2] * r0[i, 2, c]
@@ -201,7 +178,7 @@ def _solve_one(
         for r in range(3):
             p[r] += rhs[r]
             w[r] = rhs[3 + r]
-        _exp3(w, turn)
+        exp3(w, turn)
         for c in range(3):
             x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
             for r in range(3):
@@ -561,51 +538,3 @@ def derivatives(
                             sums[i, r] += abs(s1[r]) * ww
                             sums[i, 3 + r] += abs(th12[r]) * ww
     return motion, jac, hess, sums, inverse
-
-
-@numba.njit(parallel=True, cache=True)
-def rod_frames(
-    q: np.ndarray,
-    rod_actuator: np.ndarray,
-    rotation: np.ndarray,
-    axis: np.ndarray,
-    prismatic: np.ndarray,
-    w: np.ndarray,
-    u: np.ndarray,
-    v: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each rod's elbow point (N, 6, 3) [m] and actuator frame (N, 6, 3, 3) at poses ``q`` (N, A).
-
-    Rod ``k`` hangs from actuator ``a = rod_actuator[k]``: its elbow is ``w_k + c u_k + s v_k``
-    with ``c, s = cos q_a, sin q_a`` (revolute) or ``q_a, 0`` (prismatic), and its frame is the
-    actuator's base rotation ``rotation[k]`` (6, 3, 3) times ``exp([axis_k q_a])`` (revolute) or
-    the base rotation alone (prismatic)."""
-    n = q.shape[0]
-    elbow = np.empty((n, N_RODS, 3))
-    frames = np.empty((n, N_RODS, 3, 3))
-    for blk in numba.prange((n + BLOCK - 1) // BLOCK):
-        turn = np.empty((3, 3))
-        vec = np.empty(3)
-        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
-            for k in range(N_RODS):
-                angle = q[i, rod_actuator[k]]
-                if prismatic[k]:
-                    c, s = angle, 0.0
-                    for r in range(3):
-                        for col in range(3):
-                            frames[i, k, r, col] = rotation[k, r, col]
-                else:
-                    c, s = np.cos(angle), np.sin(angle)
-                    for r in range(3):
-                        vec[r] = axis[k, r] * angle
-                    _exp3(vec, turn)
-                    for r in range(3):
-                        for col in range(3):
-                            frames[i, k, r, col] = (
-                                rotation[k, r, 0] * turn[0, col]
-                                + rotation[k, r, 1] * turn[1, col]
-                                + rotation[k, r, 2] * turn[2, col]
-                            )
-                for r in range(3):
-                    elbow[i, k, r] = w[k, r] + c * u[k, r] + s * v[k, r]
-    return elbow, frames

@@ -133,8 +133,3 @@ def _guarded_newton(solver: LoopSolver, q: np.ndarray) -> tuple[np.ndarray | Non
     if correction > _CORRECTION_RATIO * size + _CORRECTION_FLOOR:
         return None, f"Newton correction {correction:.3g} against a step of {size:.3g}: possible branch jump"
     return corrected, ""
-
-
-def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle [rad] of the rotation taking ``a`` to ``b`` (3 x 3 rotation matrices)."""
-    return float(np.linalg.norm(pin.log3(a.T @ b)))
