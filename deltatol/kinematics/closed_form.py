@@ -168,7 +168,8 @@ def elbows(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def sphere_centres(geom: DeltaGeometry, q: np.ndarray) -> np.ndarray:
     """Centres (N, 3, 3) of the three spheres the platform centre lies on [m]."""
     b, _ = elbows(geom, q)
-    return b - geom.platform_radius[..., None] * geom.directions[None]
+    out: np.ndarray = b - geom.platform_radius[..., None] * geom.directions[None]
+    return out
 
 
 def forward(geom: DeltaGeometry, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -254,7 +255,8 @@ def inverse_jacobian(geom: DeltaGeometry, q: np.ndarray, p: np.ndarray | None = 
     a = b - (p[:, None, :] + geom.platform_radius[..., None] * geom.directions[None])
     diag = np.einsum("nij,nij->ni", a, db)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return a / diag[..., None]
+        out: np.ndarray = a / diag[..., None]
+        return out
 
 
 #: per-leg parameters of the closed form, in the column order of :func:`parameter_jacobian`

@@ -21,12 +21,14 @@ SINGULAR_CONDITION = 1e8  # a Jacobian this ill-conditioned is reported as singu
 
 def manipulability(jac: np.ndarray) -> np.ndarray:
     """Yoshikawa's sqrt(det(J J^T)) (N,) [m^3 per joint unit^3 for 3 x 3]."""
-    return np.sqrt(np.abs(np.linalg.det(jac @ jac.transpose(0, 2, 1))))
+    out: np.ndarray = np.sqrt(np.abs(np.linalg.det(jac @ jac.transpose(0, 2, 1))))
+    return out
 
 
 def manipulability_determinant(jac: np.ndarray) -> np.ndarray:
     """det(J J^T) (N,): the paper's eq. (2) as printed."""
-    return np.linalg.det(jac @ jac.transpose(0, 2, 1))
+    out: np.ndarray = np.linalg.det(jac @ jac.transpose(0, 2, 1))
+    return out
 
 
 def condition_number(jac: np.ndarray) -> np.ndarray:
@@ -50,9 +52,11 @@ def box_sensitivity(jac: np.ndarray, weights: np.ndarray | None = None) -> np.nd
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     corners = all_corners(n)[: 2 ** (n - 1)]  # v and -v give the same norm
     scaled = jac * (w[:, None, :] if w.ndim == 2 else w[None, None, :])
-    return np.linalg.norm(np.einsum("ndk,mk->nmd", scaled, corners), axis=2).max(axis=1)
+    out: np.ndarray = np.linalg.norm(np.einsum("ndk,mk->nmd", scaled, corners), axis=2).max(axis=1)
+    return out
 
 
 def singular(jac: np.ndarray) -> np.ndarray:
     """(N,) True where the Jacobian is singular or too ill-conditioned to trust."""
-    return ~np.isfinite(jac).all(axis=(1, 2)) | (condition_number(np.nan_to_num(jac)) > SINGULAR_CONDITION)
+    out: np.ndarray = ~np.isfinite(jac).all(axis=(1, 2)) | (condition_number(np.nan_to_num(jac)) > SINGULAR_CONDITION)
+    return out

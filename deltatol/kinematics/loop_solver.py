@@ -40,7 +40,8 @@ def _solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     _, _, x, info = lapack.dgesv(a, b)
     if info != 0:
         raise np.linalg.LinAlgError("singular matrix")
-    return x
+    solution: np.ndarray = x
+    return solution
 
 
 solve_linear = _solve
@@ -177,7 +178,8 @@ class LoopSolver:
     def tool(self, q: np.ndarray) -> np.ndarray:
         """Tool point (3,) [m] at configuration ``q``."""
         pin.forwardKinematics(self.model, self.data, q)
-        return pin.updateFramePlacement(self.model, self.data, self.tool_frame).translation.copy()
+        out: np.ndarray = pin.updateFramePlacement(self.model, self.data, self.tool_frame).translation.copy()
+        return out
 
     def _tool_after_fk(self) -> tuple[np.ndarray, np.ndarray]:
         """Tool placement and its 6 x nv frame Jacobian (LOCAL_WORLD_ALIGNED) after FK."""
@@ -209,7 +211,8 @@ class LoopSolver:
             return ja.copy()
         jc_p = jc[:, self.passive_idx]
         jc_a = jc[:, self.actuated_idx]
-        return ja - jf[:, self.passive_idx] @ _solve(jc_p, jc_a)
+        out: np.ndarray = ja - jf[:, self.passive_idx] @ _solve(jc_p, jc_a)
+        return out
 
     # ----------------------------------------------------------------- assembly
     def assemble(self, q: np.ndarray) -> tuple[np.ndarray, SolveReport]:
@@ -449,4 +452,5 @@ def _least_squares_step(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
             return _solve(jac, r)
         except np.linalg.LinAlgError:
             pass
-    return np.linalg.lstsq(jac, r, rcond=None)[0]
+    out: np.ndarray = np.linalg.lstsq(jac, r, rcond=None)[0]
+    return out

@@ -162,4 +162,5 @@ class ParameterJacobian:
         pin.computeJointJacobians(self.robot.model, self.robot.data, q)
         _, jf = solver._tool_after_fk()
         dq_p = -np.linalg.solve(jc[:, solver.passive_idx], dres)
-        return out + jf[:, solver.passive_idx] @ dq_p
+        total: np.ndarray = out + jf[:, solver.passive_idx] @ dq_p
+        return total

@@ -145,12 +145,14 @@ class Robot:
     @property
     def lower(self) -> np.ndarray:
         """Lower limits of the actuated joints [rad or m]."""
-        return self.solver.lower.copy()
+        out: np.ndarray = self.solver.lower.copy()
+        return out
 
     @property
     def upper(self) -> np.ndarray:
         """Upper limits of the actuated joints [rad or m]."""
-        return self.solver.upper.copy()
+        out: np.ndarray = self.solver.upper.copy()
+        return out
 
     @property
     def n_actuated(self) -> int:

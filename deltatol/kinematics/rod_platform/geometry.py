@@ -122,7 +122,8 @@ def _rodrigues(w: np.ndarray) -> np.ndarray:
     a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(safe) / safe)
     b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(safe)) / safe**2)
     k = _skew(w)
-    return np.eye(3) + a * k + b * (k @ k)
+    out: np.ndarray = np.eye(3) + a * k + b * (k @ k)
+    return out
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -134,7 +135,8 @@ def _skew(w: np.ndarray) -> np.ndarray:
 
 
 def _rotation_angle(r: np.ndarray) -> np.ndarray:
-    return np.arccos(np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0))
+    out: np.ndarray = np.arccos(np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0))
+    return out
 
 
 def _as_batch(geom: RodPlatform) -> tuple[RodPlatform, tuple[int, ...]]:

@@ -32,7 +32,8 @@ def _difference(a: RodPlatform, b: RodPlatform) -> np.ndarray:
     rot = [pin.log3(ra @ rb.T) for ra, rb in zip(a.base_rotation, b.base_rotation, strict=True)]
     d[start : start + 3 * a.n_actuated] = np.concatenate(rot)
     d[np.abs(d) <= _ROUNDING] = 0.0
-    return d
+    difference: np.ndarray = d
+    return difference
 
 
 _RATE_STEP = {"length": 1e-3, "offset": 1e-3, "angle": 1e-5}  # [m], [m], [rad]
@@ -124,7 +125,8 @@ def _sparse_rates(
     rng = np.random.default_rng(len(names) + 1)
 
     def probe() -> np.ndarray:
-        return rng.uniform(0.5, 1.0, len(names)) * steps * rng.choice([-1.0, 1.0], len(names))
+        out: np.ndarray = rng.uniform(0.5, 1.0, len(names)) * steps * rng.choice([-1.0, 1.0], len(names))
+        return out
 
     def at(delta: np.ndarray) -> np.ndarray:
         return _moved(robot, geom, {n: float(v + d) for n, v, d in zip(names, values, delta, strict=True)})

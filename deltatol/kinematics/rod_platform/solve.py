@@ -120,7 +120,8 @@ def _side(geom: RodPlatform, q: np.ndarray, p: np.ndarray) -> np.ndarray | None:
 def _height(c: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Signed distances (...) of points ``p`` (..., 3) from the planes through centres ``c`` (..., 3, 3)."""
     n = np.cross(c[..., 1, :] - c[..., 0, :], c[..., 2, :] - c[..., 0, :])
-    return np.einsum("...i,...i->...", p - c[..., 0, :], n) / np.linalg.norm(n, axis=-1)
+    out: np.ndarray = np.einsum("...i,...i->...", p - c[..., 0, :], n) / np.linalg.norm(n, axis=-1)
+    return out
 
 
 def _guess(geom: RodPlatform, cr: tuple[np.ndarray, ...] | None) -> np.ndarray:
@@ -143,7 +144,8 @@ def _guess(geom: RodPlatform, cr: tuple[np.ndarray, ...] | None) -> np.ndarray:
     y = (r1**2 - r3**2 + i**2 + j**2 - 2 * i * x) / (2 * j)
     z = np.sqrt(np.maximum(r1**2 - x**2 - y**2, 0.0))
     z *= geom.branch  # ez is along the normal of the centres' plane: the height's sign is the branch
-    return c1 + x[..., None] * ex + y[..., None] * ey + z[..., None] * ez
+    out: np.ndarray = c1 + x[..., None] * ex + y[..., None] * ey + z[..., None] * ez
+    return out
 
 
 @dataclass(frozen=True)
@@ -156,11 +158,12 @@ class _Solved:
 
 def _turn(rot: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """``R b_k`` (n, 6, 3) for rotations (n, 3, 3) and points (n, 6, 3), without einsum's overhead."""
-    return (
+    out: np.ndarray = (
         pts[..., 0, None] * rot[:, None, :, 0]
         + pts[..., 1, None] * rot[:, None, :, 1]
         + pts[..., 2, None] * rot[:, None, :, 2]
     )
+    return out
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
