@@ -4,8 +4,9 @@ The as-built geometry of a deviation is the nominal one plus the parameter rates
 (exact for parameters that enter the geometry affinely: every length of the bundled Deltas;
 ``parameter_rates`` says which). The nominal robot is solved once per pose; each (pose,
 variant) row is then solved by Newton from its first-order prediction, and the first and
-second derivatives come in closed form from the rod constraints
-(:mod:`deltatol.analysis.rod_platform_kernels`). Pure math, no I/O.
+second derivatives come in closed form from the rod constraints (compiled:
+:mod:`deltatol.analysis.rod_platform_kernels`, :mod:`deltatol.analysis.rod_platform_derivatives`).
+Pure math, no I/O.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from deltatol.analysis import rod_platform_derivatives
 from deltatol.analysis import rod_platform_kernels as kernels
 from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY
 from deltatol.kinematics import rod_platform as rp
@@ -102,7 +104,7 @@ class RodPlatformErrorModel:
         self, frames: rp.PoseFrames, second: bool, weights: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         g = self.geometry
-        return kernels.derivatives(
+        return rod_platform_derivatives.derivatives(
             frames.elbow, frames.hip, frames.frames, frames.platform, frames.rotation, frames.ok,
             g.rod_actuator.astype(np.int64), g.n_actuated, g.platform_point, g.length, g.tool,
             np.ascontiguousarray(self.rates.matrix), second,
@@ -141,7 +143,8 @@ class RodPlatformErrorModel:
             sums = at.sums
         else:
             sums = self._derivatives(at.frames, second=False, weights=a)[3]
-        return REMAINDER_SAFETY * np.linalg.norm(0.5 * sums[:, part], axis=1) + REMAINDER_FLOOR
+        out: np.ndarray = REMAINDER_SAFETY * np.linalg.norm(0.5 * sums[:, part], axis=1) + REMAINDER_FLOOR
+        return out
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses
