@@ -405,3 +405,38 @@ def test_geometry_path_ends_at_both_models() -> None:
     assert np.isclose(
         np.linalg.norm(pin.log3(a.rotation.T @ mid.rotation)), np.linalg.norm(pin.log3(mid.rotation.T @ b.rotation))
     )
+
+
+def test_no_state_is_carried_between_calls() -> None:
+    """A solve starts from home (or the given start), whatever was solved before: the same poses
+    give the same numbers after a call far away, and the rows of one call are a path."""
+    robot = deltatol.load("delta_revolute", lower_arm_2=0.801)
+    q = np.radians([[10.0, 20.0, 30.0], [12.0, 21.0, 29.0]])
+    first = robot.solve_fk(q)
+    ik_first = robot.solve_ik(first.value)
+    robot.fk(np.radians([70.0, -10.0, 60.0]))
+    robot.ik(robot.fk(np.radians([-20.0, 50.0, 5.0])))
+    again = robot.solve_fk(q)
+    assert np.array_equal(first.configuration, again.configuration)
+    assert np.array_equal(ik_first.value, robot.solve_ik(first.value).value)
+    # the second row followed from the first is the second row followed from the first's assembly
+    alone = robot.solve_fk(q[1:], start=first.configuration[0])
+    assert np.array_equal(alone.configuration[0], first.configuration[1])
+    with pytest.raises(deltatol.errors.InvalidParameterError):
+        robot.solve_fk(q, start=np.zeros(3))
+
+
+def test_nominal_models_are_cached_within_a_bound() -> None:
+    from deltatol.kinematics import nominal
+
+    deltatol.load("delta_revolute", lower_arm=0.81)
+    info = nominal._build_nominal.cache_info()
+    assert info.maxsize == nominal.CACHE_SIZE and 0 < info.currsize <= nominal.CACHE_SIZE
+
+
+def test_one_rotation_angle() -> None:
+    from deltatol.rotations import angle_between, rotation_angle
+
+    a, b = pin.exp3(np.array([0.1, -0.2, 0.3])), pin.exp3(np.array([0.0, 0.4, -0.1]))
+    assert angle_between(a, b) == rotation_angle(a.T @ b)
+    assert rotation_angle(pin.exp3(np.array([0.0, 0.0, 0.25]))) == pytest.approx(0.25, abs=1e-15)
