@@ -9,8 +9,8 @@ geometry vector by ``g`` (:func:`deltatol.kinematics.rod_platform.geometry_vecto
 their joint frames, platform points, lengths, base translations, base rotation increments
 (world), tool point); its elbows are ``E_k = t_a + dt_a + exp([dw_a]) (E0_k - t_a + M_k de_k)``
 with ``M_k`` the actuator's frame at the pose. :func:`solve_rows` solves each (pose, variant)
-row by Newton from the first-order prediction; :func:`derivatives` differentiates the
-solution implicitly, to first and second order, in closed form (no finite differences).
+row by Newton from the first-order prediction (:func:`solve_grid`: every variant at every
+pose); ``deltatol.analysis.rod_platform_derivatives`` differentiates the solution implicitly.
 Pure math on arrays, SI units; no I/O.
 """
 
@@ -19,7 +19,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-N_RODS = 6
+from deltatol.kinematics.rod_platform.geometry import N_RODS
+from deltatol.kinematics.rod_platform.kernels import BLOCK, exp3
+
 #: Newton stops when every rod length is met to this [m per m of the longest rod]
 POLISHED = 1e-14
 #: ... or to this [m] after a step under STEP_TOL [m or rad]
@@ -30,35 +32,10 @@ MAX_NEWTON = 30
 CHORD_STEPS = 4
 #: work space of one row's solve (floats)
 SCRATCH = 135
-#: rows per block of the parallel loops (work space allocated once a block)
-BLOCK = 256
 
 
 @numba.njit(cache=True)
-def _exp3(w: np.ndarray, out: np.ndarray) -> None:
-    """Rotation matrix of the rotation vector ``w`` (3,) into ``out`` (3, 3) (Rodrigues)."""
-    t2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    if t2 < 1e-10:  # the series' next terms are below 1e-21
-        a = 1.0 - t2 / 6.0
-        b = 0.5 - t2 / 24.0
-    else:
-        t = np.sqrt(t2)
-        a = np.sin(t) / t
-        b = (1.0 - np.cos(t)) / t2
-    x, y, z = w[0], w[1], w[2]
-    out[0, 0] = 1.0 - b * (y * y + z * z)
-    out[1, 1] = 1.0 - b * (x * x + z * z)
-    out[2, 2] = 1.0 - b * (x * x + y * y)
-    out[0, 1] = -a * z + b * x * y
-    out[1, 0] = a * z + b * x * y
-    out[0, 2] = a * y + b * x * z
-    out[2, 0] = -a * y + b * x * z
-    out[1, 2] = -a * x + b * y * z
-    out[2, 1] = a * x + b * y * z
-
-
-@numba.njit(cache=True)
-def _solve6(a: np.ndarray, b: np.ndarray) -> bool:
+def solve6(a: np.ndarray, b: np.ndarray) -> bool:
     """Solve ``a x = b`` in place (``b`` becomes x) by Gaussian elimination with partial pivoting;
     False when ``a`` is singular to rounding. ``a`` is overwritten."""
     n = b.shape[0]
@@ -95,6 +72,113 @@ def _solve6(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @numba.njit(cache=True)
+def _as_built(
+    i: int,
+    g: np.ndarray,
+    elbow0: np.ndarray,
+    hip: np.ndarray,
+    frames: np.ndarray,
+    rod_actuator: np.ndarray,
+    n_act: int,
+    nominal: tuple[np.ndarray, np.ndarray, np.ndarray],
+    scratch: np.ndarray,
+) -> None:
+    """The variant with geometry change ``g`` (m,) at pose ``i``: its world elbows, platform points,
+    rod lengths and tool point into ``scratch`` (the layout of :func:`_solve_one`).
+    ``nominal`` = (platform points, lengths, tool point) of the nominal geometry."""
+    platform, length, tool = nominal
+    e = scratch[0:18].reshape((N_RODS, 3))
+    b = scratch[18:36].reshape((N_RODS, 3))
+    lens = scratch[36:42]
+    rot_a = scratch[42:51].reshape((3, 3))
+    w = scratch[51:54]
+    arm = scratch[54:57]
+    t = scratch[57:60]
+    o_len = 36
+    o_bt = 42
+    o_bw = 42 + 3 * n_act
+    o_tool = 42 + 6 * n_act
+    for k in range(N_RODS):
+        a = rod_actuator[k]
+        for r in range(3):
+            s = elbow0[i, k, r] - hip[k, r]
+            for c in range(3):
+                s += frames[i, k, r, c] * g[3 * k + c]
+            arm[r] = s
+        for r in range(3):
+            w[r] = g[o_bw + 3 * a + r]
+        exp3(w, rot_a)
+        for r in range(3):
+            turned = rot_a[r, 0] * arm[0] + rot_a[r, 1] * arm[1] + rot_a[r, 2] * arm[2]
+            e[k, r] = hip[k, r] + g[o_bt + 3 * a + r] + turned
+            b[k, r] = platform[k, r] + g[18 + 3 * k + r]
+        lens[k] = length[k] + g[o_len + k]
+    for r in range(3):
+        t[r] = tool[r] + g[o_tool + r]
+
+
+@numba.njit(cache=True)
+def _newton(i: int, inv: np.ndarray, polished: float, scratch: np.ndarray) -> bool:
+    """Newton on the platform pose (``p``, ``rot`` of ``scratch``, started there) against the
+    as-built rods of ``scratch``: the first ``CHORD_STEPS`` steps on the nominal pose's inverse
+    constraint Jacobian ``inv[i]``, then Newton. False when it does not converge."""
+    e = scratch[0:18].reshape((N_RODS, 3))
+    b = scratch[18:36].reshape((N_RODS, 3))
+    lens = scratch[36:42]
+    w = scratch[51:54]
+    p = scratch[60:63]
+    rot = scratch[63:72].reshape((3, 3))
+    turn = scratch[72:81].reshape((3, 3))
+    jac = scratch[81:117].reshape((6, 6))
+    rhs = scratch[117:123]
+    rb = scratch[123:126]
+    d = scratch[126:129]
+    last = np.inf
+    step = scratch[129:135]
+    for it in range(CHORD_STEPS + MAX_NEWTON + 1):
+        chord = it < CHORD_STEPS
+        res = 0.0
+        for k in range(N_RODS):
+            for r in range(3):
+                rb[r] = rot[r, 0] * b[k, 0] + rot[r, 1] * b[k, 1] + rot[r, 2] * b[k, 2]
+                d[r] = p[r] + rb[r] - e[k, r]
+            sq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            res = max(res, abs(np.sqrt(sq) - lens[k]))
+            rhs[k] = -0.5 * (sq - lens[k] * lens[k])
+            if not chord:
+                jac[k, 0], jac[k, 1], jac[k, 2] = d[0], d[1], d[2]
+                jac[k, 3] = rb[1] * d[2] - rb[2] * d[1]
+                jac[k, 4] = rb[2] * d[0] - rb[0] * d[2]
+                jac[k, 5] = rb[0] * d[1] - rb[1] * d[0]
+        if not np.isfinite(res):
+            return False
+        if res < polished or (res < RESIDUAL_TOL and last < STEP_TOL):
+            return True
+        if chord:
+            for r in range(6):
+                acc = 0.0
+                for c in range(6):
+                    acc += inv[i, r, c] * rhs[c]
+                step[r] = acc
+            for r in range(6):
+                rhs[r] = step[r]
+        elif not solve6(jac, rhs):
+            return False
+        last = 0.0
+        for r in range(6):
+            last = max(last, abs(rhs[r]))
+        for r in range(3):
+            p[r] += rhs[r]
+            w[r] = rhs[3 + r]
+        exp3(w, turn)
+        for c in range(3):
+            x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
+            for r in range(3):
+                rot[r, c] = turn[r, 0] * x0 + turn[r, 1] * x1 + turn[r, 2] * x2
+    return False
+
+
+@numba.njit(cache=True)
 def _solve_one(
     i: int,
     g: np.ndarray,
@@ -119,94 +203,23 @@ def _solve_one(
     ``out`` (3,). ``start`` (6,) is the first-order platform motion (dp, theta); the first
     ``CHORD_STEPS`` steps use the nominal pose's inverse constraint Jacobian ``inv[i]`` (a
     chord method: tolerances move it by parts per thousand), then Newton; ``scratch``
-    (SCRATCH,) is work space (no allocation per row)."""
-    e = scratch[0:18].reshape((N_RODS, 3))
-    b = scratch[18:36].reshape((N_RODS, 3))
-    lens = scratch[36:42]
-    rot_a = scratch[42:51].reshape((3, 3))
+    (SCRATCH,) is work space (no allocation per row): the as-built elbows [0:18], platform
+    points [18:36], lengths [36:42] and tool point [57:60], the platform pose p [60:63] and
+    rot [63:72], and the stages' work arrays."""
+    _as_built(i, g, elbow0, hip, frames, rod_actuator, n_act, (platform, length, tool), scratch)
     w = scratch[51:54]
-    arm = scratch[54:57]
     t = scratch[57:60]
     p = scratch[60:63]
     rot = scratch[63:72].reshape((3, 3))
     turn = scratch[72:81].reshape((3, 3))
-    jac = scratch[81:117].reshape((6, 6))
-    rhs = scratch[117:123]
-    rb = scratch[123:126]
-    d = scratch[126:129]
-    o_len = 36
-    o_bt = 42
-    o_bw = 42 + 3 * n_act
-    o_tool = 42 + 6 * n_act
-    for k in range(N_RODS):
-        a = rod_actuator[k]
-        for r in range(3):
-            s = elbow0[i, k, r] - hip[k, r]
-            for c in range(3):
-                s += frames[i, k, r, c] * g[3 * k + c]
-            arm[r] = s
-        for r in range(3):
-            w[r] = g[o_bw + 3 * a + r]
-        _exp3(w, rot_a)
-        for r in range(3):
-            turned = rot_a[r, 0] * arm[0] + rot_a[r, 1] * arm[1] + rot_a[r, 2] * arm[2]
-            e[k, r] = hip[k, r] + g[o_bt + 3 * a + r] + turned
-            b[k, r] = platform[k, r] + g[18 + 3 * k + r]
-        lens[k] = length[k] + g[o_len + k]
-    for r in range(3):
-        t[r] = tool[r] + g[o_tool + r]
     for r in range(3):
         p[r] = p0[i, r] + start[r]
         w[r] = start[3 + r]
-    _exp3(w, turn)
+    exp3(w, turn)
     for r in range(3):
         for c in range(3):
             rot[r, c] = turn[r, 0] * r0[i, 0, c] + turn[r, 1] * r0[i, 1, c] + turn[r, 2] * r0[i, 2, c]
-    last = np.inf
-    converged = False
-    step = scratch[129:135]
-    for it in range(CHORD_STEPS + MAX_NEWTON + 1):
-        chord = it < CHORD_STEPS
-        res = 0.0
-        for k in range(N_RODS):
-            for r in range(3):
-                rb[r] = rot[r, 0] * b[k, 0] + rot[r, 1] * b[k, 1] + rot[r, 2] * b[k, 2]
-                d[r] = p[r] + rb[r] - e[k, r]
-            sq = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-            res = max(res, abs(np.sqrt(sq) - lens[k]))
-            rhs[k] = -0.5 * (sq - lens[k] * lens[k])
-            if not chord:
-                jac[k, 0], jac[k, 1], jac[k, 2] = d[0], d[1], d[2]
-                jac[k, 3] = rb[1] * d[2] - rb[2] * d[1]
-                jac[k, 4] = rb[2] * d[0] - rb[0] * d[2]
-                jac[k, 5] = rb[0] * d[1] - rb[1] * d[0]
-        if not np.isfinite(res):
-            return False
-        if res < polished or (res < RESIDUAL_TOL and last < STEP_TOL):
-            converged = True
-            break
-        if chord:
-            for r in range(6):
-                acc = 0.0
-                for c in range(6):
-                    acc += inv[i, r, c] * rhs[c]
-                step[r] = acc
-            for r in range(6):
-                rhs[r] = step[r]
-        elif not _solve6(jac, rhs):
-            return False
-        last = 0.0
-        for r in range(6):
-            last = max(last, abs(rhs[r]))
-        for r in range(3):
-            p[r] += rhs[r]
-            w[r] = rhs[3 + r]
-        _exp3(w, turn)
-        for c in range(3):
-            x0, x1, x2 = rot[0, c], rot[1, c], rot[2, c]
-            for r in range(3):
-                rot[r, c] = turn[r, 0] * x0 + turn[r, 1] * x1 + turn[r, 2] * x2
-    if not converged:
+    if not _newton(i, inv, polished, scratch):
         return False
     # tilt from the nominal platform rotation at this pose: trace(R R0^T) = 1 + 2 cos(angle)
     tr = 0.0
@@ -323,289 +336,3 @@ def solve_grid(
                 points[a, j] = out
                 ok[a, j] = True
     return points, ok
-
-
-@numba.njit(cache=True)
-def _cross_into(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    out[0] = a[1] * b[2] - a[2] * b[1]
-    out[1] = a[2] * b[0] - a[0] * b[2]
-    out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@numba.njit(cache=True)
-def _sym_turn(a: np.ndarray, b: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
-    """``1/2 (a x (b x v) + b x (a x v))``: the second derivative of ``exp([theta]) v`` at 0."""
-    ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    av = a[0] * v[0] + a[1] * v[1] + a[2] * v[2]
-    bv = b[0] * v[0] + b[1] * v[1] + b[2] * v[2]
-    for r in range(3):
-        # a x (b x v) = b (a.v) - v (a.b); b x (a x v) = a (b.v) - v (a.b)
-        out[r] = 0.5 * (b[r] * av + a[r] * bv) - v[r] * ab
-
-
-@numba.njit(parallel=True, cache=True)
-def derivatives(
-    elbow0: np.ndarray,
-    hip: np.ndarray,
-    frames: np.ndarray,
-    p0: np.ndarray,
-    r0: np.ndarray,
-    ok0: np.ndarray,
-    rod_actuator: np.ndarray,
-    n_act: int,
-    platform: np.ndarray,
-    length: np.ndarray,
-    tool: np.ndarray,
-    rates: np.ndarray,
-    second: bool,
-    weights: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """First and second derivatives of the tool point and platform rotation w.r.t. parameters.
-
-    ``rates`` (m, k) map parameter deviations to geometry-vector changes. Returns the platform
-    motion per parameter (N, 6, k) (dp, theta), the error Jacobian (N, 6, k) (tool point [m],
-    rotation vector [rad] per unit), with ``second`` its second derivatives (N, 6, k, k) (else
-    an empty array), and with ``weights`` a (k,) (else empty) the weighted sums
-    ``sum_ij |H_cij| a_i a_j`` per component (N, 6), without holding the Hessian, and the
-    inverse constraint Jacobians (N, 6, 6) (the chord steps of the row solves). NaN where the
-    nominal pose is not solved.
-    """
-    n = elbow0.shape[0]
-    k = rates.shape[1]
-    o_len = 36
-    o_bt = 42
-    o_bw = 42 + 3 * n_act
-    o_tool = 42 + 6 * n_act
-    motion = np.full((n, 6, k), np.nan)
-    jac = np.full((n, 6, k), np.nan)
-    hess = np.full((n, 6, k, k) if second else (0, 6, k, k), np.nan)
-    weighted = weights.shape[0] == k
-    sums = np.full((n, 6) if weighted else (0, 6), np.nan)
-    inverse = np.full((n, 6, 6), np.nan)
-    turns = False  # any base rotation rates (their second-order terms are skipped otherwise)
-    for r in range(o_bw, o_bw + 3 * n_act):
-        for j in range(k):
-            if rates[r, j] != 0.0:
-                turns = True
-    for blk in numba.prange((n + BLOCK - 1) // BLOCK):
-        rb = np.empty((N_RODS, 3))
-        d = np.empty((N_RODS, 3))
-        a_mat = np.empty((6, 6))
-        rt = np.empty(3)
-        de = np.empty((k, N_RODS, 3))  # d E_k / d delta_j
-        me = np.empty((k, N_RODS, 3))  # M_k de_k (the elbow's own change, world)
-        db = np.empty((k, N_RODS, 3))  # R0 d b_k
-        dl = np.empty((k, N_RODS))
-        dw = np.empty((k, N_RODS, 3))  # base rotation rate of rod k's actuator (world)
-        dt = np.empty((k, 3))  # R0 d tool
-        arm = np.empty(3)
-        turn = np.empty(3)
-        inv = np.empty((6, 6))
-        lu = np.empty((6, 6))
-        rhs = np.empty(6)
-        x = np.empty((k, 6))
-        rho = np.empty((k, N_RODS, 3))
-        tmp = np.empty(3)
-        s1 = np.empty(3)
-        s2 = np.empty(3)
-        sol = np.empty(6)
-        d_th = np.empty((k, N_RODS))
-        th_rb = np.empty((k, N_RODS))
-        db_d = np.empty((k, N_RODS, 3))
-        d_rb = np.empty(N_RODS)
-        th_rt = np.empty(k)
-        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
-            if not ok0[i]:
-                continue
-            for kk in range(N_RODS):
-                for r in range(3):
-                    rb[kk, r] = (
-                        r0[i, r, 0] * platform[kk, 0] + r0[i, r, 1] * platform[kk, 1] + r0[i, r, 2] * platform[kk, 2]
-                    )
-                for r in range(3):
-                    d[kk, r] = p0[i, r] + rb[kk, r] - elbow0[i, kk, r]
-                a_mat[kk, 0], a_mat[kk, 1], a_mat[kk, 2] = d[kk, 0], d[kk, 1], d[kk, 2]
-                a_mat[kk, 3] = rb[kk, 1] * d[kk, 2] - rb[kk, 2] * d[kk, 1]
-                a_mat[kk, 4] = rb[kk, 2] * d[kk, 0] - rb[kk, 0] * d[kk, 2]
-                a_mat[kk, 5] = rb[kk, 0] * d[kk, 1] - rb[kk, 1] * d[kk, 0]
-            for r in range(3):
-                rt[r] = r0[i, r, 0] * tool[0] + r0[i, r, 1] * tool[1] + r0[i, r, 2] * tool[2]
-            # per parameter: the world change of each rod's elbow, platform point (R0 db), length, base turn
-            for j in range(k):
-                for kk in range(N_RODS):
-                    a = rod_actuator[kk]
-                    for r in range(3):
-                        s = 0.0
-                        for c in range(3):
-                            s += frames[i, kk, r, c] * rates[3 * kk + c, j]
-                        me[j, kk, r] = s
-                        dw[j, kk, r] = rates[o_bw + 3 * a + r, j]
-                    for r in range(3):
-                        arm[r] = elbow0[i, kk, r] - hip[kk, r]
-                    _cross_into(dw[j, kk], arm, turn)
-                    for r in range(3):
-                        de[j, kk, r] = me[j, kk, r] + rates[o_bt + 3 * a + r, j] + turn[r]
-                        s = 0.0
-                        for c in range(3):
-                            s += r0[i, r, c] * rates[18 + 3 * kk + c, j]
-                        db[j, kk, r] = s
-                    dl[j, kk] = rates[o_len + kk, j]
-                for r in range(3):
-                    s = 0.0
-                    for c in range(3):
-                        s += r0[i, r, c] * rates[o_tool + c, j]
-                    dt[j, r] = s
-            # the constraint Jacobian's inverse, once a pose (every right-hand side below shares it)
-            singular = False
-            for c in range(6):
-                lu[:, :] = a_mat
-                rhs[:] = 0.0
-                rhs[c] = 1.0
-                if not _solve6(lu, rhs):
-                    singular = True
-                    break
-                inv[:, c] = rhs
-            if singular:
-                continue
-            inverse[i] = inv
-            # first order: A x_j = -(d_k . (R0 db_k - dE_k) - l_k dl_k)
-            for j in range(k):
-                for kk in range(N_RODS):
-                    s = 0.0
-                    for r in range(3):
-                        s += d[kk, r] * (db[j, kk, r] - de[j, kk, r])
-                    rhs[kk] = -(s - length[kk] * dl[j, kk])
-                for r in range(6):
-                    acc = 0.0
-                    for c in range(6):
-                        acc += inv[r, c] * rhs[c]
-                    x[j, r] = acc
-            # total rod-vector rates rho_kj = dp_j + theta_j x R0 b_k + R0 db_kj - dE_kj, and the tool's
-            for j in range(k):
-                th = x[j, 3:]
-                for kk in range(N_RODS):
-                    _cross_into(th, rb[kk], tmp)
-                    for r in range(3):
-                        rho[j, kk, r] = x[j, r] + tmp[r] + db[j, kk, r] - de[j, kk, r]
-                _cross_into(th, rt, tmp)
-                for r in range(3):
-                    motion[i, r, j] = x[j, r]
-                    motion[i, 3 + r, j] = x[j, 3 + r]
-                    jac[i, r, j] = x[j, r] + tmp[r] + dt[j, r]
-                    jac[i, 3 + r, j] = x[j, 3 + r]
-            if not second and not weighted:
-                continue
-            if weighted:
-                sums[i] = 0.0
-            # scalars shared by every pair (the second-order terms as dot products):
-            # d.S(t1, t2) rb = 1/2 ((d.t2)(t1.rb) + (d.t1)(t2.rb)) - (d.rb)(t1.t2),  d.(t1 x db2) = t1.(db2 x d)
-            for kk in range(N_RODS):
-                d_rb[kk] = d[kk, 0] * rb[kk, 0] + d[kk, 1] * rb[kk, 1] + d[kk, 2] * rb[kk, 2]
-            for j in range(k):
-                th = x[j, 3:]
-                th_rt[j] = th[0] * rt[0] + th[1] * rt[1] + th[2] * rt[2]
-                for kk in range(N_RODS):
-                    d_th[j, kk] = d[kk, 0] * th[0] + d[kk, 1] * th[1] + d[kk, 2] * th[2]
-                    th_rb[j, kk] = th[0] * rb[kk, 0] + th[1] * rb[kk, 1] + th[2] * rb[kk, 2]
-                    _cross_into(db[j, kk], d[kk], tmp)
-                    db_d[j, kk, 0], db_d[j, kk, 1], db_d[j, kk, 2] = tmp[0], tmp[1], tmp[2]
-            for a1 in range(k):
-                t1 = x[a1, 3:]
-                for a2 in range(a1, k):
-                    t2 = x[a2, 3:]
-                    t12 = t1[0] * t2[0] + t1[1] * t2[1] + t1[2] * t2[2]
-                    for kk in range(N_RODS):
-                        g = -dl[a1, kk] * dl[a2, kk]
-                        g += rho[a1, kk, 0] * rho[a2, kk, 0] + rho[a1, kk, 1] * rho[a2, kk, 1]
-                        g += rho[a1, kk, 2] * rho[a2, kk, 2]
-                        g += 0.5 * (d_th[a2, kk] * th_rb[a1, kk] + d_th[a1, kk] * th_rb[a2, kk]) - d_rb[kk] * t12
-                        g += t1[0] * db_d[a2, kk, 0] + t1[1] * db_d[a2, kk, 1] + t1[2] * db_d[a2, kk, 2]
-                        g += t2[0] * db_d[a1, kk, 0] + t2[1] * db_d[a1, kk, 1] + t2[2] * db_d[a1, kk, 2]
-                        if turns:  # d2 E_k = S(w1, w2) arm + w1 x M de_2 + w2 x M de_1 (base rotation increments)
-                            for r in range(3):
-                                arm[r] = elbow0[i, kk, r] - hip[kk, r]
-                            _sym_turn(dw[a1, kk], dw[a2, kk], arm, s2)
-                            _cross_into(dw[a1, kk], me[a2, kk], tmp)
-                            for r in range(3):
-                                s2[r] += tmp[r]
-                            _cross_into(dw[a2, kk], me[a1, kk], tmp)
-                            for r in range(3):
-                                s2[r] += tmp[r]
-                            g -= d[kk, 0] * s2[0] + d[kk, 1] * s2[1] + d[kk, 2] * s2[2]
-                        rhs[kk] = -g
-                    for r in range(6):
-                        acc = 0.0
-                        for c in range(6):
-                            acc += inv[r, c] * rhs[c]
-                        sol[r] = acc
-                    # tool: dp_12 + theta_12 x R0 t + S(t1, t2) R0 t + t1 x R0 dt_2 + t2 x R0 dt_1
-                    th12 = sol[3:]
-                    _cross_into(th12, rt, tmp)
-                    for r in range(3):
-                        s1[r] = sol[r] + tmp[r] + 0.5 * (t2[r] * th_rt[a1] + t1[r] * th_rt[a2]) - rt[r] * t12
-                    _cross_into(t1, dt[a2], tmp)
-                    for r in range(3):
-                        s1[r] += tmp[r]
-                    _cross_into(t2, dt[a1], tmp)
-                    for r in range(3):
-                        s1[r] += tmp[r]
-                    if second:
-                        for r in range(3):
-                            hess[i, r, a1, a2] = s1[r]
-                            hess[i, r, a2, a1] = s1[r]
-                            hess[i, 3 + r, a1, a2] = th12[r]
-                            hess[i, 3 + r, a2, a1] = th12[r]
-                    if weighted:
-                        ww = weights[a1] * weights[a2] * (1.0 if a1 == a2 else 2.0)
-                        for r in range(3):
-                            sums[i, r] += abs(s1[r]) * ww
-                            sums[i, 3 + r] += abs(th12[r]) * ww
-    return motion, jac, hess, sums, inverse
-
-
-@numba.njit(parallel=True, cache=True)
-def rod_frames(
-    q: np.ndarray,
-    rod_actuator: np.ndarray,
-    rotation: np.ndarray,
-    axis: np.ndarray,
-    prismatic: np.ndarray,
-    w: np.ndarray,
-    u: np.ndarray,
-    v: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Each rod's elbow point (N, 6, 3) [m] and actuator frame (N, 6, 3, 3) at poses ``q`` (N, A).
-
-    Rod ``k`` hangs from actuator ``a = rod_actuator[k]``: its elbow is ``w_k + c u_k + s v_k``
-    with ``c, s = cos q_a, sin q_a`` (revolute) or ``q_a, 0`` (prismatic), and its frame is the
-    actuator's base rotation ``rotation[k]`` (6, 3, 3) times ``exp([axis_k q_a])`` (revolute) or
-    the base rotation alone (prismatic)."""
-    n = q.shape[0]
-    elbow = np.empty((n, N_RODS, 3))
-    frames = np.empty((n, N_RODS, 3, 3))
-    for blk in numba.prange((n + BLOCK - 1) // BLOCK):
-        turn = np.empty((3, 3))
-        vec = np.empty(3)
-        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
-            for k in range(N_RODS):
-                angle = q[i, rod_actuator[k]]
-                if prismatic[k]:
-                    c, s = angle, 0.0
-                    for r in range(3):
-                        for col in range(3):
-                            frames[i, k, r, col] = rotation[k, r, col]
-                else:
-                    c, s = np.cos(angle), np.sin(angle)
-                    for r in range(3):
-                        vec[r] = axis[k, r] * angle
-                    _exp3(vec, turn)
-                    for r in range(3):
-                        for col in range(3):
-                            frames[i, k, r, col] = (
-                                rotation[k, r, 0] * turn[0, col]
-                                + rotation[k, r, 1] * turn[1, col]
-                                + rotation[k, r, 2] * turn[2, col]
-                            )
-                for r in range(3):
-                    elbow[i, k, r] = w[k, r] + c * u[k, r] + s * v[k, r]
-    return elbow, frames
