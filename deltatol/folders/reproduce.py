@@ -7,20 +7,19 @@ each table beside its figure, numbers with their units, in ``index.html`` and ``
 
 from __future__ import annotations
 
-import html
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from deltatol._format import fixed, length, seconds
+from deltatol._format import fixed, length
+from deltatol.folders import runner
 from deltatol.folders import studies as study_files
+from deltatol.folders.report_pages import Section, html_page, markdown_page
 from deltatol.io.output import (
     FIGURE_DPI,
-    GENERATOR_META,
     check_file,
     clean_leftovers,
     figure_dpi,
@@ -101,18 +100,6 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
         return _reproduce(out, xlsx, progress, quick)
 
 
-@dataclass(frozen=True)
-class Section:
-    """One part of the report: a title, a paragraph, tables, and figures shown beside them."""
-
-    title: str
-    text: str
-    header: Sequence[str]
-    rows: Sequence[Sequence[object]]
-    figures: Sequence[tuple[str, str]] = ()  # (path relative to the report, caption)
-    wide: bool = False  # the figures below the table, full width (wide figures)
-
-
 #: the report's own files; ``index.html`` is written last and marks a complete report
 REPORT_FILES = ("scene_delta_workspace.html", "scene_abb_irb2600.html", "report.md", "timings.json", "index.html")
 
@@ -123,7 +110,6 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     describes study folders from another run."""
     small: dict[str, dict[str, Any]] = QUICK if quick else {k: {} for k in QUICK}
     timings: dict[str, float] = {}
-    bar = study_files.progress_bar(progress)
 
     def run(name: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         start = time.perf_counter()
@@ -137,34 +123,19 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
         for name in reversed(REPORT_FILES):  # the index first
             remove_file(out / name)
 
-    def delta_study() -> dt.DeltaToleranceResult:
-        result = dt.run(replace(dt.PRESET, **small["delta"]), bar)
-        retire_report()
-        study_files.write_delta_tolerance(result, out / "delta_tolerance")
-        return result
+    def study(name: str, robot: str | None, folder: str) -> Any:
+        key = {"delta-tolerance": "delta", "serial-links": "serial"}.get(name, name)
+        chosen = runner.preset(name, robot, **small[key])
+        return runner.run_study(name, chosen, out / folder, progress, xlsx, before_write=retire_report)
 
-    def serial_study(name: str) -> sl.SerialLinksResult:
-        result = sl.run(replace(sl.PRESETS[name], **small["serial"]), bar)
-        retire_report()
-        study_files.write_serial_links(result, out / f"serial_{name}", xlsx=xlsx, progress=progress)
-        return result
-
-    def sensitivity_study(name: str) -> ss.SensitivityResult:
-        result = ss.run(replace(ss.PRESETS[name], **small["sensitivity"]), bar)
-        retire_report()
-        study_files.write_sensitivity(result, out / f"sensitivity_{name}")
-        return result
-
-    def calibration_study() -> calibration.CalibrationResult:
-        result = calibration.run(replace(calibration.PRESET, **small["calibration"]), bar)
-        retire_report()
-        study_files.write_calibration(result, out / "calibration")
-        return result
-
-    delta = run("delta-tolerance", delta_study)
-    serial = {r: run(f"serial-links {r}", serial_study, r) for r in SERIAL}
-    sens = {r: run(f"sensitivity {r}", sensitivity_study, r) for r in DELTAS}
-    cal = run("calibration", calibration_study)
+    delta: dt.DeltaToleranceResult = run("delta-tolerance", study, "delta-tolerance", None, "delta_tolerance")
+    serial: dict[str, sl.SerialLinksResult] = {
+        r: run(f"serial-links {r}", study, "serial-links", r, f"serial_{r}") for r in SERIAL
+    }
+    sens: dict[str, ss.SensitivityResult] = {
+        r: run(f"sensitivity {r}", study, "sensitivity", r, f"sensitivity_{r}") for r in DELTAS
+    }
+    cal: calibration.CalibrationResult = run("calibration", study, "calibration", None, "calibration")
     scenes_ok = True
     try:
         from deltatol.folders import scenes
@@ -205,8 +176,8 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
         "sensitivity grid": f"{n_plane} x {n_plane}",
         "scenes": "yes" if scenes_ok else "no (a scene could not be drawn)",
     }
-    page = _html(sections, settings, timings, scenes_ok, out)
-    write_text(out / "report.md", _markdown(sections, settings, timings, out))
+    page = html_page(sections, settings, timings, scenes_ok, out)
+    write_text(out / "report.md", markdown_page(sections, settings, timings, out))
     write_json(
         out / "timings.json",
         {
@@ -539,83 +510,3 @@ def calibration_section(result: calibration.CalibrationResult) -> Section:
         ],
         [("calibration/calibration.png", "Calibration")],
     )
-
-
-# --------------------------------------------------------------------------- pages
-
-STYLE = (
-    "body{font-family:sans-serif;max-width:1400px;margin:auto;padding:1em;color:#222}"
-    "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}"
-    "th{background:#f3f4f6}td{font-variant-numeric:tabular-nums}"
-    "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 480px;min-width:0}"
-    "div.pair>div:last-child figure{max-width:720px}"
-    "figure{margin:0 0 1em 0}figure img{max-width:100%}figcaption{font-size:13px;color:#555}p{max-width:70em}"
-    ".no{color:#b91c1c}"
-)
-
-
-def _cell(value: object) -> str:
-    text = html.escape(str(value))
-    return (
-        f"<td class='no'>{text}</td>"
-        if str(value) in ("no", "False") or str(value).endswith(" fails")
-        else (f"<td>{text}</td>")
-    )
-
-
-def _html_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in header)
-    body = "".join("<tr>" + "".join(_cell(v) for v in r) + "</tr>" for r in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
-
-
-def _md_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    m = "| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
-    return m + "".join("| " + " | ".join(str(v) for v in r) + " |\n" for r in rows)
-
-
-def _html(
-    sections: Sequence[Section], settings: dict[str, str], timings: dict[str, float], scenes_ok: bool, out: Path
-) -> str:
-    body = [
-        "<h1>deltatol: the three papers reproduced</h1>",
-        f"<p>Mode: {html.escape(settings['mode'])}. Each section: what was computed, the table against the "
-        "paper, and the figures beside it; the study folders beside this page hold every CSV and PNG.</p>",
-    ]
-    for s in sections:
-        figures = "".join(
-            f"<figure><img src='{html.escape(p)}' alt='{html.escape(c)}'><figcaption>{html.escape(c)}</figcaption>"
-            "</figure>"
-            for p, c in s.figures
-            if (out / p).exists()
-        )
-        table = _html_table(s.header, s.rows)
-        body.append(f"<h2>{html.escape(s.title)}</h2><p>{html.escape(s.text)}</p>")
-        if s.wide or not figures:
-            body.append(table + figures)
-        else:
-            body.append(f"<div class='pair'><div>{table}</div><div>{figures}</div></div>")
-    if scenes_ok:
-        body.append(
-            "<h2>meshcat scenes</h2><p><a href='scene_delta_workspace.html'>Delta workspace under tolerance</a> "
-            "(error colours, desired vs deviated, animation) - <a href='scene_abb_irb2600.html'>ABB IRB 2600</a></p>"
-            "<iframe src='scene_delta_workspace.html' style='width:100%;height:600px;border:0'></iframe>"
-        )
-    body.append("<h2>Settings and timings</h2>")
-    body.append(_html_table(["setting", "value"], [[k, v] for k, v in settings.items()]))
-    body.append(_html_table(["step", "time"], [[k, seconds(v)] for k, v in timings.items()]))
-    return (
-        f"<!doctype html><html><head><meta charset='utf-8'>{GENERATOR_META}"
-        "<title>deltatol: the three papers reproduced</title>"
-        f"<style>{STYLE}</style></head><body>" + "".join(body) + "</body></html>\n"
-    )
-
-
-def _markdown(sections: Sequence[Section], settings: dict[str, str], timings: dict[str, float], out: Path) -> str:
-    md = f"# deltatol: the three papers reproduced\n\nMode: {settings['mode']}.\n\n"
-    for s in sections:
-        md += f"## {s.title}\n\n{s.text}\n\n{_md_table(s.header, s.rows)}\n"
-        md += "".join(f"![{c}]({p})\n\n" for p, c in s.figures if (out / p).exists())
-    md += "## Settings\n\n" + "".join(f"- {k}: {v}\n" for k, v in settings.items())
-    md += "\n## Timings\n\n" + "".join(f"- {k}: {seconds(v)}\n" for k, v in timings.items())
-    return md
