@@ -31,7 +31,8 @@ def main() -> None:
     else:  # a user's URDF: the last moving joint's origin
         names = [f"{robot.actuated[-1]}.x"]
     tol = [x for n in names for x in ("--tol", f"{n}=50um")]
-    code = deltatol_main(["variants", args.robot, *tol, "--mode", "monte-carlo", "--n", str(args.n), "--out", args.out])
+    mode = ["--mode", "monte-carlo", "--count", str(args.n)]
+    code = deltatol_main(["variants", args.robot, *tol, *mode, "--out", args.out])
     if code:
         raise SystemExit(code)
     with (Path(args.out) / "index.csv").open() as fh:

@@ -209,7 +209,7 @@ def test_allocate_command_through_scheduler_writes_the_in_process_files(cluster:
 
 def test_variants_through_scheduler_are_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
     common = ["variants", "abb_irb2600", "--tol", "a2=50um", "--tol", "d4=40um", "--tol", "twist_2=0.0001rad"]
-    common += ["--mode", "monte-carlo", "--n", "12", "--seed", "4"]
+    common += ["--mode", "monte-carlo", "--count", "12", "--seed", "4"]
     assert main([*common, "--in-process", "--out", str(tmp_path / "here")]) == 0
     assert main([*common, "--scheduler", cluster.address, "--out", str(tmp_path / "there")]) == 0
     here = sorted(p.name for p in (tmp_path / "here").iterdir())
@@ -245,7 +245,7 @@ def test_design_sweep_through_scheduler_is_the_in_process_one(cluster: Cluster) 
 
 
 def test_sensitivity_study_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
-    common = ["study", "sensitivity", "--robot", "delta_revolute", "--grid-plane", "6", "--quiet"]
+    common = ["study", "sensitivity", "delta_revolute", "--grid-plane", "6", "--quiet"]
     assert main([*common, "--in-process", "--out", str(tmp_path / "here")]) == 0
     assert main([*common, "--scheduler", cluster.address, "--out", str(tmp_path / "there")]) == 0
     for name in ("design_sweep.csv", "claims_by_direction_height.csv", "paper_claims.csv"):

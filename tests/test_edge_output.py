@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import deltatol
-from deltatol import cli
 from deltatol.cli import main
+from deltatol.cli import process as cli_process
 from deltatol.folders import reproduce as report
 from deltatol.folders import scenes
 from deltatol.io import output
@@ -115,7 +115,7 @@ def test_every_writer_refuses_it_without_the_clis_early_check(
 ) -> None:
     """The rule is the writers' (output.atomic_dir), not only the command line's: with the early
     check gone, each command computes and its writer refuses the folder."""
-    monkeypatch.setattr(cli, "_check_paths", lambda args: None)
+    monkeypatch.setattr(cli_process, "check_paths", lambda args: None)
     home = user_folder(tmp_path / "home")
     assert main([*command(name, measurements), "--out", str(home)]) == 2
     err = capsys.readouterr().err

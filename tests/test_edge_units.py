@@ -168,12 +168,12 @@ BARE = [
     ),
     (
         "free file range",
-        ["allocate", D, "--tol-file", "{f}/free_bare.toml", "--require", "0.1mm", "--out", "{out}"],
+        ["allocate", D, "--free-file", "{f}/free_bare.toml", "--require", "0.1mm", "--out", "{out}"],
         ["free_bare.toml", '"upper_arm_1"', "'2e-6'", "um"],
     ),
     (
         "free file table",
-        ["allocate", D, "--tol-file", "{f}/free_bare_table.toml", "--require", "0.1mm", "--out", "{out}"],
+        ["allocate", D, "--free-file", "{f}/free_bare_table.toml", "--require", "0.1mm", "--out", "{out}"],
         ["free_bare_table.toml", "tightest", "2e-06", "um"],
     ),
 ]
@@ -352,7 +352,7 @@ def test_cli_input_files_are_refused_before_reading(
     runs = [
         ["analyze", D, *TOL, "--poses", path, "--out", out],
         ["analyze", D, "--tol-file", path, "--out", out],
-        ["allocate", D, "--tol-file", path, "--require", "0.1mm", "--out", out],
+        ["allocate", D, "--free-file", path, "--require", "0.1mm", "--out", out],
         ["compensate", D, "--as-built", path, "--grid", "3", "--out", out],
         ["calibrate", D, "--measurements", path, "--out", out],
     ]

@@ -162,7 +162,7 @@ def test_cli_refuses_tolerances_of_the_wrong_dimension(
 
 
 def test_cli_sigma_takes_the_parameters_dimension(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["variants", "abb_irb2600", "--distribution", "normal", "--mode", "monte-carlo", "--n", "2"]
+    args = ["variants", "abb_irb2600", "--distribution", "normal", "--mode", "monte-carlo", "--count", "2"]
     assert main([*args, "--tol", "twist_2=0.01deg", "--sigma", "5um", "--out", str(tmp_path / "a")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("deltatol: error: ") and "'twist_2' is an angle" in err and "'um'" in err
