@@ -389,7 +389,7 @@ def test_a_meshcat_server_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
 def test_a_local_cluster_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
     script = """
         import time, psutil, deltatol
-        from deltatol import distributed
+        from deltatol.analysis import distributed
         robot = deltatol.load("abb_irb2600")
         with distributed.cluster(robot, None, 0, workers=2) as chunks:
             kids = psutil.Process().children(recursive=True)
@@ -478,7 +478,8 @@ def test_an_interrupt_behind_a_system_error_is_an_interrupt(
 ) -> None:
     """A handler that raises while a compiled (numba) function returns surfaces as a SystemError
     whose cause is the interrupt: the command ends as interrupted (143), in one line."""
-    from deltatol import _signals, cli
+    from deltatol import _signals
+    from deltatol.cli import info as info_command
 
     def compiled(args: object) -> None:
         try:
@@ -486,7 +487,7 @@ def test_an_interrupt_behind_a_system_error_is_an_interrupt(
         except KeyboardInterrupt as exc:
             raise SystemError("CPUDispatcher(<function kernel>) returned a result with an exception set") from exc
 
-    monkeypatch.setattr(cli, "_info", compiled)  # the parser is built per call: it takes this one
+    monkeypatch.setattr(info_command, "run", compiled)  # the parser is built per call: it takes this one
     assert main(["info", "delta_revolute"]) == 143
     assert capsys.readouterr().err.strip() == _signals.MESSAGE
     assert _signals.interrupt_in(ValueError("x")) is None  # any other error is no interrupt
