@@ -316,8 +316,10 @@ def test_every_command_that_reads_a_robot_takes_trust() -> None:
     parser = build_parser()
     commands = next(a for a in parser._actions if a.dest == "command").choices
     assert isinstance(commands, dict)
-    readers = [
-        name for name, sub in commands.items() if any(a.dest == "robot" and not a.option_strings for a in sub._actions)
+    readers = [  # study's ROBOT is one of its presets' bundled names (choices), no description to read
+        name
+        for name, sub in commands.items()
+        if any(a.dest == "robot" and not a.option_strings and a.choices is None for a in sub._actions)
     ]
     assert set(readers) == {"info", "variants", "analyze", "allocate", "compensate", "calibrate", "view"}
     for name in readers:
