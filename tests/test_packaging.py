@@ -73,7 +73,7 @@ def test_the_installed_command_runs_a_study(tmp_path: Path) -> None:
     assert script.is_file(), f"no deltatol script beside {sys.executable}: is the package installed?"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = tmp_path / "kuka"
-    args = ["study", "serial-links", "--robot", "kuka_kr6", "--points", "2", "--samples", "11", "--no-xlsx"]
+    args = ["study", "serial-links", "kuka_kr6", "--points", "2", "--link-samples", "11", "--no-xlsx"]
     done = subprocess.run(
         [str(script), *args, "--quiet", "--out", str(out)],
         cwd=tmp_path,
