@@ -41,7 +41,7 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
     study.add_argument(
         "robot", nargs="?", choices=ROBOTS, metavar="ROBOT", help="serial-links: the arm; sensitivity: the Delta"
     )
-    deprecated(study, "--robot", "the positional ROBOT", "robot_option", choices=ROBOTS)
+    deprecated(study, "--robot", "the positional ROBOT", "robot_option", choices=ROBOTS, metavar="ROBOT")
     add_out(study, "output folder")
     study.add_argument("--grid-plane", type=whole, help="sensitivity: points per side of the plane grid (default 40)")
     study.add_argument("--grid", type=whole, help="delta-tolerance: values per motor (default 31 -> 29,791 poses)")
@@ -49,7 +49,7 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
     study.add_argument(
         "--link-samples", type=whole, help="serial-links: swept values per link (default 10,001, the paper's)"
     )
-    deprecated(study, "--samples", "--link-samples", "link_samples", type=whole)
+    deprecated(study, "--samples", "--link-samples", "link_samples", type=whole, metavar="N")
     study.add_argument("--seed", type=whole, help="serial-links: seed of the survey points (default 0)")
     study.add_argument("--no-xlsx", action="store_true", help="serial-links: skip deviations.xlsx (slow to write)")
     add_quiet(study, "no progress bars")

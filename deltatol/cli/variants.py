@@ -37,7 +37,7 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
         default=11,
         help="sweep: values per parameter; monte-carlo: variants in all; sobol: base samples (default 11)",
     )
-    deprecated(var, "--n", "--count", "count", type=whole)
+    deprecated(var, "--n", "--count", "count", type=whole, metavar="N")
     add_seed(var, "seed of the monte-carlo and sobol draws")
     add_out(var, "output folder")
     add_quiet(var, "no progress bar")
