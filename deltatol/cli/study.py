@@ -5,13 +5,9 @@ from __future__ import annotations
 import argparse
 
 from deltatol._arguments import whole
+from deltatol._choices import STUDIES, STUDY_ROBOTS
 from deltatol.cli.arguments import Subparsers, add_cluster_arguments, add_out, add_quiet, deprecated
 from deltatol.errors import InvalidParameterError, TooLargeError
-
-#: the studies (``deltatol.folders.runner.STUDIES``, named here without its imports)
-STUDIES = ("delta-tolerance", "serial-links", "calibration", "sensitivity")
-#: the robots a study can take (serial-links: an arm; sensitivity: a Delta)
-ROBOTS = ("abb_irb2600", "kuka_kr6", "delta_revolute", "delta_prismatic")
 
 #: the options of ``deltatol study`` that apply to each study, and their defaults
 OPTIONS: dict[str, dict[str, object]] = {
@@ -39,9 +35,9 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
     study = sub.add_parser("study", help="run one of the papers' studies and write its tables and figures")
     study.add_argument("name", choices=STUDIES, help="the study")
     study.add_argument(
-        "robot", nargs="?", choices=ROBOTS, metavar="ROBOT", help="serial-links: the arm; sensitivity: the Delta"
+        "robot", nargs="?", choices=STUDY_ROBOTS, metavar="ROBOT", help="serial-links: the arm; sensitivity: the Delta"
     )
-    deprecated(study, "--robot", "the positional ROBOT", "robot_option", choices=ROBOTS, metavar="ROBOT")
+    deprecated(study, "--robot", "the positional ROBOT", "robot_option", choices=STUDY_ROBOTS, metavar="ROBOT")
     add_out(study, "output folder")
     study.add_argument("--grid-plane", type=whole, help="sensitivity: points per side of the plane grid (default 40)")
     study.add_argument("--grid", type=whole, help="delta-tolerance: values per motor (default 31 -> 29,791 poses)")

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from deltatol._choices import STUDIES
 from deltatol.errors import InvalidParameterError
 from deltatol.folders import studies as study_files
 from deltatol.kinematics.robot import load
@@ -23,10 +24,8 @@ from deltatol.studies import serial_links as sl
 if TYPE_CHECKING:
     from deltatol.studies._progress import Bar
 
-#: the studies, by the name ``deltatol study`` takes
-STUDIES = ("delta-tolerance", "serial-links", "calibration", "sensitivity")
 #: the studies that take a robot, and the robots each offers by name
-STUDY_ROBOTS = {"serial-links": tuple(sl.PRESETS), "sensitivity": tuple(ss.PRESETS)}
+ROBOTS = {"serial-links": tuple(sl.PRESETS), "sensitivity": tuple(ss.PRESETS)}
 
 Result = dt.DeltaToleranceResult | sl.SerialLinksResult | calibration.CalibrationResult | ss.SensitivityResult
 
@@ -46,9 +45,9 @@ def preset(name: str, robot: str | None = None, **changes: Any) -> Any:
     (its fields) applied; a robot the study cannot run is an ``InvalidParameterError``."""
     if name not in STUDIES:
         raise InvalidParameterError("study", name, f"one of {', '.join(STUDIES)}")
-    if name in STUDY_ROBOTS:
+    if name in ROBOTS:
         if robot is None:
-            raise InvalidParameterError("ROBOT", None, f"{name} needs a robot: {' or '.join(STUDY_ROBOTS[name])}")
+            raise InvalidParameterError("ROBOT", None, f"{name} needs a robot: {' or '.join(ROBOTS[name])}")
         if name == "serial-links" and robot not in sl.PRESETS:
             raise InvalidParameterError("ROBOT", robot, "serial-links needs ROBOT abb_irb2600 or kuka_kr6")
     elif robot is not None:
