@@ -115,3 +115,14 @@ def test_docs_commands_parse() -> None:
             parse_command(line)
             seen.add(line.split()[1])
     assert set(subcommands()) <= seen  # every sub-command is shown at least once
+
+
+def test_tolerance_file_example_reads(tmp_path: Path) -> None:
+    text = (DOCS / "tolerance-files.md").read_text()
+    example = re.findall(r"^```toml\n(.*?)^```", text, re.S | re.M)[0]
+    (tmp_path / "tolerances.toml").write_text(example)
+    import deltatol
+
+    robot = deltatol.load("delta_revolute")
+    spec = deltatol.ToleranceSpec.from_toml(tmp_path / "tolerances.toml", robot.description)
+    assert len(spec.tolerances) == 12  # 3 base radii, 3 upper arms, 6 rods
