@@ -27,7 +27,7 @@ from xacro import substitution_args
 import deltatol
 from deltatol.cli import build_parser, main
 from deltatol.description import models as description
-from deltatol.description import xacro_sandbox
+from deltatol.description import xacro_eval, xacro_sandbox
 from deltatol.description.packages import search_paths
 from deltatol.errors import ExpansionLimitError, ModelError, UnsafeDescriptionError
 
@@ -482,7 +482,7 @@ def test_legitimate_expressions_give_what_xacros_evaluator_gives(expression: str
     xacro.substitution_args_context["arg"] = {"upper": "0.4"}
     try:
         expected = xacro.safe_eval(expression, table())
-        got = xacro_sandbox.evaluate(expression, table(), xacro_sandbox.offered_functions())
+        got = xacro_eval.evaluate(expression, table(), xacro_eval.offered_functions())
     finally:
         xacro.substitution_args_context["arg"] = {}
     assert type(got) is type(expected) and repr(got) == repr(expected)
