@@ -48,7 +48,8 @@ def corners(spec: ToleranceSpec) -> np.ndarray:
             "corners", 2 ** len(spec), f"more than {MAX_CORNERS} corners; use worst_case for the exact worst one"
         )
     check_deviations(2 ** len(spec), len(spec), "the corners")
-    return spec.centre + all_corners(len(spec)) * spec.half_width
+    corners: np.ndarray = spec.centre + all_corners(len(spec)) * spec.half_width
+    return corners
 
 
 def monte_carlo(spec: ToleranceSpec, n: int, seed: int = 0) -> np.ndarray:

@@ -131,7 +131,8 @@ class Workspace:
     @property
     def usable(self) -> np.ndarray:
         """(M, n) joint values of the usable rows."""
-        return self.q[self.ok]
+        usable: np.ndarray = self.q[self.ok]
+        return usable
 
 
 # ----------------------------------------------------------------------------- joint grids
