@@ -24,6 +24,7 @@ from deltatol import cli
 from deltatol.cli import main
 from deltatol.folders import reproduce as report
 from deltatol.folders import scenes
+from deltatol.io import folders as io_folders
 from deltatol.io import output
 from deltatol.io.output import OutputError, atomic_dir, clean_leftovers, lock_dir, open_dir, write_text
 
@@ -377,7 +378,7 @@ def failing_writes(monkeypatch: pytest.MonkeyPatch, code: int) -> Iterator[None]
         return handle
 
     with monkeypatch.context() as patch:
-        patch.setattr(output.os, "fdopen", fdopen)
+        patch.setattr(os, "fdopen", fdopen)
         yield
 
 
@@ -409,7 +410,7 @@ def test_a_lock_that_cannot_be_written_is_one_error(tmp_path: Path, monkeypatch:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real(fd, data)
 
-    monkeypatch.setattr(output.os, "write", write)
+    monkeypatch.setattr(os, "write", write)
     with pytest.raises(OutputError, match=r"cannot write its lock .*No space left on device"), lock_dir(tmp_path / "x"):
         pass
     monkeypatch.undo()
@@ -594,7 +595,7 @@ def test_every_json_file_is_standard_json(tmp_path: Path) -> None:
 
 
 def test_no_json_is_written_past_the_one_writer() -> None:
-    """Every JSON file goes through output.write_json: no other module of deltatol calls json.dump
+    """Every JSON file goes through output.write_json: no module of deltatol but io/files.py calls json.dump
     (json.dumps for a quoted label in a message or a TOML line is not a file)."""
     import re
 
@@ -602,7 +603,7 @@ def test_no_json_is_written_past_the_one_writer() -> None:
     found = []
     for source in sorted(root.rglob("*.py")):
         for number, line in enumerate(source.read_text().splitlines(), 1):
-            if re.search(r"json\.dump\(|json\.dumps\((?!key\)|tol\.)", line) and source.name != "output.py":
+            if re.search(r"json\.dump\(|json\.dumps\((?!key\)|tol\.)", line) and source != root / "io" / "files.py":
                 found.append(f"{source.relative_to(root)}:{number}: {line.strip()}")
     assert found == []
 
@@ -629,7 +630,7 @@ def test_a_folder_that_cannot_be_moved_is_one_error_and_nothing_is_left(
             raise PermissionError(errno.EPERM, os.strerror(errno.EPERM), str(src))
         real(src, dst)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(output, "_exchange", lambda a, b: False)  # the swap in three moves
+    monkeypatch.setattr(io_folders, "_exchange", lambda a, b: False)  # the swap in three moves
     with pytest.raises(OutputError) as caught, atomic_dir(out) as build:
         (build / "a.csv").write_text("new\n")
         monkeypatch.setattr(os, "replace", refusing)  # after the files of the build are written

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from deltatol.io import folders as io_folders
 from deltatol.io import output
 from deltatol.io.output import OutputError, OutputLockedError, atomic_dir, clean_leftovers, lock_dir
 
@@ -60,7 +61,7 @@ def test_a_folder_is_swapped_in_whole_and_an_error_keeps_the_old_one(tmp_path: P
 
 
 def test_the_swap_without_renameat2(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(output, "_exchange", lambda a, b: False)
+    monkeypatch.setattr(io_folders, "_exchange", lambda a, b: False)
     out = tmp_path / "run"
     for text in ("old", "new"):
         with atomic_dir(out) as build:

@@ -16,7 +16,7 @@ import numpy as np
 
 from deltatol.analysis.compensation import Compensation
 from deltatol.analysis.engine import Analysis
-from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json, write_text
+from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_json, write_text
 from deltatol.kinematics.robot import Robot
 
 UM = 1e6
@@ -85,11 +85,14 @@ def summary(analysis: Analysis) -> dict[str, object]:
     return out
 
 
-def write(analysis: Analysis, out_dir: str | Path, figures: bool = True, scene: bool = True) -> Path:
+def write(
+    analysis: Analysis, out_dir: str | Path, figures: bool = True, scene: bool = True, dpi: int = FIGURE_DPI
+) -> Path:
     """Write the analysis folder whole (built beside, swapped in at the end); with ``figures``
     also ``worst_case.png``, ``contributions.png``, ``probability.png`` (with Monte Carlo) and
     ``report.html`` (one self-contained page, the figures inlined; with ``scene`` also the meshcat
-    scene of the robot at its worst pose, when meshcat can start here)."""
+    scene of the robot at its worst pose, when meshcat can start here); the figures at ``dpi``
+    [dots per inch]."""
     joints, values = joint_columns(analysis)
     worst = analysis.worst
     turn = analysis.worst_rotation
@@ -143,17 +146,17 @@ def write(analysis: Analysis, out_dir: str | Path, figures: bool = True, scene: 
         )
         write_json(folder / "summary.json", summary(analysis))
         if figures:
-            write_figures(analysis, folder, scene)
+            write_figures(analysis, folder, scene, dpi)
     return Path(out_dir)
 
 
-def write_figures(analysis: Analysis, folder: Path, scene: bool = True) -> list[Path]:
-    """The figures as PNGs and ``report.html`` (the PNGs inlined) in ``folder``."""
+def write_figures(analysis: Analysis, folder: Path, scene: bool = True, dpi: int = FIGURE_DPI) -> list[Path]:
+    """The figures as PNGs at ``dpi`` [dots per inch] and ``report.html`` (the PNGs inlined) in ``folder``."""
     from deltatol.view import analysis_plots, analysis_report
 
     written: list[Path] = []
     for name, fig in analysis_plots.figures(analysis).items():
-        written.append(save_figure(fig, folder / name))
+        written.append(save_figure(fig, folder / name, dpi))
     pngs = {p.name: p.read_bytes() for p in written}
     page = worst_pose_scene(analysis) if scene else None
     written.append(write_text(folder / "report.html", analysis_report.report_html(analysis, pngs, page)))

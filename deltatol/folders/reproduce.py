@@ -23,7 +23,6 @@ from deltatol.io.output import (
     GENERATOR_META,
     check_file,
     clean_leftovers,
-    figure_dpi,
     lock_dir,
     open_dir,
     remove_file,
@@ -93,7 +92,7 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
     saves the figures at a coarser resolution. ``out_dir`` must be new, empty or a folder deltatol
     made (:func:`deltatol.io.output.open_dir`); the report's files in it must be deltatol's.
     """
-    with figure_dpi(QUICK_DPI if quick else FIGURE_DPI), lock_dir(out_dir) as out:
+    with lock_dir(out_dir) as out:
         open_dir(out)
         clean_leftovers(out)  # what killed runs left inside: half-built study folders, temporary files
         for name in REPORT_FILES:  # refused before the studies run, not after
@@ -122,6 +121,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     previous report goes when the first study folder is replaced, so that an index never
     describes study folders from another run."""
     small: dict[str, dict[str, Any]] = QUICK if quick else {k: {} for k in QUICK}
+    dpi = QUICK_DPI if quick else FIGURE_DPI
     timings: dict[str, float] = {}
     bar = study_files.progress_bar(progress)
 
@@ -140,25 +140,25 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     def delta_study() -> dt.DeltaToleranceResult:
         result = dt.run(replace(dt.PRESET, **small["delta"]), bar)
         retire_report()
-        study_files.write_delta_tolerance(result, out / "delta_tolerance")
+        study_files.write_delta_tolerance(result, out / "delta_tolerance", dpi=dpi)
         return result
 
     def serial_study(name: str) -> sl.SerialLinksResult:
         result = sl.run(replace(sl.PRESETS[name], **small["serial"]), bar)
         retire_report()
-        study_files.write_serial_links(result, out / f"serial_{name}", xlsx=xlsx, progress=progress)
+        study_files.write_serial_links(result, out / f"serial_{name}", xlsx=xlsx, progress=progress, dpi=dpi)
         return result
 
     def sensitivity_study(name: str) -> ss.SensitivityResult:
         result = ss.run(replace(ss.PRESETS[name], **small["sensitivity"]), bar)
         retire_report()
-        study_files.write_sensitivity(result, out / f"sensitivity_{name}")
+        study_files.write_sensitivity(result, out / f"sensitivity_{name}", dpi=dpi)
         return result
 
     def calibration_study() -> calibration.CalibrationResult:
         result = calibration.run(replace(calibration.PRESET, **small["calibration"]), bar)
         retire_report()
-        study_files.write_calibration(result, out / "calibration")
+        study_files.write_calibration(result, out / "calibration", dpi=dpi)
         return result
 
     delta = run("delta-tolerance", delta_study)

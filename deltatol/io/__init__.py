@@ -1,3 +1,3 @@
 """Safe file primitives any layer may use: bounded reads of what a person hands in, output written
-whole, measurement files.
+whole (:mod:`.output`: marks, files, locks, folders), measurement files.
 """

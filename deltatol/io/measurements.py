@@ -115,7 +115,7 @@ def read_table(
         raise error(f"{file}: not a CSV text file (binary data)")
     for number, row in rows:
         if None in row:  # csv puts the cells beyond the header under the key None
-            extra = len(row[None])  # type: ignore[index]
+            extra = len(row[None])
             raise error(
                 f"{file}: row {number} has {len(header) + extra} cells, the header {len(header)}: the values would "
                 "shift columns (a decimal comma, 10,5, or a stray separator?)"

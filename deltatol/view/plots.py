@@ -1,14 +1,10 @@
-"""Figures (matplotlib, Agg backend): PNGs with labelled axes and units."""
+"""Figures (matplotlib's object API, no pyplot state; Agg canvas): PNGs with labelled axes and units."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -22,7 +18,7 @@ UM = 1e6
 def workspace(points: np.ndarray, title: str) -> Figure:
     """Nominal workspace: 3-D cloud, XZ and YZ planes [mm]."""
     p = points[np.isfinite(points).all(axis=1)] * MM
-    fig = plt.figure(figsize=(15, 4.8))
+    fig = Figure(figsize=(15, 4.8))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     sub = p[:: max(1, len(p) // 6000)]
     ax.scatter(sub[:, 0], sub[:, 1], sub[:, 2], c=sub[:, 2], cmap="viridis", s=2)
@@ -49,7 +45,8 @@ def desired_vs_deviated(
     ok = np.isfinite(error)
     p, d, e = nominal[ok] * MM, deviated[ok] * MM, error[ok] * UM
     shown = p + magnify * (d - p)
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
+    fig = Figure(figsize=(13, 5.2))
+    axes = fig.subplots(1, 2)
     sel = np.abs(p[:, 1]) < 0.05 * (np.ptp(p[:, 1]) + 1e-9)
     axes[0].scatter(p[sel, 0], p[sel, 2], s=4, c="0.6", label="desired")
     axes[0].scatter(shown[sel, 0], shown[sel, 2], s=4, c="tab:red", label=f"deviated (error x{magnify:g})")
@@ -79,7 +76,7 @@ def tolerance_position_error(tols_um: Sequence[float], z_mm: np.ndarray, errors_
             vals = errors_um[i][which == b]
             if vals.size and np.isfinite(vals).any():
                 surface[i, b] = np.nanmax(vals)
-    fig = plt.figure(figsize=(8.5, 6.5))
+    fig = Figure(figsize=(8.5, 6.5))
     ax = fig.add_subplot(projection="3d")
     tt, zz = np.meshgrid(tols_um, centres, indexing="ij")
     ax.plot_surface(tt, zz, surface, cmap="plasma", edgecolor="k", linewidth=0.2)
@@ -92,7 +89,8 @@ def tolerance_position_error(tols_um: Sequence[float], z_mm: np.ndarray, errors_
 
 
 def max_error_vs_tolerance(tols_um: Sequence[float], max_um: Sequence[float], linear_um: Sequence[float]) -> Figure:
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig = Figure(figsize=(7, 4.8))
+    ax = fig.subplots()
     ax.plot(tols_um, max_um, "o-", color="tab:red", label="exact worst case (all corners)")
     ax.plot(tols_um, linear_um, "k--", lw=1, label="first-order estimate of the same corner")
     ax.set_xlabel("link tolerance t [um]")
@@ -105,7 +103,8 @@ def max_error_vs_tolerance(tols_um: Sequence[float], max_um: Sequence[float], li
 
 def contributions(names: Sequence[str], values_um: np.ndarray, title: str) -> Figure:
     order = np.argsort(-np.abs(values_um))
-    fig, ax = plt.subplots(figsize=(8, 0.35 * len(names) + 1.6))
+    fig = Figure(figsize=(8, 0.35 * len(names) + 1.6))
+    ax = fig.subplots()
     ax.barh([names[i] for i in order][::-1], values_um[order][::-1], color="tab:blue")
     ax.set_xlabel("contribution to the worst-case error [um]")
     ax.set_title(title)
@@ -118,7 +117,8 @@ def reliability_map(points: np.ndarray, probability: np.ndarray, title: str) -> 
     """Reliability over the workspace, XZ and YZ projections; the least reliable poses drawn on top."""
     order = np.argsort(-probability)
     p, prob = points[order] * MM, probability[order]
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
+    fig = Figure(figsize=(13, 5), layout="constrained")
+    axes = fig.subplots(1, 2)
     for ax, (a, name) in zip(axes, [(0, "x"), (1, "y")], strict=True):
         sc = ax.scatter(p[:, a], p[:, 2], c=prob, s=2, cmap="RdYlGn", vmin=float(prob.min()), vmax=1.0, rasterized=True)
         ax.set_xlabel(f"{name} [mm]")
@@ -131,7 +131,8 @@ def reliability_map(points: np.ndarray, probability: np.ndarray, title: str) -> 
 
 def link_deviations(points: int, names: Sequence[str], deviations_mm: np.ndarray, title: str) -> Figure:
     """Like the serial-robot paper's Figs. 3-4: deviation range per link at every survey point."""
-    fig, ax = plt.subplots(figsize=(10, 5))
+    fig = Figure(figsize=(10, 5))
+    ax = fig.subplots()
     x = np.arange(1, points + 1)
     width = 0.8 / len(names)
     for i, name in enumerate(names):
@@ -146,7 +147,8 @@ def link_deviations(points: int, names: Sequence[str], deviations_mm: np.ndarray
 
 
 def compensation(tols_um: Sequence[float], before_um: Sequence[float], after_um: Sequence[float]) -> Figure:
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig = Figure(figsize=(7, 4.8))
+    ax = fig.subplots()
     ax.plot(tols_um, before_um, "o-", color="tab:red", label="before: nominal commands")
     ax.plot(tols_um, np.maximum(after_um, 1e-10), "s-", color="tab:green", label="after: compensated commands")
     ax.set_yscale("log")
@@ -159,7 +161,8 @@ def compensation(tols_um: Sequence[float], before_um: Sequence[float], after_um:
 
 
 def calibration(counts: Sequence[int], noise_um: Sequence[float], after_um: np.ndarray, before_um: float) -> Figure:
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig = Figure(figsize=(7, 4.8))
+    ax = fig.subplots()
     for j, sigma in enumerate(noise_um):
         ax.plot(counts, after_um[:, j], "o-", label=f"measurement noise {sigma:g} um")
     ax.axhline(before_um, color="tab:red", ls="--", label="before identification (nominal model)")
@@ -175,15 +178,11 @@ def calibration(counts: Sequence[int], noise_um: Sequence[float], after_um: np.n
     return fig
 
 
-def close(fig: Figure) -> None:
-    plt.close(fig)
-
-
 def index_maps(points: np.ndarray, n: int, maps: dict[str, np.ndarray], robot: str) -> Figure:
     """Six panels like the sensitivity paper's Fig. 4: contour and surface of three indices."""
     x = points[:, 0].reshape(n, n) * MM
     y = points[:, 1].reshape(n, n) * MM
-    fig = plt.figure(figsize=(15, 9.5))
+    fig = Figure(figsize=(15, 9.5))
     for col, (title, values) in enumerate(maps.items()):
         v = values.reshape(n, n)
         ax = fig.add_subplot(2, 3, col + 1)
@@ -207,7 +206,8 @@ def design_sweep(factors: np.ndarray, curves: dict[str, np.ndarray], title: str)
     """Like the sensitivity paper's Figs. 5-6: spread of each index over the plane vs link length,
     one panel per link (curves named ``link:index``)."""
     links = sorted({k.split(":")[0] for k in curves})
-    fig, axes = plt.subplots(1, len(links), figsize=(6.2 * len(links), 4.6), sharey=True)
+    fig = Figure(figsize=(6.2 * len(links), 4.6))
+    axes = fig.subplots(1, len(links), sharey=True)
     for ax, link in zip(np.atleast_1d(axes), links, strict=True):
         for label, values in curves.items():
             name, index = label.split(":")[:2]
@@ -229,7 +229,8 @@ def parameter_rate_maps(points: np.ndarray, n: int, rates: dict[str, np.ndarray]
     names = [k for k in rates if k.endswith("_1")]
     x = points[:, 0].reshape(n, n) * MM
     y = points[:, 1].reshape(n, n) * MM
-    fig, axes = plt.subplots(1, len(names), figsize=(4.6 * len(names), 4.2))
+    fig = Figure(figsize=(4.6 * len(names), 4.2))
+    axes = fig.subplots(1, len(names))
     for ax, name in zip(np.atleast_1d(axes), names, strict=True):
         cs = ax.contourf(x, y, rates[name].reshape(n, n), levels=20, cmap="magma")
         fig.colorbar(cs, ax=ax, shrink=0.85, label="tool displacement per unit length error [m/m]")
