@@ -17,8 +17,8 @@ from deltatol.kinematics import closed_form
 from deltatol.kinematics.closed_form import DeltaGeometry
 from deltatol.kinematics.robot import Robot
 from deltatol.rotations import rotation_angle
-from deltatol.studies import delta_tolerance as dt
 from deltatol.studies import papers
+from deltatol.studies.delta_workspace import ARM_LENGTHS, LevelResult, WorkspaceStudy, table1
 
 #: a compensated command is refused within this condition number of the Jacobian (near-singular)
 MAX_CONDITION = 1e6
@@ -41,7 +41,8 @@ class CompensationRow:
     @property
     def compensation(self) -> np.ndarray:
         """theta_compensated - theta_nominal [rad]: what to add to the nominal command."""
-        return self.q_compensated - self.q
+        added: np.ndarray = self.q_compensated - self.q
+        return added
 
 
 def table1_compensation(robot: Robot) -> list[CompensationRow]:
@@ -50,9 +51,9 @@ def table1_compensation(robot: Robot) -> list[CompensationRow]:
     q = np.radians(papers.TABLE1_INPUT_DEG)
     desired = robot.fk(q)
     rows = []
-    for row in dt.table1(geom):
+    for row in table1(geom):
         dev = row.tolerance_um * 1e-6 * row.signs
-        built = robot.variant(**{n: robot.parameters[n] + d for n, d in zip(dt.ARM_LENGTHS, dev, strict=True)})
+        built = robot.variant(**{n: robot.parameters[n] + d for n, d in zip(ARM_LENGTHS, dev, strict=True)})
         under = built.fk(q)
         # compensation may leave the nominal limits (80 deg is the upper one): solve without them
         q_comp = built.ik(desired, q0=q, check_limits=False)
@@ -88,10 +89,10 @@ class WorkspaceCompensation:
 def compensate_workspace(
     geom: DeltaGeometry,
     q: np.ndarray,
-    level: dt.LevelResult,
+    level: LevelResult,
     lower: np.ndarray,
     upper: np.ndarray,
-    names: Sequence[str] = dt.ARM_LENGTHS,
+    names: Sequence[str] = ARM_LENGTHS,
 ) -> WorkspaceCompensation:
     """Closed-form compensation of every pose's worst corner (``level.signs`` on ``names``);
     impossible poses get a reason."""
@@ -138,7 +139,7 @@ class DeltaCompensation:
         return max(float(np.nanmax(c.after)) for c in self.levels)
 
 
-def delta_compensation(robot: Robot, study: dt.WorkspaceStudy, pinocchio_checks: int = 12) -> DeltaCompensation:
+def delta_compensation(robot: Robot, study: WorkspaceStudy, pinocchio_checks: int = 12) -> DeltaCompensation:
     """Table 1's compensation and the whole-workspace compensation of every level of ``study``;
     the last level re-solved on the as-built Pinocchio model at ``pinocchio_checks`` poses."""
     geom = robot.closed_form()
