@@ -163,22 +163,12 @@ def _pair(left: str, right: str) -> str:
     return f"<div class='pair'><div>{left}</div><div>{right}</div></div>"
 
 
-def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
-    """The page, read from the top: the headline results beside the worst-case figure, the
-    contributions beside theirs, the probability, the robot at its worst pose, then what was
-    analysed (robot, tolerances, workspace) and how. ``pngs``: figure file name -> PNG bytes,
-    inlined as data URIs (other names are appended at the end); ``scene``: a self-contained
-    meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
+def _results(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
+    """The headline results and the worst pose, beside the worst-case figure."""
     robot = analysis.robot
     w = analysis.worst
     pose = analysis.worst_pose
-    n_act = len(robot.actuated)
     p = analysis.points * MM
-    parts: list[str] = [f"<h1>Tolerance analysis: {_e(robot.name)}</h1>"]
-    parts.append(
-        f"<p class='note'>{len(analysis.spec)} toleranced parameters over {len(analysis.q):,} poses; the "
-        "tables of this page are in worst_case.csv, statistics.csv, contributions.csv and summary.json.</p>"
-    )
     head = ["<dl class='head'>"]
     for label, value, css in headline(analysis):
         head.append(f"<dt>{_e(label)}</dt><dd class='{css}'>{_e(value)}</dd>")
@@ -194,7 +184,11 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
         f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
         f"- bound): {_e(corner)}.</p>"
     )
-    parts.append("<h2>Results</h2>" + _pair("".join(head), _figure("worst_case.png", pngs, n_act)))
+    return "<h2>Results</h2>" + _pair("".join(head), _figure("worst_case.png", pngs, len(robot.actuated)))
+
+
+def _contributions(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
+    """Each parameter's part of the worst case [um], ranked, beside its figure."""
     c = analysis.contributions
     order = np.argsort(c.rank)
     contributions = _table(
@@ -210,35 +204,38 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
         ],
         [True, False, True, True],
     )
-    parts.append(
-        f"<h2>Contributions (at the worst pose {c.pose})</h2>"
-        + _pair(contributions, _figure("contributions.png", pngs, n_act))
+    return f"<h2>Contributions (at the worst pose {c.pose})</h2>" + _pair(
+        contributions, _figure("contributions.png", pngs, len(analysis.robot.actuated))
     )
+
+
+def _probability(analysis: Analysis, pngs: Mapping[str, bytes]) -> list[str]:
+    """With Monte Carlo and a requirement: the probability of meeting it, beside its figure."""
     prob = analysis.probability
-    if prob is not None and analysis.requirement is not None:
-        low = int(np.argmin(prob.p_within))
-        rows = [
-            [
-                "lowest, at pose " + str(low),
-                f"{prob.p_within[low]:.4f}",
-                f"{prob.p_low[low]:.4f} - {prob.p_high[low]:.4f}",
-            ],
-            ["mean over the poses", f"{prob.p_within.mean():.4f}", ""],
-            ["samples per pose", f"{int(prob.samples.min()):,}", f"{int(prob.failed.sum()):,} not solved"],
-        ]
-        table = _table(["", "P(|error| <= requirement)", "95 % interval"], rows, [False, True, True])
-        parts.append(
-            f"<h2>Probability of meeting {length(analysis.requirement)}</h2>"
-            + _pair(table, _figure("probability.png", pngs, n_act))
-        )
-    if scene is not None:
-        parts.append(
-            f"<h2>The robot at its worst pose (pose {pose})</h2><p class='note'>meshcat scene: drag to orbit, "
-            "scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
-            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
-            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
-        )
-    parts.append(f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>")
+    if prob is None or analysis.requirement is None:
+        return []
+    low = int(np.argmin(prob.p_within))
+    rows = [
+        [
+            "lowest, at pose " + str(low),
+            f"{prob.p_within[low]:.4f}",
+            f"{prob.p_low[low]:.4f} - {prob.p_high[low]:.4f}",
+        ],
+        ["mean over the poses", f"{prob.p_within.mean():.4f}", ""],
+        ["samples per pose", f"{int(prob.samples.min()):,}", f"{int(prob.failed.sum()):,} not solved"],
+    ]
+    table = _table(["", "P(|error| <= requirement)", "95 % interval"], rows, [False, True, True])
+    return [
+        f"<h2>Probability of meeting {length(analysis.requirement)}</h2>"
+        + _pair(table, _figure("probability.png", pngs, len(analysis.robot.actuated)))
+    ]
+
+
+def _inputs(analysis: Analysis) -> list[str]:
+    """What was analysed: the tolerances, the workspace [mm] and the robot."""
+    robot = analysis.robot
+    p = analysis.points * MM
+    parts = [f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>"]
     parts.append(
         _table(
             ["parameter", "kind", "lower", "upper", "distribution"],
@@ -272,8 +269,34 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
         parts.append(
             f"<p class='note'>Geometry edits only first order for: {_e(', '.join(map(str, inexact)))}</p>"  # type: ignore[call-overload]
         )
+    return parts
+
+
+def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
+    """The page, read from the top: the headline results beside the worst-case figure, the
+    contributions beside theirs, the probability, the robot at its worst pose, then what was
+    analysed (robot, tolerances, workspace) and how. ``pngs``: figure file name -> PNG bytes,
+    inlined as data URIs (other names are appended at the end); ``scene``: a self-contained
+    meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
+    robot = analysis.robot
+    parts: list[str] = [f"<h1>Tolerance analysis: {_e(robot.name)}</h1>"]
+    parts.append(
+        f"<p class='note'>{len(analysis.spec)} toleranced parameters over {len(analysis.q):,} poses; the "
+        "tables of this page are in worst_case.csv, statistics.csv, contributions.csv and summary.json.</p>"
+    )
+    parts.append(_results(analysis, pngs))
+    parts.append(_contributions(analysis, pngs))
+    parts += _probability(analysis, pngs)
+    if scene is not None:
+        parts.append(
+            f"<h2>The robot at its worst pose (pose {analysis.worst_pose})</h2><p class='note'>meshcat scene: drag "
+            "to orbit, scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
+            f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
+            "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
+        )
+    parts += _inputs(analysis)
     shown = {"worst_case.png", "contributions.png", "probability.png"}
-    parts += [_figure(name, pngs, n_act) for name in pngs if name not in shown]
+    parts += [_figure(name, pngs, len(robot.actuated)) for name in pngs if name not in shown]
     parts.append(f"<h2>Method</h2><p class='note'>{_e(METHOD)}</p>")
     if analysis.timings:
         parts.append(
