@@ -22,7 +22,6 @@ from deltatol.io.output import (
     FIGURE_DPI,
     check_file,
     clean_leftovers,
-    figure_dpi,
     lock_dir,
     open_dir,
     remove_file,
@@ -92,7 +91,7 @@ def reproduce(out_dir: str | Path = "results", xlsx: bool = True, progress: bool
     saves the figures at a coarser resolution. ``out_dir`` must be new, empty or a folder deltatol
     made (:func:`deltatol.io.output.open_dir`); the report's files in it must be deltatol's.
     """
-    with figure_dpi(QUICK_DPI if quick else FIGURE_DPI), lock_dir(out_dir) as out:
+    with lock_dir(out_dir) as out:
         open_dir(out)
         clean_leftovers(out)  # what killed runs left inside: half-built study folders, temporary files
         for name in REPORT_FILES:  # refused before the studies run, not after
@@ -109,6 +108,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     previous report goes when the first study folder is replaced, so that an index never
     describes study folders from another run."""
     small: dict[str, dict[str, Any]] = QUICK if quick else {k: {} for k in QUICK}
+    dpi = QUICK_DPI if quick else FIGURE_DPI
     timings: dict[str, float] = {}
 
     def run(name: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
@@ -126,7 +126,7 @@ def _reproduce(out: Path, xlsx: bool, progress: bool, quick: bool) -> Path:
     def study(name: str, robot: str | None, folder: str) -> Any:
         key = {"delta-tolerance": "delta", "serial-links": "serial"}.get(name, name)
         chosen = runner.preset(name, robot, **small[key])
-        return runner.run_study(name, chosen, out / folder, progress, xlsx, before_write=retire_report)
+        return runner.run_study(name, chosen, out / folder, progress, xlsx, before_write=retire_report, dpi=dpi)
 
     delta: dt.DeltaToleranceResult = run("delta-tolerance", study, "delta-tolerance", None, "delta_tolerance")
     serial: dict[str, sl.SerialLinksResult] = {

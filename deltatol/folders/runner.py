@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from deltatol._choices import STUDIES
 from deltatol.errors import InvalidParameterError
 from deltatol.folders import studies as study_files
+from deltatol.io.output import FIGURE_DPI
 from deltatol.kinematics.robot import load
 from deltatol.studies import calibration
 from deltatol.studies import delta_tolerance as dt
@@ -80,15 +81,18 @@ def run(name: str, chosen: Any, bar: Bar, where: Where = Where()) -> Result:
     return runs[name](chosen, bar)
 
 
-def write(name: str, result: Result, out: str | Path, xlsx: bool = True, progress: bool = False) -> Path:
-    """Study ``name``'s folder ``out``, written whole; ``xlsx``: serial-links' workbook too."""
+def write(
+    name: str, result: Result, out: str | Path, xlsx: bool = True, progress: bool = False, dpi: int = FIGURE_DPI
+) -> Path:
+    """Study ``name``'s folder ``out``, written whole; ``xlsx``: serial-links' workbook too; ``dpi``:
+    the figures' resolution [dots per inch]."""
     if isinstance(result, dt.DeltaToleranceResult):
-        return study_files.write_delta_tolerance(result, out)
+        return study_files.write_delta_tolerance(result, out, dpi=dpi)
     if isinstance(result, sl.SerialLinksResult):
-        return study_files.write_serial_links(result, out, xlsx=xlsx, progress=progress)
+        return study_files.write_serial_links(result, out, xlsx=xlsx, progress=progress, dpi=dpi)
     if isinstance(result, ss.SensitivityResult):
-        return study_files.write_sensitivity(result, out)
-    return study_files.write_calibration(result, out)
+        return study_files.write_sensitivity(result, out, dpi=dpi)
+    return study_files.write_calibration(result, out, dpi=dpi)
 
 
 def run_study(
@@ -99,13 +103,15 @@ def run_study(
     xlsx: bool = True,
     where: Where = Where(),
     before_write: Callable[[], None] | None = None,
+    dpi: int = FIGURE_DPI,
 ) -> Result:
     """Run study ``name`` with preset ``chosen`` and write its folder ``out``; ``before_write`` runs
-    between the two (``reproduce`` retires its report there); returns the result."""
+    between the two (``reproduce`` retires its report there); ``dpi``: the figures' [dots per inch];
+    returns the result."""
     result = run(name, chosen, study_files.progress_bar(progress), where)
     if before_write is not None:
         before_write()
-    write(name, result, out, xlsx=xlsx, progress=progress)
+    write(name, result, out, xlsx=xlsx, progress=progress, dpi=dpi)
     return result
 
 
