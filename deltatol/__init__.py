@@ -1,13 +1,15 @@
 """deltatol: how manufacturing tolerances of a robot's links move its tool point.
 
-Load a robot, state its tolerances and a workspace, then ask::
+Load a robot, state its tolerances and a workspace, then ask:
 
-    import deltatol
-    robot = deltatol.load("delta_revolute")     # a bundled model's name, a URDF or a xacro
-    spec = deltatol.ToleranceSpec.parse(["upper_arm_?=50um", "lower_arm_??=50um"], robot.description)
-    poses = deltatol.joint_grid(robot, counts=5)  # or cartesian_grid, workspace_from_csv
-    result = deltatol.analyze(robot, spec, poses.q[poses.ok])
-    result.worst.error.max()                    # the worst tool-point error over the poses [m]
+```python
+import deltatol
+robot = deltatol.load("delta_revolute")     # a bundled model's name, a URDF or a xacro
+spec = deltatol.ToleranceSpec.parse(["upper_arm_?=50um", "lower_arm_??=50um"], robot.description)
+poses = deltatol.joint_grid(robot, counts=5)  # or cartesian_grid, workspace_from_csv
+result = deltatol.analyze(robot, spec, poses.q[poses.ok])
+result.worst.error.max()                    # the worst tool-point error over the poses [m]
+```
 
 ``allocate`` finds the loosest tolerances that meet a requirement, ``compensate`` the joint commands
 that take an as-built robot's error back, ``identify`` the as-built parameters from measured tool

@@ -307,3 +307,31 @@ def test_roles_are_read_from_the_xacro(tmp_path: Path) -> None:
     bad.write_text(text.replace('kind="angle" role="limit"', 'kind="angle" role="setting"', 1))
     with pytest.raises(deltatol.ModelError, match="role 'setting'; valid roles: geometry, limit"):
         deltatol.describe(bad)
+
+
+def test_one_file_holds_the_tolerances_and_the_free_ranges(revolute: Description, tmp_path: Path) -> None:
+    """One format: [defaults], [tolerances] and [free]; each reader takes its table and accepts the others."""
+    from deltatol.folders.allocation import read_free
+
+    both = tmp_path / "both.toml"
+    both.write_text(
+        '[defaults]\ndistribution = "uniform"\ncost = { a = 0, b = 2, k = 1 }\n'
+        '[tolerances]\n"upper_arm_1" = "30um"\n'
+        '[free]\n"lower_arm_1a" = "5um:100um"\n'
+    )
+    spec = ToleranceSpec.from_toml(both, revolute)
+    assert [t.name for t in spec.tolerances] == ["upper_arm_1"]
+    assert spec.tolerances[0].upper == pytest.approx(30e-6, rel=1e-12)
+    free = read_free(both, revolute)
+    assert [f.name for f in free] == ["lower_arm_1a"]
+    assert free[0].cost.b == 2
+    only_free = tmp_path / "free.toml"
+    only_free.write_text('[free]\n"lower_arm_1a" = "5um:100um"\n')
+    with pytest.raises(ToleranceFileError, match=r"\[tolerances\]"):
+        ToleranceSpec.from_toml(only_free, revolute)
+    other = tmp_path / "other.toml"
+    other.write_text('[tolerances]\n"upper_arm_1" = "30um"\n[extra]\nx = 1\n')
+    with pytest.raises(ToleranceFileError, match=r"\[defaults\], \[tolerances\], \[free\]"):
+        ToleranceSpec.from_toml(other, revolute)
+    with pytest.raises(ToleranceFileError, match=r"\[defaults\], \[tolerances\], \[free\]"):
+        read_free(other, revolute)

@@ -36,13 +36,14 @@ from deltatol.description.models import Description
 from deltatol.errors import DeltatolError, InvalidParameterError, ToleranceFileError
 from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json
 from deltatol.tolerance.spec import expand_pattern, parse_quantity, read_toml
+from deltatol.tolerance.toml_file import DEFAULT_KEYS, TABLES
 from deltatol.units import is_number, typed_quantity
 
 UM = 1e6
 MM = 1e3
 #: binding poses listed in summary.json
 LISTED = 20
-#: the cost model's sources, for summary.json and the README
+#: the cost model's sources, for summary.json and the docs
 COST_SOURCE = (
     "reciprocal power c(t) = a + b / t^k (t in um or urad): Sutherland & Roth 1975, ASME J. Eng. Ind. "
     "97(1):283-286; Chase, Greenwood, Loosli & Hauglund 1990, Manufacturing Review 3(1):49-59; "
@@ -50,8 +51,6 @@ COST_SOURCE = (
 )
 
 _ITEM = "PATTERN=TIGHTEST:LOOSEST, e.g. upper_arm_?=5um:100um"
-_TOP_KEYS = ("defaults", "free")
-_DEFAULT_KEYS = ("distribution", "cost")
 _COST_KEYS = ("a", "b", "k")
 _ENTRY_KEYS = ("range", "tightest", "loosest", "distribution", *_COST_KEYS)
 _FILE_EXAMPLE = '[free]\n"upper_arm_?" = "5um:100um"\n"lower_arm_1a" = { tightest = "5um", loosest = "100um", b = 2 }'
@@ -86,15 +85,17 @@ def read_free(path: str | Path, description: Description) -> list[FreeParameter]
     file = Path(path)
     doc = read_toml(file, "free-range file")
     for key in doc:
-        if key not in _TOP_KEYS:
-            raise ToleranceFileError(file, f"[{key}]", "unknown table; valid ones are [defaults], [free]")
+        if key not in TABLES:
+            raise ToleranceFileError(
+                file, f"[{key}]", f"unknown table; valid ones are {', '.join(f'[{k}]' for k in TABLES)}"
+            )
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
         raise ToleranceFileError(file, "[defaults]", 'must be a table, e.g. [defaults] distribution = "uniform"')
     for key in defaults:
-        if key not in _DEFAULT_KEYS:
+        if key not in DEFAULT_KEYS:
             raise ToleranceFileError(
-                file, f"[defaults] {key!r}", f"unknown key; valid keys are {', '.join(_DEFAULT_KEYS)}"
+                file, f"[defaults] {key!r}", f"unknown key; valid keys are {', '.join(DEFAULT_KEYS)}"
             )
     try:
         distribution = _distribution(defaults.get("distribution", "uniform"))

@@ -1,5 +1,10 @@
-"""Tolerance files: the TOML a person writes (``[defaults]``, ``[tolerances]``), read whole and
-bounded, each entry checked and named in its error (:class:`~deltatol.errors.ToleranceFileError`)."""
+"""Tolerance files: the TOML a person writes, read whole and bounded, each entry checked and named
+in its error (:class:`~deltatol.errors.ToleranceFileError`).
+
+One format for every command: ``[defaults]`` (``distribution``, ``sigma``, ``cost``), ``[tolerances]``
+(the bounds an analysis takes) and ``[free]`` (the ranges an allocation may choose from). A command
+reads the tables it needs, requires its own, and accepts the others, so one file can serve
+``analyze --tol-file`` and ``allocate --free-file``."""
 
 from __future__ import annotations
 
@@ -12,8 +17,9 @@ from deltatol.io.user_files import MAX_TEXT_BYTES, InputFileError, read_text
 from deltatol.tolerance.items import Entry, Value, check_distribution, split_distribution
 from deltatol.units import is_number, reason
 
-_TOP_KEYS = ("defaults", "tolerances")
-_DEFAULT_KEYS = ("distribution", "sigma")
+#: the tables of a tolerance file, and the keys of its [defaults]
+TABLES = ("defaults", "tolerances", "free")
+DEFAULT_KEYS = ("distribution", "sigma", "cost")
 _ENTRY_KEYS = ("bound", "lower", "upper", "distribution", "sigma")
 _DEFAULTS_EXAMPLE = '[defaults] distribution = "uniform"'
 _FILE_EXAMPLE = (
@@ -26,17 +32,17 @@ def file_entries(file: Path) -> list[Entry]:
     """The entries of the tolerance file ``file`` (``ToleranceSpec.from_toml``), each checked."""
     doc = read_toml(file)
     for key in doc:
-        if key not in _TOP_KEYS:
+        if key not in TABLES:
             raise ToleranceFileError(
-                file, f"[{key}]", f"unknown table or key; valid ones are {', '.join(f'[{k}]' for k in _TOP_KEYS)}"
+                file, f"[{key}]", f"unknown table or key; valid ones are {', '.join(f'[{k}]' for k in TABLES)}"
             )
     defaults = doc.get("defaults", {})
     if not isinstance(defaults, dict):
         raise ToleranceFileError(file, "defaults", f"must be a table, e.g. {_DEFAULTS_EXAMPLE}")
     for key in defaults:
-        if key not in _DEFAULT_KEYS:
+        if key not in DEFAULT_KEYS:
             raise ToleranceFileError(
-                file, f"[defaults] {key!r}", f"unknown key; valid keys are {', '.join(_DEFAULT_KEYS)}"
+                file, f"[defaults] {key!r}", f"unknown key; valid keys are {', '.join(DEFAULT_KEYS)}"
             )
     distribution = defaults.get("distribution", "uniform")
     try:
