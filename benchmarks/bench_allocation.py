@@ -23,6 +23,7 @@ from scipy import optimize
 
 import deltatol
 from deltatol.analysis import allocation as al
+from deltatol.analysis.corners.support import Directions, ascent_from
 from deltatol.analysis.engine import error_model
 from deltatol.tolerance import workspace
 
@@ -38,8 +39,8 @@ def baseline(g: np.ndarray, params: list[al.FreeParameter], r: float) -> tuple[f
     """SLSQP over every pose's first-order worst case (ascent from the coarse directions)."""
     lo = np.array([p.tightest for p in params])
     hi = np.array([p.loosest for p in params])
-    coarse = al._Directions.build(al.COARSE_LEVEL)
-    start = coarse.best(g, hi)[1]
+    coarse = Directions.build(al.COARSE_LEVEL)
+    start = coarse.best(g * hi)[1]
     t0 = time.perf_counter()
     result = optimize.minimize(
         lambda z: float(np.sum(1.0 / z)),
@@ -47,7 +48,7 @@ def baseline(g: np.ndarray, params: list[al.FreeParameter], r: float) -> tuple[f
         jac=lambda z: -1.0 / z**2,
         method="SLSQP",
         bounds=list(zip(lo / hi, np.ones(len(lo)), strict=True)),
-        constraints=[{"type": "ineq", "fun": lambda z: 1.0 - al._ascent(g, z * hi, start)[0] / r}],
+        constraints=[{"type": "ineq", "fun": lambda z: 1.0 - ascent_from(g * (z * hi), start)[0] / r}],
         options={"maxiter": 200, "ftol": 1e-10},
     )
     return time.perf_counter() - t0, result.x * hi

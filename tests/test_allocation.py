@@ -17,6 +17,8 @@ from scipy import optimize
 
 import deltatol
 from deltatol.analysis import allocation as al
+from deltatol.analysis.corners.support import Directions
+from deltatol.analysis.corners.zonotope import near_corners
 from deltatol.analysis.engine import error_model
 from deltatol.cli import main
 from deltatol.errors import InvalidParameterError, ToleranceFileError
@@ -78,7 +80,7 @@ def test_direction_sets_cover_the_sphere_within_their_angle() -> None:
     v = np.random.default_rng(1).normal(size=(40_000, 3))
     v /= np.linalg.norm(v, axis=1)[:, None]
     for level in (al.COARSE_LEVEL, al.FINE_LEVEL):
-        d = al._Directions.build(level)
+        d = Directions.build(level)
         nearest = np.abs(v @ d.u.T).max(axis=1)  # the direction or its opposite
         assert nearest.min() >= d.cos_theta
         assert d.cos_theta > (0.98 if level == al.COARSE_LEVEL else 0.9995)
@@ -96,14 +98,14 @@ def test_first_order_worst_and_bound_bracket_every_corner() -> None:
     assert np.all(low >= 0.99 * brute)  # a local maximum at worst, the global one at most poses
     assert np.mean(np.isclose(low, brute, rtol=1e-12)) >= 0.9
     assert np.all(high >= brute * (1 - 1e-12))
-    assert np.all(high <= brute / al._Directions.build(al.FINE_LEVEL).cos_theta * (1 + 1e-12))
+    assert np.all(high <= brute / Directions.build(al.FINE_LEVEL).cos_theta * (1 + 1e-12))
 
 
 def test_near_corners_lists_every_corner_within_the_margin() -> None:
     rng = np.random.default_rng(3)
     a = rng.normal(size=9)
     margin = 1.3
-    found, complete = al._near_corners(a, margin)
+    found, complete = near_corners(a, margin)
     every = corners(-np.ones(9), np.ones(9))
     value = every @ a
     expected = {tuple(s) for s in every[value >= value.max() - margin]}

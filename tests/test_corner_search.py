@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from deltatol.analysis.corners import search as corner_search
+from deltatol.analysis.corners.support import support_bound
 
 
 def _all_corners(k: int) -> np.ndarray:
@@ -79,7 +80,7 @@ def test_fifty_parameters_bounded_by_the_support_function_and_random_corners() -
     z = rng.normal(size=(6, 3, k)) * rng.uniform(0.01, 1.0, size=(1, 1, k))
     found = corner_search.search(z, np.zeros((6, 3)), 1e-3)
     assert found.complete.all()
-    assert np.all(corner_search.support_bound(z, np.zeros((6, 3))) >= found.upper_bound - 1e-12)
+    assert np.all(support_bound(z, np.zeros((6, 3))) >= found.upper_bound - 1e-12)
     signs = rng.choice((-1.0, 1.0), size=(20_000, k))
     sampled = np.linalg.norm(np.einsum("ndk,mk->nmd", z, signs), axis=2).max(axis=1)
     assert np.all(found.linear[:, 0] >= sampled)

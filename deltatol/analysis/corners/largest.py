@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from deltatol.analysis.corners.support import ascend, corner, support
 from deltatol.errors import InvalidParameterError
 
 #: deepest subdivision (triangles of about 1e-4 rad) and most triangles per pose: a pose that
@@ -32,8 +33,6 @@ MAX_TRIANGLES = 20_000
 #: the four children of a triangle (a, b, c) with midpoints m0 = ab, m1 = bc, m2 = ca: indices
 #: into (a, b, c, m0, m1, m2)
 CHILDREN = np.array([[0, 3, 5], [3, 1, 4], [5, 4, 2], [3, 4, 5]])
-#: fixed-point ascent iterations per start
-ASCENT_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -88,65 +87,6 @@ def largest_corner(
     signs = np.where(np.einsum("nd,ndk->nk", direction, z) >= 0.0, 1, -1).astype(np.int8)
     linear = np.linalg.norm(g0 + np.einsum("ndk,nk->nd", z, signs), axis=1)  # of the signs returned
     return LargestCorner(signs, linear, np.maximum(upper, linear), near, visits)
-
-
-@numba.njit(cache=True, fastmath=True)
-def support(zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u0: float, u1: float, u2: float) -> float:
-    """``h(u) = u . g0 + sum_i |u . z_i|`` (vectorised; rounding covered by the caller's room)."""
-    acc = 0.0
-    for i in range(zx.shape[0]):
-        acc += abs(u0 * zx[i] + u1 * zy[i] + u2 * zz[i])
-    return acc + u0 * g[0] + u1 * g[1] + u2 * g[2]
-
-
-@numba.njit(cache=True)
-def _corner(
-    zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u0: float, u1: float, u2: float
-) -> tuple[float, float, float, float]:  # pragma: no cover - compiled
-    """The corner ``sign(Z^T u)`` (ties +1): its error's norm and vector."""
-    e0, e1, e2 = g[0], g[1], g[2]
-    for i in range(zx.shape[0]):
-        if u0 * zx[i] + u1 * zy[i] + u2 * zz[i] >= 0.0:
-            e0 += zx[i]
-            e1 += zy[i]
-            e2 += zz[i]
-        else:
-            e0 -= zx[i]
-            e1 -= zy[i]
-            e2 -= zz[i]
-    return np.sqrt(e0 * e0 + e1 * e1 + e2 * e2), e0, e1, e2
-
-
-@numba.njit(cache=True)
-def ascend(zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u: np.ndarray) -> float:  # pragma: no cover
-    """Fixed-point ascent (``s <- sign(Z^T u)``, ``u <- e(s) / |e(s)|``) from the largest
-    generator and from ``g0 + sum z_i``: the largest ``|e|`` reached (a lower bound of the
-    maximum, usually equal to it); ``u`` is set to the direction whose corner gave it."""
-    best = -1.0
-    k = zx.shape[0]
-    for start in range(2):
-        if start == 0:
-            big, size = 0, -1.0
-            for i in range(k):
-                norm = zx[i] * zx[i] + zy[i] * zy[i] + zz[i] * zz[i]
-                if norm > size:
-                    big, size = i, norm
-            u0, u1, u2 = zx[big], zy[big], zz[big]
-        else:
-            u0, u1, u2 = g[0] + zx.sum(), g[1] + zy.sum(), g[2] + zz.sum()
-        if u0 == 0.0 and u1 == 0.0 and u2 == 0.0:
-            u0 = 1.0
-        last = -1.0
-        for _ in range(ASCENT_ITERATIONS):
-            size, e0, e1, e2 = _corner(zx, zy, zz, g, u0, u1, u2)
-            if size > best:
-                best = size
-                u[0], u[1], u[2] = u0, u1, u2
-            if size <= last or size == 0.0:
-                break
-            last = size
-            u0, u1, u2 = e0 / size, e1 / size, e2 / size
-    return best
 
 
 @numba.njit(cache=True, inline="always")
@@ -250,7 +190,7 @@ def _kernel(
                 u0, u1, u2 = verts[3 + j, 0], verts[3 + j, 1], verts[3 + j, 2]
                 hv[3 + j] = support(zx, zy, zz, g, u0, u1, u2)
                 if hv[3 + j] > best:  # the corner there is better still (|e| >= h)
-                    size = _corner(zx, zy, zz, g, u0, u1, u2)[0]
+                    size = corner(zx, zy, zz, g, u0, u1, u2)[0]
                     if size > best:
                         best = size
                         bu[0], bu[1], bu[2] = u0, u1, u2
@@ -275,7 +215,7 @@ def _near(
     """The subsets of single flips of the corner ``sign(Z^T u)`` whose costs add up to at most
     ``budget`` (the empty one included), counted up to ``cap``."""
     k = zx.shape[0]
-    size, e0, e1, e2 = _corner(zx, zy, zz, g, u[0], u[1], u[2])
+    size, e0, e1, e2 = corner(zx, zy, zz, g, u[0], u[1], u[2])
     costs = np.empty(k)
     for i in range(k):
         s = 2.0 if u[0] * zx[i] + u[1] * zy[i] + u[2] * zz[i] >= 0.0 else -2.0

@@ -39,7 +39,8 @@ import numba
 import numpy as np
 
 from deltatol.analysis.corners import zonotope as worst_case
-from deltatol.analysis.corners.largest import CHILDREN, ascend, support, triangle_bound, unit_sum
+from deltatol.analysis.corners.largest import CHILDREN, triangle_bound, unit_sum
+from deltatol.analysis.corners.support import ascend, support
 from deltatol.errors import InvalidParameterError
 
 #: largest number of parameters whose 2^k corners are all visited (2^15 steps per pose with
@@ -232,26 +233,6 @@ def _vertex_search(z: np.ndarray, g0: np.ndarray) -> CornerSearch:
         linear[rows, 0] = np.take_along_axis(norms, top[:, None], axis=1)[:, 0]
     signs = best.astype(np.int8)
     return CornerSearch(signs, linear, np.ones(n, dtype=np.int64), np.zeros(n, dtype=bool), linear[:, 0].copy())
-
-
-def support_bound(z: np.ndarray, g0: np.ndarray, directions: int = 4000) -> np.ndarray:
-    """(N,) an upper bound of ``max_s |g0 + z s|`` from the support function.
-
-    ``max_s |e| = max_n h(n)`` over unit ``n`` with ``h(n) = n.g0 + sum_i |n.z_i|``; ``h`` is
-    Lipschitz with constant ``|g0| + sum_i |z_i|``, so its maximum over a Fibonacci sphere of
-    directions plus that constant times the sphere's covering radius bounds it (3-D only).
-    """
-    d = z.shape[1]
-    if d != 3:
-        return np.linalg.norm(g0, axis=1) + np.linalg.norm(z, axis=1).sum(axis=1)
-    i = np.arange(directions) + 0.5
-    polar = np.arccos(1 - 2 * i / directions)
-    azimuth = np.pi * (1 + 5**0.5) * i
-    dirs = np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1)
-    h = np.einsum("md,nd->nm", dirs, g0) + np.abs(np.einsum("md,ndk->nmk", dirs, z)).sum(axis=2)
-    covering = 2.0 * np.sqrt(4.0 * np.pi / directions)  # generous: the Fibonacci grid's gaps are smaller
-    lipschitz = np.linalg.norm(g0, axis=1) + np.linalg.norm(z, axis=1).sum(axis=1)
-    return np.minimum(h.max(axis=1) + lipschitz * covering, lipschitz)
 
 
 def _flip_order(bits: int) -> np.ndarray:

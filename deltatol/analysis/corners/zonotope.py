@@ -7,8 +7,8 @@ a zonotope. The largest ``|e|`` is at a vertex, and a vertex of a 3-D zonotope i
 ``z_i . n = 0``. Every cell touches a point ``n = z_i x z_j``; around it the signs of
 ``z_i`` and ``z_j`` take all four values: ``8 C(k, 2)`` candidates instead of ``2^k``
 corners (840 instead of 32,768 for k = 15). A final ascent ``s <- sign(Z^T e(s))`` (each
-step can only grow ``|e|``) settles ties of degenerate, coplanar generators. Pure numpy,
-vectorised over poses.
+step can only grow ``|e|``; ``support.ascend_from``) settles ties of degenerate, coplanar
+generators. Vectorised over poses.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import itertools
 
 import numpy as np
 
+from deltatol.analysis.corners.support import ascent_signs
 from deltatol.arrays import all_corners as all_corners  # re-exported: the corners of a box
 
 BRUTE_FORCE_MAX_PARAMETERS = 10  # up to 2^10 = 1,024 corners: enumerate them all
@@ -61,13 +62,36 @@ def worst_corner(
     errors = g0[:, None, :] + np.einsum("ndk,nmk->nmd", z, cands)
     norms = np.linalg.norm(errors, axis=2)
     order = np.argsort(-norms, axis=1)[:, :top]
-    best = np.take_along_axis(cands, order[:, :, None], axis=1).copy()
-    for _ in range(2 * z.shape[2]):  # ascent: a corner maximising <e, .> is at least as far
+    best = np.take_along_axis(cands, order[:, :, None], axis=1)
+    if z.shape[1] == 3:  # the ascent from each best corner's error: a corner maximising <e, .> is at least as far
         e = g0[:, None, :] + np.einsum("ndk,ntk->ntd", z, best)
-        new = np.sign(np.einsum("ntd,ndk->ntk", e, z))
-        new[new == 0] = best[new == 0]
-        if np.array_equal(new, best):
-            break
-        best = new
+        best = ascent_signs(z, g0, best, e, iterations=2 * z.shape[2] + 1)
     e = g0[:, None, :] + np.einsum("ndk,ntk->ntd", z, best)
     return best, np.linalg.norm(e, axis=2)
+
+
+def near_corners(scaled: np.ndarray, margin: float, limit: int = 4096) -> tuple[np.ndarray, bool]:
+    """Corners ``s`` of a linear functional ``sum_i scaled_i s_i`` within ``margin`` of its
+    maximum (``s* = sign(scaled)``): the flips whose swings ``2 |scaled_i|`` add up to at most
+    ``margin``. Returns (C, k) signs, the best first, and whether every such corner is listed."""
+    best = np.where(scaled >= 0, 1.0, -1.0)
+    swing = 2 * np.abs(scaled)
+    order = [int(i) for i in np.argsort(swing) if swing[i] <= margin]
+    found = [best]
+    complete = True
+    stack: list[tuple[int, float, tuple[int, ...]]] = [(0, 0.0, ())]
+    while stack:
+        start, used, flipped = stack.pop()
+        for j in range(start, len(order)):
+            i = order[j]
+            total = used + swing[i]
+            if total > margin:
+                break  # sorted: the later ones swing more
+            s = best.copy()
+            s[list((*flipped, i))] *= -1
+            found.append(s)
+            if len(found) >= limit:
+                return np.array(found), False
+            stack.append((j + 1, total, (*flipped, i)))
+    return np.array(found), complete
+
