@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from deltatol.analysis import serial_exact as as_built
 from deltatol.analysis import serial_kernels as kernels
 from deltatol.analysis.error_model import REMAINDER_FLOOR
 from deltatol.description.structure import build_model, parse_joints
@@ -209,35 +210,35 @@ class PinocchioErrorModel:
             return np.zeros((n, m, 6)), np.ones((n, m), dtype=bool)
         places = len(self._count)
         lanes = min(LANES, m)
-        mode = np.full(places, kernels.NOMINAL, dtype=np.int64)
+        mode = np.full(places, as_built.NOMINAL, dtype=np.int64)
         tables: list[np.ndarray] = []
         low = high = np.zeros(k)
         shared = n == 1 or dev.strides[0] == 0
         if not shared:
             dev = np.ascontiguousarray(dev)
-            low, high, two = kernels.two_values(dev)
+            low, high, two = as_built.two_values(dev)
         for e in range(places):
             count = int(self._count[e])
             params, twists = self._params[e, :count], self._twists[e, :count]
             if count == 0:
                 continue
             if shared:
-                mode[e] = kernels.BY_SAMPLE
+                mode[e] = as_built.BY_SAMPLE
                 padded = -(-m // lanes) * lanes  # whole groups of lanes: the last variant repeated
                 values = dev[0][np.minimum(np.arange(padded), m - 1)][:, params]
             elif two[params].all() and count <= CORNER_TABLE_PARAMETERS:
-                mode[e] = kernels.BY_CORNER
-                tables.append(kernels.corner_table(self._placements[e], twists, low[params], high[params]))
+                mode[e] = as_built.BY_CORNER
+                tables.append(as_built.corner_table(self._placements[e], twists, low[params], high[params]))
                 continue
             else:
-                mode[e] = kernels.DIRECT
+                mode[e] = as_built.DIRECT
                 continue
-            tables.append(kernels.edited_table(self._placements[e], twists, np.ascontiguousarray(values)))
+            tables.append(as_built.edited_table(self._placements[e], twists, np.ascontiguousarray(values)))
         sizes = [len(t) for t in tables]
         offset = np.zeros(places, dtype=np.int64)  # each tabulated placement's first row
-        offset[np.isin(mode, (kernels.BY_SAMPLE, kernels.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
+        offset[np.isin(mode, (as_built.BY_SAMPLE, as_built.BY_CORNER))] = np.cumsum([0, *sizes[:-1]])
         rows = np.concatenate(tables) if tables else np.zeros((1, 12))
-        errors = kernels.exact(
+        errors = as_built.exact(
             chain,
             rows,
             np.ascontiguousarray(rows.T),
