@@ -57,9 +57,11 @@ class Identification:
 
     @property
     def rank(self) -> int:
+        """How many parameter combinations the measurements identify."""
         return int(len(self.names) - self.null_space.shape[1])
 
     def overrides(self) -> dict[str, float]:
+        """The identified values by parameter name [m or rad]."""
         return dict(zip(self.names, self.identified.tolist(), strict=True))
 
 
@@ -118,7 +120,10 @@ def identify(
     cov = (vt[keep].T / s[keep] ** 2) @ vt[keep] * sigma2
     identifiable = np.all(np.abs(null) < 1e-6, axis=1) if null.size else np.ones(len(names), dtype=bool)
     std = np.where(identifiable, np.sqrt(np.clip(np.diag(cov), 0, None)), np.nan)
-    rms = lambda r: float(np.sqrt(np.mean(r.reshape(-1, 3) ** 2) * 3))  # noqa: E731
+
+    def rms(r: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(r.reshape(-1, 3) ** 2) * 3))
+
     return Identification(names, nominal, theta, std, identifiable, s, null, rms(residual0), rms(residual), done)
 
 

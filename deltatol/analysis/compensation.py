@@ -43,7 +43,7 @@ class Compensation:
     @property
     def error_before(self) -> np.ndarray:
         """(N,) tool-point error without compensation [m]; NaN where either robot is not solved."""
-        return np.linalg.norm(self.uncompensated - self.desired, axis=1)
+        return np.asarray(np.linalg.norm(self.uncompensated - self.desired, axis=1))
 
     @property
     def largest_error_before(self) -> float | None:

@@ -180,28 +180,7 @@ def analyze(
             (``deltatol.analysis.distributed``: a Dask cluster that rebuilds this error model from the
             robot's description); default: this process. The results are the same bit for bit.
     """
-    if not isinstance(spec, ToleranceSpec):
-        raise InvalidParameterError(
-            "spec", spec, "give a ToleranceSpec (ToleranceSpec.parse([...], robot.description) or .from_toml)"
-        )
-    spec.check(robot.description, robot.parameters)
-    q, _ = as_rows(q, robot.n_actuated, "q (poses)")
-    robot.check_limits(q)
-    if requirement is not None and not is_number(requirement):
-        raise InvalidParameterError(
-            "requirement", requirement, "a length in metres (a number: 1e-4; parse '0.1mm' with units.parse_quantity)"
-        )
-    if requirement is not None and not (np.isfinite(requirement) and requirement > 0):
-        raise InvalidParameterError("requirement", requirement, "a positive length [m]")
-    samples = check_count(samples, "samples", minimum=0)
-    seed = check_seed(seed)
-    if samples and requirement is None:
-        raise InvalidParameterError("samples", samples, "Monte Carlo needs a requirement (--require 0.1mm)")
-    check_memory(
-        analysis_bytes(len(q), len(spec), samples),
-        f"an analysis of {len(q):,} poses, {len(spec)} parameters and {samples:,} samples per pose",
-        "use fewer poses (a smaller --grid, or a pose CSV) or fewer --samples",
-    )
+    q, samples, seed = _checked(robot, spec, q, requirement, samples, seed)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     model, method = error_model(robot, spec.names, (spec.centre, spec.half_width))
@@ -274,6 +253,35 @@ def analyze(
     )
 
 
+def _checked(
+    robot: Robot, spec: ToleranceSpec, q: np.ndarray, requirement: float | None, samples: int, seed: int
+) -> tuple[np.ndarray, int, int]:
+    """``analyze``'s arguments checked: the poses (N, n) [rad or m] as rows, the samples and the seed."""
+    if not isinstance(spec, ToleranceSpec):
+        raise InvalidParameterError(
+            "spec", spec, "give a ToleranceSpec (ToleranceSpec.parse([...], robot.description) or .from_toml)"
+        )
+    spec.check(robot.description, robot.parameters)
+    q, _ = as_rows(q, robot.n_actuated, "q (poses)")
+    robot.check_limits(q)
+    if requirement is not None and not is_number(requirement):
+        raise InvalidParameterError(
+            "requirement", requirement, "a length in metres (a number: 1e-4; parse '0.1mm' with units.parse_quantity)"
+        )
+    if requirement is not None and not (np.isfinite(requirement) and requirement > 0):
+        raise InvalidParameterError("requirement", requirement, "a positive length [m]")
+    samples = check_count(samples, "samples", minimum=0)
+    seed = check_seed(seed)
+    if samples and requirement is None:
+        raise InvalidParameterError("samples", samples, "Monte Carlo needs a requirement (--require 0.1mm)")
+    check_memory(
+        analysis_bytes(len(q), len(spec), samples),
+        f"an analysis of {len(q):,} poses, {len(spec)} parameters and {samples:,} samples per pose",
+        "use fewer poses (a smaller --grid, or a pose CSV) or fewer --samples",
+    )
+    return q, samples, seed
+
+
 class _Poses:
     """The poses still analysed (``q``, ``rows`` among those given) and why each other was left out."""
 
@@ -302,4 +310,4 @@ class _Poses:
 
 def _rows(value: _T, keep: np.ndarray) -> _T:
     """A per-pose result (``WorstCase``, ``Probability``) at the rows ``keep`` only."""
-    return type(value)(*(getattr(value, f.name)[keep] for f in fields(value)))  # type: ignore[arg-type]
+    return type(value)(*(getattr(value, f.name)[keep] for f in fields(value)))

@@ -72,7 +72,7 @@ class CostModel:
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         """Cost of half-width(s) ``t`` [m or rad]."""
-        return self.a + self.b * (np.asarray(t, dtype=float) / self.unit) ** (-self.k)
+        return np.asarray(self.a + self.b * (np.asarray(t, dtype=float) / self.unit) ** (-self.k))
 
 
 @dataclass(frozen=True)

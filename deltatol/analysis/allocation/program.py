@@ -95,7 +95,7 @@ def solve(problem: Problem, cuts: np.ndarray, target: float, power: int, start: 
     excess = (matrix @ z).max()
     if excess > 1:  # SLSQP's own feasibility tolerance: stay inside the cuts
         z = np.maximum(z / excess, lowest)
-    return hi * z ** (1.0 / power)
+    return np.asarray(hi * z ** (1.0 / power))
 
 
 def solve_offsets(
@@ -170,13 +170,13 @@ def bisect(ok: Callable[[float], bool], low: float, high: float, steps: int = 60
 
 def log_cut(y: np.ndarray, cuts: np.ndarray) -> np.ndarray:
     """``-log(cuts @ exp(y)) >= 0``: the cuts ``cuts @ z <= 1`` in log variables (convex)."""
-    return -np.log(cuts @ np.exp(y))
+    return np.asarray(-np.log(cuts @ np.exp(y)))
 
 
 def log_cut_jacobian(y: np.ndarray, cuts: np.ndarray) -> np.ndarray:
     """The Jacobian of ``log_cut`` in ``y``."""
     z = np.exp(y)
-    return -(cuts * z[None, :]) / (cuts @ z)[:, None]
+    return np.asarray(-(cuts * z[None, :]) / (cuts @ z)[:, None])
 
 
 def largest_scale(value: Callable[[float], float], target: float, top: float) -> float:
@@ -187,4 +187,4 @@ def largest_scale(value: Callable[[float], float], target: float, top: float) ->
     root = optimize.brentq(lambda s: value(s) - target, 0.0, top, xtol=1e-12 * top, rtol=1e-10)
     while root > 0 and value(root) > target:
         root *= 1 - 1e-9
-    return root
+    return float(root)

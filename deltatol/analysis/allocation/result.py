@@ -50,7 +50,7 @@ class Certificate:
     def meets(self, requirement: Requirement) -> bool:
         """True where the certificate shows the requirement met at every pose."""
         if requirement.kind == STATISTICAL:
-            return self.p_low is not None and bool(self.p_low.min() >= requirement.probability)  # type: ignore[operator]
+            return self.p_low is not None and bool(self.p_low.min() >= requirement.probability)
         return bool(np.nanmax(self.bound) <= requirement.limit)
 
     @property
@@ -81,10 +81,12 @@ class Design:
 
     @property
     def half_width(self) -> np.ndarray:
-        return 0.5 * (self.upper - self.lower)
+        """(k,) the half-widths [m or rad]."""
+        return np.asarray(0.5 * (self.upper - self.lower))
 
     @property
     def total_cost(self) -> float:
+        """The sum of the parameters' costs (the cost model's unit)."""
         return float(self.cost.sum())
 
     def spec(self, names: Sequence[str], distributions: Sequence[str]) -> ToleranceSpec:
@@ -140,6 +142,7 @@ class Allocation:
 
     @property
     def names(self) -> list[str]:
+        """The free parameters' names."""
         return [p.name for p in self.parameters]
 
     def failures(self, most: int = SHOWN) -> str:

@@ -41,7 +41,7 @@ def rule(problem: Problem, rule: str, weights: np.ndarray) -> Design | None:
     positive = weights > 0
 
     def tolerances(scale: float) -> np.ndarray:
-        return np.clip(scale * weights, problem.lo, problem.hi)
+        return np.asarray(np.clip(scale * weights, problem.lo, problem.hi))
 
     if problem.requirement.kind == STATISTICAL:
         return rule_statistical(problem, rule, tolerances, weights)

@@ -94,7 +94,7 @@ def _arc(hi: float, hj: float, c: float) -> float:  # pragma: no cover - compile
     """The largest ``a . u`` on the great-circle arc between unit ``v_i``, ``v_j`` (``v_i . v_j
     = c``) for the ``a`` in their plane with ``a . v_i = hi``, ``a . v_j = hj``."""
     if hi - hj * c >= 0.0 and hj - hi * c >= 0.0:  # the arc holds a's direction
-        return np.sqrt(max(0.0, (hi * hi + hj * hj - 2.0 * hi * hj * c) / (1.0 - c * c)))
+        return float(np.sqrt(max(0.0, (hi * hi + hj * hj - 2.0 * hi * hj * c) / (1.0 - c * c))))
     return max(hi, hj)
 
 
@@ -124,7 +124,7 @@ def triangle_bound(t: np.ndarray, h: np.ndarray) -> float:  # pragma: no cover -
             _arc(ha, hb, ax * bx + ay * by + az * bz),
             max(_arc(hb, hc, bx * cx + by * cy + bz * cz), _arc(hc, ha, cx * ax + cy * ay + cz * az)),
         )
-    return bound + 1e-12 * abs(bound) + 1e-300  # rounding room
+    return float(bound + 1e-12 * abs(bound) + 1e-300)  # rounding room
 
 
 @numba.njit(cache=True, inline="always")

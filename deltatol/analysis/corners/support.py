@@ -34,7 +34,7 @@ def _support(zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u0: 
     acc = 0.0
     for i in range(zx.shape[0]):
         acc += abs(u0 * zx[i] + u1 * zy[i] + u2 * zz[i])
-    return acc + u0 * g[0] + u1 * g[1] + u2 * g[2]
+    return float(acc + u0 * g[0] + u1 * g[1] + u2 * g[2])
 
 
 #: ``h(u)`` for the branch and bounds: its sum in any order (rounding covered by their room)
@@ -135,6 +135,22 @@ def ascend(zx: np.ndarray, zy: np.ndarray, zz: np.ndarray, g: np.ndarray, u: np.
         if size > best:
             best = size
             u[0], u[1], u[2] = start[0], start[1], start[2]
+    return best
+
+
+def ascent(z: np.ndarray, g0: np.ndarray) -> np.ndarray:
+    """(N,) the linear error of a corner reached by fixed-point ascent (``s <- sign(z^T u)``,
+    ``u <- e(s) / |e(s)|``) from the largest generator and from ``g0 + sum z_i``: a lower bound
+    of the largest ``|g0 + z s|`` (usually equal to it)."""
+    return _start_ascent_kernel(np.ascontiguousarray(z, dtype=float), np.ascontiguousarray(g0, dtype=float))
+
+
+@numba.njit(parallel=True, cache=True)
+def _start_ascent_kernel(z: np.ndarray, g0: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    n = z.shape[0]
+    best = np.zeros(n)
+    for p in numba.prange(n):
+        best[p] = max(0.0, ascend(z[p, 0], z[p, 1], z[p, 2], g0[p], np.zeros(3)))
     return best
 
 
@@ -241,7 +257,7 @@ class Directions:
     def bound(self, z: np.ndarray) -> np.ndarray:
         """(N,) proven upper bound of ``max_s |z s|`` of the symmetric zonotopes ``z`` (N, 3, k)
         [unit of z]."""
-        return support_max(z, self.u)[0] / self.cos_theta
+        return np.asarray(support_max(z, self.u)[0] / self.cos_theta)
 
     def best(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N,) the largest support of ``z`` (N, 3, k) over the directions (a lower bound of
@@ -293,4 +309,4 @@ def support_bound(z: np.ndarray, g0: np.ndarray, level: int = BOUND_LEVEL) -> np
         return np.asarray(np.linalg.norm(g0, axis=1) + np.linalg.norm(z, axis=1).sum(axis=1))
     found = Directions.build(level)
     both = np.concatenate([found.u, -found.u])
-    return support_max(z, both, np.broadcast_to(g0, (len(z), 3)))[0] / found.cos_theta
+    return np.asarray(support_max(z, both, np.broadcast_to(g0, (len(z), 3)))[0] / found.cos_theta)

@@ -94,4 +94,3 @@ def near_corners(scaled: np.ndarray, margin: float, limit: int = 4096) -> tuple[
                 return np.array(found), False
             stack.append((j + 1, total, (*flipped, i)))
     return np.array(found), complete
-
