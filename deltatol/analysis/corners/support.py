@@ -5,11 +5,13 @@ the errors ``e(s) = g0 + Z s`` (``g0 = G c``, ``Z = G diag(w)``): the vertices o
 Its support function ``h(u) = u . g0 + sum_i |u . z_i|`` is attained at the corner
 ``sign(Z^T u)``, so ``max_s |e(s)| = max_{|u| = 1} h(u)``.
 
+- ``support``: ``h(u)`` (``support_in_order``: the same, summed in order).
 - ``corner``: the corner ``sign(Z^T u)`` (ties +1), its error and norm.
-- ``ascend_from``: the fixed-point ascent ``s <- sign(Z^T u)``, ``u <- e(s) / |e(s)|``; each
-  step can only grow ``|e|`` (``<e(s'), u> >= <e(s), u>``), so it ends at a local maximum: a
-  real corner, a lower bound of the largest error. ``ascend`` runs it from the two standard
-  starts; ``ascent_from`` and ``ascent_signs`` vectorise it over poses.
+- ``ascend_from``: the fixed-point ascent ``s <- sign(Z^T u)``, ``u <- e(s) / |e(s)|`` (a tie
+  keeps the sign); each step can only grow ``|e|`` (``<e(s'), u> >= <e(s), u>``), so it ends
+  at a local maximum: a real corner, a lower bound of the largest error. ``ascend`` runs it
+  from the two standard starts; ``ascent``, ``ascent_from`` and ``ascent_signs`` vectorise it
+  over poses.
 - ``Directions``: unit directions of a subdivided octahedron and their covering angle
   ``theta``; ``max_j h(u_j) / cos theta`` bounds ``max_s |e(s)|`` (``support_bound``).
 
