@@ -175,7 +175,9 @@ def add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True) 
         "units, angles angle units (0.01deg); only 0 may be bare; repeatable",
     )
     if file:
-        parser.add_argument("--tol-file", metavar="FILE.toml", help="tolerances from a TOML file ([defaults], [tolerances]; see the docs, Tolerance files)")
+        parser.add_argument(
+            "--tol-file", metavar="FILE.toml", help="tolerances from a TOML file (docs: Tolerance files)"
+        )
     parser.add_argument("--distribution", choices=DISTRIBUTIONS, default="uniform", help="default distribution")
     parser.add_argument(
         "--sigma",
