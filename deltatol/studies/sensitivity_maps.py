@@ -64,7 +64,7 @@ class SensitivityPreset:
 
 #: the bundled Deltas' presets. The revolute plane: z = -1.0 m, +-350 mm; six heights 0.1 m apart
 #: from -0.8 m to -1.3 m (the whole square is usable, the motors within -40..80 deg, from -0.75 to
-#: -1.05 m; at -1.3 m about 30 % of it; tests/test_sensitivity.py checks this). The prismatic
+#: -1.05 m; at -1.3 m about 30 % of it; tests/studies/test_sensitivity.py checks this). The prismatic
 #: plane: z = 0, +-70 mm (inside the Kossel Mini's 90 mm printable radius); six heights within
 #: its sliders' travel (its maps do not depend on the height: vertical rails). Uncertainty: 0.01
 #: deg per motor, 10 um per slider.

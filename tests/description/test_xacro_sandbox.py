@@ -509,7 +509,7 @@ def test_hooks_are_removed_after_every_expansion(tmp_path: Path) -> None:
 
 def _corpus() -> list[Path]:
     bundled = [description.resolve(name) for name in description.bundled_robots()]
-    data = sorted((Path(__file__).parent / "data").rglob("*.xacro"))
+    data = sorted((Path(__file__).parents[1] / "data").rglob("*.xacro"))
     dist = importlib.metadata.distribution("example-robot-data")
     share = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
     return bundled + data + sorted(share.rglob("*.xacro"))

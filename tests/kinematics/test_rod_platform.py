@@ -25,7 +25,7 @@ LEG_PARAMETERS = {
 }
 
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _poses(robot: deltatol.Robot, n: int, seed: int) -> np.ndarray:

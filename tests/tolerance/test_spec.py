@@ -17,7 +17,7 @@ from deltatol.errors import ParameterConflictError, ToleranceFileError
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.units import parse_quantity
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 @pytest.fixture(scope="module")

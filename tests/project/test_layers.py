@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 TOOL = ROOT / "tools" / "check_layers.py"
 pytestmark = pytest.mark.skipif(not (ROOT / "deltatol").is_dir(), reason="needs the repository's source")
 

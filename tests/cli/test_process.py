@@ -28,7 +28,7 @@ from deltatol.io import output
 from deltatol.kinematics import closed_form
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 
-TESTS = Path(__file__).resolve().parent
+TESTS = Path(__file__).resolve().parents[1]  # tests/
 GiB = 2**30
 
 # --------------------------------------------------------------------------- signals
@@ -343,7 +343,7 @@ def _grandchildren_die_with(script: str, tmp_path: Path, count: int) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         cwd=tmp_path,
-        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(TESTS.parent)])},
+        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(TESTS / "analysis"), str(TESTS.parent)])},
     )
     try:
         assert child.stdout is not None

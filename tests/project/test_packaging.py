@@ -20,7 +20,7 @@ import pytest
 
 import deltatol
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 INSTALLED = os.environ.get("DELTATOL_INSTALLED_TEST") == "1"
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = sorted((Path(__file__).parents[1] / "scripts").glob("*.py"))
+SCRIPTS = sorted((Path(__file__).parents[2] / "scripts").glob("*.py"))
 SMALL = {"tolerance_third_party_arm.py": ["--poses", "200"]}
 
 

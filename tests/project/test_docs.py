@@ -16,7 +16,7 @@ from test_readme import command_lines, parse_command, run_python_blocks
 
 from deltatol.cli import build_parser
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 PAGES = [
     "index",
