@@ -38,7 +38,7 @@ class RodPlatformErrorModel:
     """
 
     #: poses the worst-case search takes at once (a chunk of the poses last solved reuses their
-    #: solutions; 29,791 poses of 15 parameters in one chunk peaked 150 MB higher)
+    #: solutions; a larger chunk raises the peak memory)
     chunk = 8192
 
     def __init__(

@@ -99,7 +99,7 @@ def _replace_node(node: Any, by: Any, content_only: bool = False) -> int:
     """``xacro.xmlutils.replace_node`` in linear time: ``node`` replaced by ``by`` (a node or a
     list of nodes), or by their children with ``content_only``. minidom's ``insertBefore`` looks
     the reference node up and removes the moved node from its old parent's list each time, so
-    xacro's loop is quadratic in the siblings: 16,384 macro-made links in one parent took 32 s."""
+    xacro's loop is quadratic in the siblings (many macro-made links in one parent)."""
     parent = node.parentNode
     moved: list[Any] = []
     for doc in [] if by is None else by if isinstance(by, list) else [by]:

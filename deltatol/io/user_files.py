@@ -18,8 +18,8 @@ from deltatol.errors import InvalidParameterError
 #: [bytes] the largest file of each kind deltatol reads; a bigger one is refused with its size
 MAX_TABLE_BYTES = 256 * 2**20  # pose, measurement and as-built CSV files: millions of rows
 MAX_TEXT_BYTES = 16 * 2**20  # tolerance files, package manifests, YAML read by a xacro
-MAX_DESCRIPTION_BYTES = 8 * 2**20  # one URDF or xacro file: the largest public ones are under 1 MB, and
-# parsing and checking 8 MiB of XML takes seconds (50 MiB took half a minute)
+# one URDF or xacro file: public ones are far smaller, and parsing and checking XML grows with its size
+MAX_DESCRIPTION_BYTES = 8 * 2**20
 
 
 class InputFileError(InvalidParameterError):

@@ -118,7 +118,7 @@ class LoopSolver:
 
         The last evaluation is kept: continuation asks again for the point it ended on.
         """
-        key = q.tobytes()  # the same bits (0.1 us against 3.5 us for np.array_equal)
+        key = q.tobytes()  # the same bits; cheaper than np.array_equal on every call
         cached_key, cached = self._closure_cache
         if cached is not None and key == cached_key:
             return cached
@@ -250,10 +250,9 @@ class LoopSolver:
         as-built variant at a pose started from the nominal model's assembly at that pose.
 
         One Newton solve on the passive joints instead of a continuation from the last pose or
-        home (on a revolute Delta's random poses, 0.2 ms against 4 ms a pose, the same point to
-        2e-15 m). Refused (not ok) when Newton moves a passive joint more than ``largest``
-        [rad or m]: so far from ``q`` it may have reached another assembly branch, and the
-        caller solves the pose the usual way. Returns a copy.
+        home (the same point; docs/speed.md has the figures). Refused (not ok) when Newton moves a
+        passive joint more than ``largest`` [rad or m]: so far from ``q`` it may have reached
+        another assembly branch, and the caller solves the pose the usual way. Returns a copy.
         """
         full, report = self.assemble(q)
         if report.ok and self.passive_idx.size:
