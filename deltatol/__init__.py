@@ -4,17 +4,17 @@ Load a robot, state its tolerances and a workspace, then ask:
 
 ```python
 import deltatol
-robot = deltatol.load("delta_revolute")     # a bundled model's name, a URDF or a xacro
-spec = deltatol.ToleranceSpec.parse(["upper_arm_?=50um", "lower_arm_??=50um"], robot.description)
-poses = deltatol.joint_grid(robot, counts=5)  # or cartesian_grid, workspace_from_csv
+robot = deltatol.load("delta_revolute")  # a bundled name, a URDF or a xacro
+spec = deltatol.ToleranceSpec.parse(["upper_arm_?=50um"], robot.description)
+poses = deltatol.joint_grid(robot, counts=5)  # or cartesian_grid, ...
 result = deltatol.analyze(robot, spec, poses.q[poses.ok])
-result.worst.error.max()                    # the worst tool-point error over the poses [m]
+result.worst.error.max()  # the worst tool-point error [m]
 ```
 
 ``allocate`` finds the loosest tolerances that meet a requirement, ``compensate`` the joint commands
 that take an as-built robot's error back, ``identify`` the as-built parameters from measured tool
 positions. Lengths are in metres and angles in radians inside; strings with units (``"50um"``,
-``"0.01deg"``) are accepted wherever a person types a value. Every error is a :class:`DeltatolError`.
+``"0.01deg"``) are accepted wherever a person types a value. Every error is a ``DeltatolError``.
 
 The heavy names (numpy, Pinocchio, xacro) are imported on first use through the module
 ``__getattr__`` below, so ``import deltatol`` and ``deltatol --help`` start fast.
