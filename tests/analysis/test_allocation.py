@@ -76,6 +76,7 @@ def free(names: list[str], tightest: float = 2e-6, loosest: float = 300e-6, **co
 # ----------------------------------------------------------------------------- the pieces
 
 
+@pytest.mark.slow
 def test_direction_sets_cover_the_sphere_within_their_angle() -> None:
     v = np.random.default_rng(1).normal(size=(40_000, 3))
     v /= np.linalg.norm(v, axis=1)[:, None]
@@ -129,6 +130,7 @@ def arms_allocation(delta: deltatol.Robot, grid: np.ndarray) -> al.Allocation:
     return al.allocate(delta, free(ARMS), grid, al.Requirement(R))
 
 
+@pytest.mark.slow
 def test_allocation_meets_the_requirement_by_brute_force_at_every_pose(
     delta: deltatol.Robot, grid: np.ndarray, arms_allocation: al.Allocation
 ) -> None:
@@ -163,6 +165,7 @@ def test_allocation_costs_no_more_than_the_uniform_and_proportional_rules(
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-12)  # eq. (4): tolerance / nominal length constant
 
 
+@pytest.mark.slow
 def test_allocation_is_the_convex_programs_optimum(arms_allocation: al.Allocation) -> None:
     """No feasible move along a random direction lowers the cost (checked on the exact certificate's
     first-order model): a local, hence global, optimum of the convex program."""
@@ -278,6 +281,7 @@ def test_one_sided_requirement_puts_each_zone_on_the_harmless_side(delta: deltat
     assert design.total_cost <= min(c.total_cost for c in result.comparison.values() if c is not None)
 
 
+@pytest.mark.slow
 def test_statistical_requirement_holds_by_an_independent_monte_carlo(delta: deltatol.Robot) -> None:
     space = workspace.joint_grid(delta, counts=[3, 3, 3])
     q = space.q[space.ok]

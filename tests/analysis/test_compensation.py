@@ -110,6 +110,7 @@ def truth() -> tuple[deltatol.Robot, deltatol.Robot, np.ndarray, np.ndarray]:
     return robot, true, dev, q
 
 
+@pytest.mark.slow
 def test_identification_and_observability(truth: tuple[deltatol.Robot, deltatol.Robot, np.ndarray, np.ndarray]) -> None:
     robot, true, dev, q = truth
     ident = identify(robot, q, true.fk(q), DELTA_NAMES)
@@ -148,6 +149,7 @@ def _write(path: Path, header: list[str], rows: list[list[object]]) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_measurement_files_and_cli(
     tmp_path: Path, truth: tuple[deltatol.Robot, deltatol.Robot, np.ndarray, np.ndarray]
 ) -> None:

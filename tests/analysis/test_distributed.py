@@ -135,6 +135,7 @@ def _worker_models(address: str) -> list[int]:
         return sorted(client.run(lambda: len(distributed._MODELS)).values())
 
 
+@pytest.mark.slow
 def test_scheduler_gives_the_in_process_bits(cluster: Cluster, robot: deltatol.Robot) -> None:
     q = _poses(robot, 200)
     local = analyze(robot, SPEC, q, 0.1e-3, samples=200, seed=5)
@@ -146,6 +147,7 @@ def test_scheduler_gives_the_in_process_bits(cluster: Cluster, robot: deltatol.R
     assert _worker_models(cluster.address) == [1, 1]  # both workers rebuilt the model and ran chunks
 
 
+@pytest.mark.slow
 def test_cli_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
     common = ["analyze", "abb_irb2600", *TOL_FLAGS, "--workspace-samples", "150", "--samples", "200"]
     common += ["--require", "0.1mm", "--quiet"]
@@ -172,6 +174,7 @@ def _assert_same_design(a: object, b: object) -> None:
             assert x == y or (x != x and y != y), f.name  # NaN scale of an unscaled design
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("probability", [None, 0.95])
 def test_allocation_certificates_through_scheduler_are_the_in_process_ones(
     cluster: Cluster, robot: deltatol.Robot, probability: float | None
@@ -244,6 +247,7 @@ def test_design_sweep_through_scheduler_is_the_in_process_one(cluster: Cluster) 
     assert sorted(built.values()) == [1, 1]  # both workers built the robot and ran maps
 
 
+@pytest.mark.slow
 def test_sensitivity_study_through_scheduler_writes_the_in_process_files(cluster: Cluster, tmp_path: Path) -> None:
     common = ["study", "sensitivity", "delta_revolute", "--grid-plane", "6", "--quiet"]
     assert main([*common, "--in-process", "--out", str(tmp_path / "here")]) == 0
@@ -333,6 +337,7 @@ def _children() -> set[int]:
     return {p.pid for p in psutil.Process().children(recursive=True) if "resource_tracker" not in " ".join(p.cmdline())}
 
 
+@pytest.mark.slow
 def test_ctrl_c_cancels_and_leaves_no_worker(robot: deltatol.Robot) -> None:
     before = _children()
     q = _poses(robot, 400)
@@ -346,6 +351,7 @@ def test_ctrl_c_cancels_and_leaves_no_worker(robot: deltatol.Robot) -> None:
     assert not _children() - before  # the workers are gone when the context closes
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_the_command_line_leaves_no_process_and_no_folder(tmp_path: Path) -> None:
     """A real SIGINT to ``deltatol analyze --workers 2`` while its workers solve."""
     out = tmp_path / "never"
@@ -377,6 +383,7 @@ def test_ctrl_c_on_the_command_line_leaves_no_process_and_no_folder(tmp_path: Pa
     assert not out.exists()  # the folder is written whole or not at all
 
 
+@pytest.mark.slow
 def test_worker_killed_mid_run_gives_the_same_result(cluster: Cluster, robot: deltatol.Robot) -> None:
     """Runs last: it leaves one worker."""
     q = _poses(robot, 1200)

@@ -99,6 +99,7 @@ def test_failed_poses_are_left_out_of_every_aggregate_of_an_analysis(wide: delta
     assert text.startswith("2 of 6 poses given were not solved") and "motor_3 = 170 deg" in text
 
 
+@pytest.mark.slow
 def test_cli_analyze_with_failing_poses_reports_them_and_no_nan(
     wide: deltatol.Robot, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -140,6 +141,7 @@ def test_no_pose_solved_is_an_error(wide: deltatol.Robot, tmp_path: Path, capsys
     assert code == 2 and err.startswith("deltatol: error:") and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_failed_poses_are_left_out_of_an_allocation(wide: deltatol.Robot) -> None:
     q = np.radians(POSES_DEG)
     ok = assembles(wide, q)
@@ -203,6 +205,7 @@ ARM_POSES = np.array(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("requirement", [1.0, 1e-12])  # every sample inside, none inside
 @pytest.mark.parametrize("robot_name", ["kuka_kr6", "delta_revolute"])
 def test_probability_figure_and_files_at_the_edges(robot_name: str, requirement: float, tmp_path: Path) -> None:
@@ -283,6 +286,7 @@ def test_parameters_off_the_chain_are_named_once_per_analysis(tmp_path: Path) ->
     assert allocation.inert == ("camera_joint.y",)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot_name", ["delta_revolute", "delta_prismatic", "abb_irb2600", "kuka_kr6"])
 def test_bundled_parameters_all_move_the_tool(robot_name: str) -> None:
     robot = deltatol.load(robot_name)

@@ -45,6 +45,7 @@ def test_analysis_figures(abb_analysis: object) -> None:
     assert sorted(a.contributions.rank) == [1, 2, 3, 4]
 
 
+@pytest.mark.slow
 def test_analysis_files(abb_analysis: object, tmp_path: Path) -> None:
     out = analysis_files.write(abb_analysis, tmp_path / "abb")
     rows = list(csv.DictReader((out / "worst_case.csv").open()))
@@ -61,6 +62,7 @@ def test_analysis_files(abb_analysis: object, tmp_path: Path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no partial folders left
 
 
+@pytest.mark.slow
 def test_cli_analyze_with_a_tolerance_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from deltatol.cli import main
 

@@ -363,6 +363,7 @@ def test_exactness_names_a_parameter_that_enters_nonlinearly(tmp_path: Path) -> 
     assert model.exactness(-half, half) == ["bend", "all parameters at once"]
 
 
+@pytest.mark.slow
 def test_many_parameters_worst_case_proven_or_bounded_against_every_corner(monkeypatch: pytest.MonkeyPatch) -> None:
     """20 parameters (beyond the Gray walk), two of which do not move the tool point and three
     only turn the tool: every one of the 2^20 corners solved exactly at two poses, for wide

@@ -27,6 +27,7 @@ def _models(robot: deltatol.Robot, names: list[str]) -> tuple[SphereErrorModel, 
     return spheres, RodPlatformErrorModel(robot, names, geometry, rates)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "overrides", "names"),
     [
@@ -80,6 +81,7 @@ def test_exact_errors_equal_the_closed_form_of_the_as_built_robot() -> None:
         assert np.abs(errors[:, j] - (p - p0)).max() < 1e-12
 
 
+@pytest.mark.slow
 def test_second_derivatives_equal_central_differences() -> None:
     """The closed-form Hessian against central differences of the closed-form Jacobian."""
     robot = deltatol.load("delta_revolute")
@@ -99,6 +101,7 @@ def test_second_derivatives_equal_central_differences() -> None:
         assert np.abs(hessian[:, :, :, j] - fd).max() < 1e-5 * np.abs(hessian).max()
 
 
+@pytest.mark.slow
 def test_the_structure_chooses_the_model_not_the_name() -> None:
     """Tolerances that keep each leg a parallelogram of equal rods take the closed form; one
     rod alone, or a base turned, takes the six-rod model; a renamed copy is chosen alike."""

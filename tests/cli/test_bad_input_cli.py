@@ -437,6 +437,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("argv", "named"), [pytest.param(c[1], c[2], id=c[0]) for c in CASES])
 def test_bad_cli_input_is_one_error_line(
     files: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], named: str
@@ -494,6 +495,7 @@ def test_a_package_path_that_is_not_a_folder_is_warned_about(files: Path, capsys
     assert "deltatol: warning: --package-path" in err and "no_such_folder" in err
 
 
+@pytest.mark.slow
 def test_negative_values_reach_their_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # argparse alone reads "-1200mm" as an option ("expected one argument"); deltatol joins it to --plane
     poses = tmp_path / "out"
@@ -532,6 +534,7 @@ def _run(*argv: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-P", "-m", "deltatol", *argv], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("argv", "named"),
     [

@@ -62,6 +62,7 @@ def test_an_old_spelling_means_the_new_one_and_warns_once(
     assert capsys.readouterr().err == ""
 
 
+@pytest.mark.slow
 def test_variants_n_writes_what_count_writes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     common = ["variants", D, *TOL, "--mode", "monte-carlo", "--seed", "3", "--quiet"]
     assert main([*common, "--n", "3", "--out", str(tmp_path / "old")]) == 0
@@ -75,6 +76,7 @@ def test_variants_n_writes_what_count_writes(tmp_path: Path, capsys: pytest.Capt
             assert a.read_bytes() == b.read_bytes(), a.name
 
 
+@pytest.mark.slow
 def test_study_robot_refuses_what_robot_refuses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = str(tmp_path / "o")
     assert main(["study", "serial-links", "--robot", D, "--out", out]) == 2
@@ -87,6 +89,7 @@ def test_study_robot_refuses_what_robot_refuses(tmp_path: Path, capsys: pytest.C
     assert "two robots" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_allocate_tol_file_reads_the_free_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "free.toml").write_text(FREE_TOML)
     common = ["allocate", D, "--require", "0.5mm", "--grid", "2", "--no-figures", "--quiet", "--in-process"]

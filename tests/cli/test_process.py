@@ -70,6 +70,7 @@ def _run_until_busy(args: list[str], cpu_seconds: float, log: Path) -> tuple[sub
     return proc, process
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("command", sorted(LONG))
 def test_a_signal_mid_run_ends_with_one_line_and_the_previous_output_whole(
@@ -93,6 +94,7 @@ def test_a_signal_mid_run_ends_with_one_line_and_the_previous_output_whole(
     assert not process.is_running()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_closes_the_local_cluster(tmp_path: Path, signum: int) -> None:
     """``--workers 2``: the signal comes while the workers solve; they are gone with the command."""
@@ -123,6 +125,7 @@ def test_a_signal_closes_the_local_cluster(tmp_path: Path, signum: int) -> None:
     assert not out.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("moment", ["spawned", "solving"])
 def test_a_terminal_ctrl_c_reaches_the_workers_too_and_none_prints(tmp_path: Path, moment: str) -> None:
     """A terminal's Ctrl-C is SIGINT to the whole process group: the command and its workers,
@@ -157,6 +160,7 @@ def test_a_terminal_ctrl_c_reaches_the_workers_too_and_none_prints(tmp_path: Pat
     assert proc.returncode == 130 and log.read_text().strip() == "deltatol: interrupted", log.read_text()[-3000:]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_ends_the_viewer_like_every_command(tmp_path: Path, signum: int) -> None:
     """``deltatol view`` serving a scene: the signal stops it with its status and one line, and
@@ -361,6 +365,7 @@ def _grandchildren_die_with(script: str, tmp_path: Path, count: int) -> None:
     assert not alive, f"left running: {alive}"
 
 
+@pytest.mark.slow
 def test_the_distributed_fixtures_processes_die_with_the_test_process(tmp_path: Path) -> None:
     script = """
         import sys, time
@@ -375,6 +380,7 @@ def test_the_distributed_fixtures_processes_die_with_the_test_process(tmp_path: 
     _grandchildren_die_with(script, tmp_path, 2)
 
 
+@pytest.mark.slow
 def test_a_meshcat_server_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
     script = """
         import time
@@ -386,6 +392,7 @@ def test_a_meshcat_server_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
     _grandchildren_die_with(script, tmp_path, 1)
 
 
+@pytest.mark.slow
 def test_a_local_cluster_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
     script = """
         import time, psutil, deltatol
@@ -402,6 +409,7 @@ def test_a_local_cluster_dies_with_a_killed_deltatol(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------- stdout that fails
 
 
+@pytest.mark.slow
 def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path: Path) -> None:
     """``deltatol info | true``: the reader is gone before deltatol writes (its imports take longer);
     no traceback, nothing on stderr, exit 141 (128 + SIGPIPE)."""
@@ -410,6 +418,7 @@ def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path: Path) -> Non
     assert done.stdout.strip() == "141" and (tmp_path / "err").read_text() == ""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["info", "delta_revolute"], ["--help"]], ids=["info", "help"])
 def test_a_full_stdout_is_one_error_line(argv: list[str], tmp_path: Path) -> None:
     with open("/dev/full", "w") as full:
@@ -423,6 +432,7 @@ def test_a_full_stdout_is_one_error_line(argv: list[str], tmp_path: Path) -> Non
 # --------------------------------------------------------------------------- a local cluster's scratch
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("interrupt", [False, True], ids=["end", "SIGINT"])
 def test_a_local_cluster_leaves_no_scratch_folder(interrupt: bool, tmp_path: Path) -> None:
     """The cluster's scratch folder is its own (not TMPDIR's dask-scratch-space) and goes when it closes."""
@@ -503,6 +513,7 @@ print("after main")
 """
 
 
+@pytest.mark.slow
 def test_the_command_line_ends_the_process_after_its_exit_hooks() -> None:
     """``main()`` on the process's own command line ends the process with the command's status
     once the exit hooks have run (no second of module teardown under Python's default handlers,

@@ -54,6 +54,7 @@ def test_importtime_parsing_sees_the_heavy_libraries() -> None:
     assert {"numpy", "xacro"} <= {name.split(".")[0] for name in _imported_modules("import deltatol; deltatol.load")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", deltatol.__all__)
 def test_every_public_name_imports_from_a_fresh_interpreter(name: str) -> None:
     code = (

@@ -387,6 +387,7 @@ for name, trusted in [(n, False) for n in ("fifo.urdf", "inc.urdf.xacro", "yaml.
 """
 
 
+@pytest.mark.slow
 def test_fifos_and_devices_are_refused_without_blocking(tmp_path: Path) -> None:
     """A FIFO as the description, as an include and as a YAML file (trusted mode too), a device:
     refused, never read (a read would block until a writer comes)."""
@@ -430,6 +431,7 @@ def test_long_chains_are_refused_up_front(tmp_path: Path, n: int) -> None:
     assert info.value.estimate == n and info.value.limit == MAX_MOVABLE_JOINTS
 
 
+@pytest.mark.slow
 def test_too_many_joints_of_any_type_are_refused(tmp_path: Path) -> None:
     path = tmp_path / "chain.urdf"
     path.write_text(_chain(MAX_JOINTS + 1, "fixed"))

@@ -223,6 +223,7 @@ def _doubling_bomb(levels: int) -> str:
     return "".join(macros) + f"<xacro:m{levels}/>"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("trusted", [False, True], ids=["default", "trusted"])
 def test_a_doubling_macro_bomb_is_refused_quickly(trusted: bool, tmp_path: Path) -> None:
     path = _write(tmp_path / "robot" / "bomb.urdf.xacro", _doubling_bomb(30))

@@ -110,6 +110,7 @@ def test_every_command_refuses_a_folder_it_did_not_make(
     assert tree(home) == {"thesis.tex": b"years of work"} and hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [c for c in COMMANDS if c != "reproduce"])
 def test_every_writer_refuses_it_without_the_clis_early_check(
     name: str, measurements: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
@@ -124,6 +125,7 @@ def test_every_writer_refuses_it_without_the_clis_early_check(
     assert tree(home) == {"thesis.tex": b"years of work"} and hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [c for c in COMMANDS if c != "reproduce"])
 def test_every_command_marks_its_folder_and_replaces_it(
     name: str, measurements: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -382,6 +384,7 @@ def failing_writes(monkeypatch: pytest.MonkeyPatch, code: int) -> Iterator[None]
         yield
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code", [errno.ENOSPC, errno.EDQUOT, errno.EIO])
 def test_a_failed_write_is_one_error_and_the_old_output_stays(
     code: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
@@ -445,6 +448,7 @@ def fill(disk: Path, leave: int) -> None:
                 return
 
 
+@pytest.mark.slow
 def test_a_full_disk_for_real(tiny_disk: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tiny_disk / "analysis"
     argv = ["analyze", D, *TOL, "--grid", "3", "--quiet", "--out", str(out)]
@@ -476,6 +480,7 @@ def test_reproduce_writes_into_the_current_folder(tmp_path: Path, monkeypatch: p
 # ----------------------------------------------------------------- 4. a user's file inside a folder of deltatol's
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["analyze", "variants"])
 def test_a_users_file_saved_into_an_output_folder_is_not_removed_by_a_rerun(
     name: str, measurements: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -677,6 +682,7 @@ def test_an_empty_output_path_is_refused(
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("option", ["--out", "--html"])
 def test_a_name_too_long_for_the_siblings_is_refused_and_nothing_is_left(
     tmp_path: Path, option: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch

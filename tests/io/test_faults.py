@@ -90,6 +90,7 @@ def after(seconds: float) -> object:
     return lambda: time.monotonic() - start >= seconds
 
 
+@pytest.mark.slow
 def test_a_killed_rerun_leaves_the_folder_as_it_was(tmp_path: Path) -> None:
     out = tmp_path / "analysis"
     code, err = finish(deltatol(*ANALYZE, "--out", str(out)))
@@ -112,6 +113,7 @@ def test_a_killed_rerun_leaves_the_folder_as_it_was(tmp_path: Path) -> None:
     check_whole_analysis(out, 4)
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused_while_the_first_runs(tmp_path: Path) -> None:
     out = tmp_path / "shared"
     first = deltatol(*ANALYZE, "--out", str(out))
@@ -156,6 +158,7 @@ def copy_of(folder: Path, dest: Path) -> Path:
     return Path(shutil.copytree(folder, dest))
 
 
+@pytest.mark.slow
 def test_view_refuses_a_study_folder_missing_a_file(
     delta_study: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -184,6 +187,7 @@ def test_view_refuses_a_folder_mixing_two_runs(delta_study: Path, tmp_path: Path
         scenes.load_workspace_study(mixed)
 
 
+@pytest.mark.slow
 def test_a_killed_variants_run_keeps_the_old_folder(tmp_path: Path) -> None:
     """Killed while writing URDFs (the build folder holds some): the old variants stay, whole."""
     out = tmp_path / "v"

@@ -291,6 +291,7 @@ def run_random_geometries(kind: str, seed: int) -> Tally:
     return tally
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["revolute", "prismatic"])
 def test_random_geometries_never_give_a_wrong_answer(kind: str) -> None:
     tally = run_random_geometries(kind, seed=2026 if kind == "revolute" else 2027)
@@ -348,6 +349,7 @@ def test_issue_platform_radius(platform_radius: float) -> None:
     _home_matches_closed_form(deltatol.load("delta_revolute", platform_radius=platform_radius))
 
 
+@pytest.mark.slow
 def test_issue_upper_arm_035_no_false_failures() -> None:
     robot = deltatol.load("delta_revolute", upper_arm=0.35)
     q = np.random.default_rng(0).uniform(robot.lower, robot.upper, size=(1000, 3))

@@ -20,6 +20,7 @@ def fd_of_variants(robot: deltatol.Robot, names: list[str], q: np.ndarray, h: fl
     return np.stack(cols, axis=-1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "names", "q"),
     [

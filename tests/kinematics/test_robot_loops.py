@@ -69,6 +69,7 @@ def test_jacobian_matches_closed_form(variant: tuple[deltatol.Robot, np.ndarray]
     assert (np.abs(jac - ref) / scale).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_ik_matches_closed_form_and_inverts_fk(variant: tuple[deltatol.Robot, np.ndarray]) -> None:
     robot, q = variant
     p = robot.fk(q)

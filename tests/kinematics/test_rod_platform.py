@@ -138,6 +138,7 @@ def test_forward_matches_pinocchio_random_geometries(name: str) -> None:
     assert cf_worst < 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["delta_revolute", "delta_prismatic"])
 def test_forward_matches_pinocchio_unequal_rods(name: str) -> None:
     """Rods of each parallelogram unequal by up to 1 mm (the platform tilts): forward() equals Pinocchio."""

@@ -11,6 +11,7 @@ import pytest
 import deltatol
 
 
+@pytest.mark.slow
 def test_the_package_docstrings_example_runs() -> None:
     assert deltatol.__doc__ is not None
     block = re.search(r"```python\n(.*?)```", deltatol.__doc__, re.S)

@@ -114,6 +114,7 @@ def _elements(root: ET.Element) -> list[tuple[str, dict[str, str]]]:
     return [(el.tag, dict(el.attrib)) for el in root.iter()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", CORPUS, ids=[p.stem for p in CORPUS])
 def test_corpus_file(path: Path, tmp_path: Path) -> None:
     tool = ""

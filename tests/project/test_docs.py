@@ -67,6 +67,7 @@ def page_text(site: Path, name: str) -> str:
     return html.unescape(re.sub(r"<[^>]+>", "", path.read_text()))
 
 
+@pytest.mark.slow
 def test_every_page_is_built(site: Path) -> None:
     for name in PAGES:
         assert (DOCS / f"{name}.md").is_file(), name
@@ -74,6 +75,7 @@ def test_every_page_is_built(site: Path) -> None:
     assert not (site / "hooks").exists()  # the hook is code, not a page
 
 
+@pytest.mark.slow
 def test_cli_page_lists_every_subcommand_and_option(site: Path) -> None:
     text = page_text(site, "cli")
     commands = subcommands()
@@ -85,6 +87,7 @@ def test_cli_page_lists_every_subcommand_and_option(site: Path) -> None:
                 assert option in text, (name, option)
 
 
+@pytest.mark.slow
 def test_api_page_documents_the_public_api(site: Path) -> None:
     text = page_text(site, "api")
     for name in ("load", "analyze", "allocate", "compensate", "identify", "joint_grid", "ToleranceSpec"):
@@ -93,6 +96,7 @@ def test_api_page_documents_the_public_api(site: Path) -> None:
         assert field in text, field
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["tutorial", "own-robot"])
 def test_page_python_runs(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(ROOT)  # the own-robot example reads scripts/my_delta/ from the repository

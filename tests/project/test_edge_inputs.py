@@ -351,6 +351,7 @@ def _view(folder: Path, tmp_path: Path) -> int:
     return main(["view", "delta_revolute", "--study", str(folder), "--html", str(tmp_path / "s.html")])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("edit", "expected"),
     [
@@ -475,12 +476,14 @@ def test_a_numba_thread_count_check_keeps_good_values(monkeypatch: pytest.Monkey
     check_numba_threads()
 
 
+@pytest.mark.slow
 def test_mplbackend_does_not_matter_to_the_figures(tmp_path: Path) -> None:
     run = _run([*_ANALYZE, "--in-process"], {"MPLBACKEND": "nonsense"}, tmp_path)
     assert run.returncode == 0, run.stderr
     assert (tmp_path / "o" / "worst_case.png").read_bytes().startswith(b"\x89PNG")
 
 
+@pytest.mark.slow
 def test_pythonwarnings_error_does_not_break_a_scene(tmp_path: Path) -> None:
     """meshcat's import-time DeprecationWarning (pyzmq's old event loop) is no error of the user's;
     deltatol's own code still runs under the user's filter."""
@@ -502,6 +505,7 @@ def test_a_dask_start_failure_names_the_dask_variables(monkeypatch: pytest.Monke
     assert "DASK_DISTRIBUTED__WORKER__MEMORY__TARGET='banana'" in str(error) and "Nanny failed" in str(error)
 
 
+@pytest.mark.slow
 def test_a_bad_dask_variable_is_one_line_naming_it(tmp_path: Path) -> None:
     env = {"DASK_DISTRIBUTED__WORKER__MEMORY__TARGET": "banana"}
     run = _run([*_ANALYZE, "--workers", "1"], env, tmp_path)

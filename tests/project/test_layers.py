@@ -28,6 +28,7 @@ def _load_tool():  # type: ignore[no-untyped-def]
     return module
 
 
+@pytest.mark.slow
 def test_the_package_has_no_cycle_no_upward_and_no_private_import() -> None:
     result = subprocess.run([sys.executable, "-P", str(TOOL), "--json"], capture_output=True, text=True, check=False)
     facts = json.loads(result.stdout)
@@ -38,6 +39,7 @@ def test_the_package_has_no_cycle_no_upward_and_no_private_import() -> None:
     assert facts["layers"]["kinematics"] and facts["layers"]["analysis"] and facts["layers"]["cli"]
 
 
+@pytest.mark.slow
 def test_no_module_is_over_the_size_limit() -> None:
     facts = _load_tool().report()
     too_long = {m: n for m, n in facts["lines"].items() if n > 650}

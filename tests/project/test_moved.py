@@ -10,6 +10,7 @@ import pytest
 from deltatol import _moved
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("old", ["deltatol.workspace", "deltatol.robot", "deltatol.analysis_files"])
 def test_an_old_path_imports_the_new_module_and_warns(old: str) -> None:
     new = _moved.MOVED[old]

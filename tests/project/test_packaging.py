@@ -67,6 +67,7 @@ def test_the_bundled_robot_files_are_installed() -> None:
     assert set(deltatol.bundled_robots()) >= {"delta_revolute", "delta_prismatic", "abb_irb2600", "kuka_kr6"}
 
 
+@pytest.mark.slow
 def test_the_installed_command_runs_a_study(tmp_path: Path) -> None:
     """The ``deltatol`` script of this environment, outside the source tree, runs the smallest study."""
     script = Path(sys.executable).with_name("deltatol")

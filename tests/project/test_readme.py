@@ -57,6 +57,7 @@ def test_readme_keeps_the_two_commands() -> None:
     assert len(text.splitlines()) <= 250
 
 
+@pytest.mark.slow
 def test_readme_python_blocks_run(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(ROOT)  # the own-robot example reads scripts/my_delta/ from the repository
     namespace = run_python_blocks(README.read_text(), "README.md")

@@ -17,6 +17,7 @@ OWN_TESTS = {"compensate_from_measurements.py", "analyse_own_delta.py"}
 GENERIC = [s for s in SCRIPTS if s.name not in OWN_TESTS]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", GENERIC, ids=[s.stem for s in GENERIC])
 def test_script_runs(script: Path, tmp_path: Path) -> None:
     done = subprocess.run(
@@ -31,6 +32,7 @@ def test_script_runs(script: Path, tmp_path: Path) -> None:
     print(done.stdout)
 
 
+@pytest.mark.slow
 def test_variants_script_reads_back_in_plain_pinocchio(tmp_path: Path) -> None:
     script = next(s for s in SCRIPTS if s.name == "monte_carlo_variants_in_pinocchio.py")
     done = subprocess.run(
@@ -41,6 +43,7 @@ def test_variants_script_reads_back_in_plain_pinocchio(tmp_path: Path) -> None:
     assert difference < 1e-12
 
 
+@pytest.mark.slow
 def test_compensation_script_takes_back_most_of_the_error(tmp_path: Path) -> None:
     """Checked on the hidden true robot (not the identified one): the compensated commands leave
     under a tenth of the error, and the measurement file is the one calibrate reads."""
@@ -57,6 +60,7 @@ def test_compensation_script_takes_back_most_of_the_error(tmp_path: Path) -> Non
     assert header == "motor_1_deg,motor_2_deg,motor_3_deg,x_mm,y_mm,z_mm"
 
 
+@pytest.mark.slow
 def test_own_delta_script_runs_outside_the_repository(tmp_path: Path) -> None:
     """The copied xacro includes the installed leg macros from a folder outside the repository."""
     script = next(s for s in SCRIPTS if s.name == "analyse_own_delta.py")

@@ -73,6 +73,7 @@ def test_map_marks_unusable_points() -> None:
         ss.sensitivity_map(robot, n=0)
 
 
+@pytest.mark.slow
 def test_design_sweep_and_redesign() -> None:
     robot = deltatol.load("delta_prismatic")
     sweep = ss.design_sweep(robot, steps=3, n=8)
@@ -109,6 +110,7 @@ def revolute_study() -> ss.SensitivityResult:
     return ss.run(preset)
 
 
+@pytest.mark.slow
 def test_sensitivity_study_files(tmp_path: Path, revolute_study: ss.SensitivityResult) -> None:
     from deltatol.folders import studies as study_files
 
@@ -269,6 +271,7 @@ def test_revolute_preset_heights_and_their_usable_planes() -> None:
     assert preset.z in preset.heights
 
 
+@pytest.mark.slow
 def test_claim_table_by_direction_and_height(tmp_path: Path, revolute_study: ss.SensitivityResult) -> None:
     result = revolute_study
     preset = result.preset

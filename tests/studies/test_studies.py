@@ -72,6 +72,7 @@ def test_reliability_against_exact_monte_carlo(geom: closed_form.DeltaGeometry) 
         assert rel.low[i] <= rel.probability[i] <= rel.high[i]
 
 
+@pytest.mark.slow
 def test_delta_study_files(tmp_path: Path) -> None:
     result = dt.run(replace(dt.PRESET, grid=5, all_parameters_grid=3, reliability_samples=200))
     study_files.write_delta_tolerance(result, tmp_path)
@@ -122,6 +123,7 @@ def test_ranking_against_the_paper(survey: tuple[deltatol.Robot, sl.Sweep]) -> N
         assert ours == ["d1", "d4", "a2", "a3", "d6", "a1"] and paper[4:] == ["a1", "d6"]
 
 
+@pytest.mark.slow
 def test_all_links_at_once_is_the_brute_force_worst_corner(survey: tuple[deltatol.Robot, sl.Sweep]) -> None:
     robot, result = survey
     q = result.q[:2]

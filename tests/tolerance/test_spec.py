@@ -285,6 +285,7 @@ def test_info_marks_followers_and_limits(capsys: pytest.CaptureFixture[str]) -> 
     assert "joint range" in lines["motor_lower"] and "-40.0000 deg" in lines["motor_lower"]
 
 
+@pytest.mark.slow
 def test_user_xacro_includes_the_installed_leg_macros(tmp_path: Path) -> None:
     user = tmp_path / "elsewhere" / "my_delta.urdf.xacro"
     user.parent.mkdir()

@@ -45,6 +45,7 @@ def serial_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return analysis_files.write(result, tmp_path_factory.mktemp("analysis") / "abb", scene=False)
 
 
+@pytest.mark.slow
 def test_report_html_headline_spec_and_figures(delta_folder: Path, delta_analysis: Analysis) -> None:
     page = (delta_folder / "report.html").read_text()
     summary = json.loads((delta_folder / "summary.json").read_text())

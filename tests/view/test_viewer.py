@@ -66,6 +66,7 @@ def screenshot(page: Path, out: Path, size: tuple[int, int] = (900, 700)) -> np.
     return np.asarray(Image.open(out).convert("RGB")).astype(int)
 
 
+@pytest.mark.slow
 @needs_browser
 def test_exported_scene_draws_robot_and_cloud(tmp_path: Path, study_dir: Path) -> None:
     robot = deltatol.load("delta_revolute")
@@ -123,6 +124,7 @@ def test_study_folder_errors(tmp_path: Path, study_dir: Path) -> None:
     assert main(["view", "delta_revolute", "--study", str(old), "--html", str(tmp_path / "x.html")]) == 2
 
 
+@pytest.mark.slow
 def test_reproduce_quick_writes_the_report(tmp_path: Path) -> None:
     from deltatol.folders import reproduce as report
 
@@ -267,6 +269,7 @@ def _kill_and_check(proc: subprocess.Popen[str], children: set[int], ports: set[
             probe.connect(("127.0.0.1", port))
 
 
+@pytest.mark.slow
 def test_the_live_server_listens_on_loopback_only_and_dies_with_a_killed_viewer() -> None:
     proc, line, _ = _start_view()
     try:
@@ -283,6 +286,7 @@ def test_the_live_server_listens_on_loopback_only_and_dies_with_a_killed_viewer(
     _kill_and_check(proc, children, ports)
 
 
+@pytest.mark.slow
 def test_another_host_is_warned_about_and_only_the_page_listens_there() -> None:
     proc, _, _ = _start_view("--host", "0.0.0.0")
     try:
