@@ -45,3 +45,34 @@ def test_every_new_path_exists() -> None:
 def test_a_name_that_never_existed_is_still_an_error() -> None:
     with pytest.raises(ModuleNotFoundError):
         __import__("deltatol.no_such_module")
+
+
+@pytest.mark.parametrize(
+    ("package", "name", "new"),
+    [
+        ("deltatol.tolerance", "ToleranceSpec", "deltatol.tolerance.spec"),
+        ("deltatol.description", "describe", "deltatol.description.models"),
+    ],
+)
+def test_a_name_of_an_old_module_now_a_package_warns_and_is_the_same(package: str, name: str, new: str) -> None:
+    code = (
+        "import importlib, warnings\n"
+        f"value = getattr(importlib.import_module({new!r}), {name!r})\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        f"    from {package} import {name} as old\n"
+        "assert old is value\n"
+        f"assert len(caught) == 1 and {new!r} in str(caught[0].message), caught\n"
+        "with warnings.catch_warnings():\n"
+        "    warnings.simplefilter('error', DeprecationWarning)\n"
+        f"    submodule = importlib.import_module({package!r} + '.' + {new!r}.rpartition('.')[2])\n"
+        f"    from {package} import {new.rpartition('.')[2]}\n"
+        "try:\n"
+        f"    from {package} import no_such_name\n"
+        "except ImportError:\n"
+        "    pass\n"
+        "else:\n"
+        "    raise SystemExit('no_such_name imported')\n"
+    )
+    result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
