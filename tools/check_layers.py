@@ -22,9 +22,23 @@ PACKAGE = Path(__file__).resolve().parent.parent / "deltatol"
 
 #: the layers from the bottom up; a module belongs to the first entry whose prefix it matches
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("base", ("deltatol.errors", "deltatol.units", "deltatol.limits", "deltatol.arrays", "deltatol.rotations",
-              "deltatol._format", "deltatol._arguments", "deltatol._environment", "deltatol._signals",
-              "deltatol._choices", "deltatol._addresses", "deltatol.io")),
+    (
+        "base",
+        (
+            "deltatol.errors",
+            "deltatol.units",
+            "deltatol.limits",
+            "deltatol.arrays",
+            "deltatol.rotations",
+            "deltatol._format",
+            "deltatol._arguments",
+            "deltatol._environment",
+            "deltatol._signals",
+            "deltatol._choices",
+            "deltatol._addresses",
+            "deltatol.io",
+        ),
+    ),
     ("description", ("deltatol.description",)),
     ("kinematics", ("deltatol.kinematics",)),
     ("tolerance", ("deltatol.tolerance",)),
@@ -201,8 +215,10 @@ def main(argv: list[str] | None = None) -> int:
         for name, members in facts["layers"].items():  # type: ignore[attr-defined]
             total = sum(lines[m] for m in members)
             print(f"{name:12s} {len(members):3d} modules {total:6d} lines")
-        print(f"edges {facts['edges']}; longest module {facts['longest_module']}; "
-              f"longest function {facts['longest_function']}")
+        print(
+            f"edges {facts['edges']}; longest module {facts['longest_module']}; "
+            f"longest function {facts['longest_function']}"
+        )
         for key in ("cycles", "upward", "private"):
             items = facts[key]
             assert isinstance(items, list)

@@ -56,4 +56,5 @@ def hessian_remainder(hessian: np.ndarray, centre: np.ndarray, half_width: np.nd
     """
     a = np.abs(centre) + half_width
     per_component = 0.5 * np.einsum("ndij,i,j->nd", np.abs(hessian), a, a)
-    return REMAINDER_SAFETY * np.linalg.norm(per_component, axis=1) + REMAINDER_FLOOR
+    bound: np.ndarray = REMAINDER_SAFETY * np.linalg.norm(per_component, axis=1) + REMAINDER_FLOOR
+    return bound

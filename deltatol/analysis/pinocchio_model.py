@@ -282,7 +282,8 @@ class PinocchioErrorModel:
             reach,
             rotation,
         )
-        return bound + REMAINDER_FLOOR
+        floored: np.ndarray = bound + REMAINDER_FLOOR
+        return floored
 
     # ------------------------------------------------------------------ checks
     def _edited(self, edit: _Edit, deviation: np.ndarray) -> pin.SE3:

@@ -125,7 +125,8 @@ def _centre_rate(
 ) -> float:  # pragma: no cover - compiled
     """Component r of leg a's sphere centre's rate w.r.t. parameter j [m per unit], at the
     actuator's (cos, sin) = (c, s): ``dw + c du + s dv``."""
-    return dw[a, r, j] + c * du[a, r, j] + s * dv[a, r, j]
+    value: float = dw[a, r, j] + c * du[a, r, j] + s * dv[a, r, j]
+    return value
 
 
 @numba.njit(parallel=True, cache=True)

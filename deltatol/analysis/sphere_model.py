@@ -101,7 +101,8 @@ class SphereErrorModel:
             return None
 
         def rate(field: str) -> np.ndarray:
-            return (getattr(plus, field) - getattr(minus, field)) / (2 * _RATE_STEP)
+            slope: np.ndarray = (getattr(plus, field) - getattr(minus, field)) / (2 * _RATE_STEP)
+            return slope
 
         dw, du, dv, dl, dt = (rate(f) for f in ("w", "u", "v", "radius", "tool"))
         sphere_rates = SphereRates(
@@ -179,7 +180,8 @@ class SphereErrorModel:
             sums = at.sums
         else:
             sums = self._derivatives(q, at.p, at.ok, second=False, weights=a)[2]
-        return REMAINDER_SAFETY * np.linalg.norm(0.5 * sums, axis=1) + REMAINDER_FLOOR
+        bound: np.ndarray = REMAINDER_SAFETY * np.linalg.norm(0.5 * sums, axis=1) + REMAINDER_FLOOR
+        return bound
 
     def exact(self, q: np.ndarray, deviations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, M, 3) exact tool-point errors [m] of the variants ``deviations`` (N, M, k) at poses

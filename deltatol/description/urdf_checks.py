@@ -23,9 +23,10 @@ import xml.etree.ElementTree as ET
 import xml.parsers.expat
 from collections.abc import Mapping
 
+from deltatol._arguments import NUMBER
 from deltatol.errors import DeltatolWarning, InvalidParameterError, ModelError, TooLargeError
 from deltatol.io.user_files import MAX_DESCRIPTION_BYTES, read_bytes
-from deltatol.units import NUMBER, parse_quantity
+from deltatol.units import parse_quantity
 
 #: [m] largest joint origin coordinate accepted
 MAX_COORDINATE = 1.0e3

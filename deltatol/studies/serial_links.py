@@ -63,7 +63,8 @@ class Sweep:
 
     @property
     def n_rows(self) -> int:
-        return self.q.shape[0] * len(LINKS) * self.samples
+        rows: int = self.q.shape[0] * len(LINKS) * self.samples
+        return rows
 
     def deviations(self) -> np.ndarray:
         """(P, 6, n) the swept deviations of each link [m]."""
@@ -73,11 +74,15 @@ class Sweep:
     def positions(self) -> np.ndarray:
         """(P, 6, n, 3) as-built tool points of every row [m]."""
         dev = self.deviations()
-        return self.nominal[:, None, None, :] + dev[..., None] * self.columns.transpose(0, 2, 1)[:, :, None, :]
+        built: np.ndarray = (
+            self.nominal[:, None, None, :] + dev[..., None] * self.columns.transpose(0, 2, 1)[:, :, None, :]
+        )
+        return built
 
     def deviation_norms(self) -> np.ndarray:
         """(P, 6, n) |as-built - nominal| of every row [m]."""
-        return np.abs(self.deviations()) * np.linalg.norm(self.columns, axis=1)[:, :, None]
+        moved: np.ndarray = np.abs(self.deviations()) * np.linalg.norm(self.columns, axis=1)[:, :, None]
+        return moved
 
 
 def sweep(robot: Robot, q: np.ndarray, spec: ToleranceSpec, samples: int = papers.SERIAL_SAMPLES) -> Sweep:

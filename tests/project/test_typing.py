@@ -1,4 +1,4 @@
-"""The public modules are ``mypy --strict`` clean (the list is ``[tool.mypy] files`` in pyproject.toml)."""
+"""The package is ``mypy --strict`` clean (``[tool.mypy]`` in pyproject.toml: strict, files = deltatol)."""
 
 from __future__ import annotations
 
@@ -14,11 +14,11 @@ pytestmark = pytest.mark.skipif(not (ROOT / "pyproject.toml").is_file(), reason=
 
 
 @pytest.mark.slow
-def test_the_public_api_is_typed_strictly() -> None:
+def test_the_package_is_typed_strictly() -> None:
     pytest.importorskip("mypy")
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
     assert config["strict"] is True
-    assert "deltatol/__init__.py" in config["files"]
+    assert config["files"] == ["deltatol"]
     result = subprocess.run(
         [sys.executable, "-m", "mypy", "--no-incremental", "--cache-dir", "/dev/null"],
         cwd=ROOT,

@@ -97,9 +97,7 @@ def test_asymmetric_bounds_units_and_distributions_are_exact(revolute: Descripti
         ("upper_arm_1=50mm", deltatol.InvalidParameterError, "not a manufacturing tolerance"),
     ],
 )
-def test_bad_items_are_refused(
-    revolute: Description, item: str, error: type[Exception], match: str
-) -> None:
+def test_bad_items_are_refused(revolute: Description, item: str, error: type[Exception], match: str) -> None:
     with pytest.raises(error, match=match):
         ToleranceSpec.parse([item], revolute)
 
@@ -119,9 +117,7 @@ def test_a_parameter_matched_twice_names_both_items(revolute: Description) -> No
         (["lower_arm_2*=10um"], "lower_arm_2", "lower_arm_2a"),  # one glob matching both
     ],
 )
-def test_derived_conflicts_are_refused(
-    revolute: Description, items: list[str], leader: str, follower: str
-) -> None:
+def test_derived_conflicts_are_refused(revolute: Description, items: list[str], leader: str, follower: str) -> None:
     with pytest.raises(ParameterConflictError, match="double counting") as info:
         ToleranceSpec.parse(items, revolute)
     assert info.value.names == [leader, follower]
