@@ -38,7 +38,7 @@ def _sym_turn(a: np.ndarray, b: np.ndarray, v: np.ndarray, out: np.ndarray) -> N
         out[r] = 0.5 * (b[r] * av + a[r] * bv) - v[r] * ab
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _rod_vectors(
     r0: np.ndarray,
     p0: np.ndarray,
@@ -65,7 +65,7 @@ def _rod_vectors(
         rt[r] = r0[r, 0] * tool[0] + r0[r, 1] * tool[1] + r0[r, 2] * tool[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _geometry_changes(
     frames: np.ndarray,
     elbow0: np.ndarray,
@@ -109,7 +109,7 @@ def _geometry_changes(
             dt[j, r] = s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _invert6(a_mat: np.ndarray, lu: np.ndarray, rhs: np.ndarray, inv: np.ndarray) -> bool:
     """The inverse of ``a_mat`` (6, 6) into ``inv``, column by column; False when it is singular."""
     for c in range(6):
@@ -122,7 +122,7 @@ def _invert6(a_mat: np.ndarray, lu: np.ndarray, rhs: np.ndarray, inv: np.ndarray
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _first_order(
     d: np.ndarray,
     rb: np.ndarray,
@@ -166,7 +166,7 @@ def _first_order(
             jac[3 + r, j] = x[j, 3 + r]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _pair_scalars(
     x: np.ndarray,
     d: np.ndarray,
@@ -192,7 +192,7 @@ def _pair_scalars(
             db_d[j, kk, 0], db_d[j, kk, 1], db_d[j, kk, 2] = tmp[0], tmp[1], tmp[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _pair_rhs(
     a1: int,
     a2: int,
@@ -232,7 +232,7 @@ def _pair_rhs(
         rhs[kk] = -g
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")  # a stage of the fused per-pose loop
 def _second_order(
     i: int,
     x: np.ndarray,
