@@ -89,7 +89,7 @@ return float(np.abs(p - ref).max())
            ("unassemblable", "robot.variant(lower_arm=0.1).fk([0.1, 0.2, 0.3])", ("assembl|reach|lower_arm",))]
     for cid, body, w in VAR:
         out.append(api(f"variant-{cid}", "variant", body, L + f"return str({body})", "refuse", w))
-    TS = "from deltatol.tolerance import ToleranceSpec\n" + L
+    TS = "from deltatol.tolerance.spec import ToleranceSpec\n" + L
     SPEC = [("string-not-list", "ToleranceSpec.parse('upper_arm_1=30um', robot.description)", ("upper_arm_1|list|string",)),
             ("bare", "ToleranceSpec.parse(['upper_arm_1=0.00003'], robot.description)", ("upper_arm_1",)),
             ("none", "ToleranceSpec.parse(None, robot.description)", ("none|tolerance",)),
@@ -102,7 +102,7 @@ return float(np.abs(p - ref).max())
             ("symmetric-nan", "ToleranceSpec.symmetric({'upper_arm_1': float('nan')})", ("upper_arm_1",))]
     for cid, body, w in SPEC:
         out.append(api(f"spec-{cid}", "tolerance", body, TS + f"return str({body})", "any" if cid in ("string-not-list", "bare") else "refuse", w))
-    WS = "from deltatol import workspace\n" + L
+    WS = "from deltatol.tolerance import workspace\n" + L
     WSC = [("counts-zero", "workspace.joint_grid(robot, counts=0)", ("0|count",)), ("counts-negative", "workspace.joint_grid(robot, counts=-3)", ("-3",)),
            ("counts-float", "workspace.joint_grid(robot, counts=2.5)", ("2.5",)), ("counts-str", "workspace.joint_grid(robot, counts='3')", ("3|count",)),
            ("counts-huge", "workspace.joint_grid(robot, counts=10**6)", ("poses|limit",)), ("counts-wrong-len", "workspace.joint_grid(robot, counts=[3, 3])", ("3|count",)),
@@ -111,7 +111,7 @@ return float(np.abs(p - ref).max())
            ("csv-missing", "workspace.from_csv('none.csv', robot)", ("none.csv",))]
     for cid, body, w in WSC:
         out.append(api(f"workspace-{cid}", "workspace", body, WS + f"w = {body}; return len(w)", "refuse", w))
-    AN = "from deltatol.tolerance import ToleranceSpec\nfrom deltatol.analysis.engine import analyze\n" + L + \
+    AN = "from deltatol.tolerance.spec import ToleranceSpec\nfrom deltatol.analysis.engine import analyze\n" + L + \
         "spec = ToleranceSpec.parse(['upper_arm_?=30um'], robot.description)\nq = np.radians([[20.0, 30.0, 40.0], [50.0, 60.0, 70.0]])\n"
     ANC = [("nan-pose", "analyze(robot, spec, np.array([[0.1, 0.2, 0.3], [np.nan, 0.2, 0.3]]))", ("nan", "row|pose")),
            ("req-nan", "analyze(robot, spec, q, requirement=float('nan'))", ("requirement", "nan")),
@@ -143,7 +143,7 @@ return float(np.abs(p - ref).max())
            ("q-shape", "compensate(robot, robot.variant(upper_arm_1=0.4001), np.zeros((2, 5)))", ("3|shape",))]
     for cid, body, w in COC:
         out.append(api(f"compensate-{cid}", "compensation", body, CO + f"r = {body}; return str(r.ok)", "refuse", w))
-    CA = "from deltatol.calibration import identify\n" + L
+    CA = "from deltatol.analysis.calibration import identify\n" + L
     CAC = [("nan", "identify(robot, np.radians([[20.0, 30.0, 40.0]] * 5), np.full((5, 3), np.nan), ['upper_arm_1'])", ("nan",)),
            ("shape", "identify(robot, np.radians([[20.0, 30.0, 40.0]] * 5), np.zeros((4, 3)), ['upper_arm_1'])", ("measure|rows",)),
            ("too-few", "identify(robot, np.radians([[20.0, 30.0, 40.0]]), np.zeros((1, 3)))", ("measure|pose",)),
@@ -151,7 +151,7 @@ return float(np.abs(p - ref).max())
            ("same-pose", "identify(robot, np.radians([[20.0, 30.0, 40.0]] * 8), np.tile(robot.fk(np.radians([20.0, 30.0, 40.0])), (8, 1)), ['upper_arm_1', 'upper_arm_2', 'upper_arm_3'])", ())]
     for cid, body, w in CAC:
         out.append(api(f"calibrate-{cid}", "calibration", body, CA + f"r = {body}; return r.overrides", "any" if cid == "same-pose" else "refuse", w))
-    CF = "from deltatol import closed_form\n" + L + "g = robot.closed_form()\n"
+    CF = "from deltatol.kinematics import closed_form\n" + L + "g = robot.closed_form()\n"
     CFC = [("nan", "closed_form.forward(g, np.array([[np.nan, 0.2, 0.3]]))", "nan"), ("string", "closed_form.forward(g, 'abc')", "str|number"),
            ("shape", "closed_form.forward(g, np.zeros((2, 5)))", "3|shape"),
            ("unreachable", "closed_form.forward(closed_form.DeltaGeometry.from_parameters('revolute', {**robot.parameters, 'lower_arm': 0.05, "
@@ -177,4 +177,52 @@ import sys; sys.path.insert(0, __HARNESS__); from cases.fixtures import arm_fk
 v = robot.variant(**{'j2.x': 0.31}); q = np.array([0.7, -0.4])
 return float(np.abs(v.fk(q) - np.array(arm_fk(*q, l1=0.31))).max())""", "ok", setup=_arm,
                    check=lambda c, r: [] if r.result is not None and r.result < 1e-12 else [("silent wrong", f"differs by {r.result}")]))
+    out.extend(moved_cases())
+    return out
+
+
+#: old module path (deltatol 0.1) -> new path, a sample of deltatol/_moved.py's map
+MOVED = {"workspace": "tolerance.workspace", "robot": "kinematics.robot", "calibration": "analysis.calibration",
+         "closed_form": "kinematics.closed_form", "variants": "tolerance.variants", "sensitivity": "kinematics.indices",
+         "worst_case": "analysis.corners.zonotope", "analysis_files": "folders.analysis", "report": "folders.reproduce"}
+
+
+def _moved_ok(c, r):
+    res = r.result
+    if not isinstance(res, dict):
+        return [("silent wrong", f"no result: {res!r}")]
+    bad = {k: v for k, v in res.items() if not (v["same"] and v["warnings"] == 1 and v["names_new"])}
+    return [("misleading", f"old paths not the new module with one DeprecationWarning naming it: {bad}")] if bad else []
+
+
+def moved_cases():
+    out = []
+    body = f"MOVED = {MOVED!r}\n" + """
+import importlib, sys
+out = {}
+for old, new in MOVED.items():
+    for form in ("import", "from"):
+        sys.modules.pop(f"deltatol.{old}", None)
+        vars(deltatol).pop(old, None)  # as in a fresh process
+        with warnings.catch_warnings(record=True) as w:
+            warnings.simplefilter("always")
+            if form == "import":
+                mod = importlib.import_module(f"deltatol.{old}")
+            else:
+                exec(f"from deltatol import {old} as mod", globals())
+                mod = globals()["mod"]
+        dep = [str(x.message) for x in w if issubclass(x.category, DeprecationWarning)]
+        out[f"{form} {old}"] = {"same": mod is importlib.import_module(f"deltatol.{new}"), "warnings": len(dep),
+                               "names_new": all(f"deltatol.{new}" in m for m in dep)}
+return out
+"""
+    out.append(api("moved-modules", "moved", "old module paths (import deltatol.X, from deltatol import X) give the new module with one DeprecationWarning",
+                   body, "ok", check=_moved_ok))
+    out.append(api("moved-workspace-refuses", "moved", "the old path deltatol.workspace refuses counts=0 as the new one does",
+                   "import deltatol.workspace as ws\n" + L + "return len(ws.joint_grid(robot, counts=0))", "refuse", ("0|count",)))
+    out.append(api("moved-tolerance-names", "moved", "from deltatol.tolerance import ToleranceSpec (0.1's module, now a package) still works",
+                   "from deltatol.tolerance import Tolerance, ToleranceSpec\n" + L +
+                   "return str(ToleranceSpec.parse(['upper_arm_1=30um'], robot.description))", "ok"))
+    out.append(api("moved-description-names", "moved", "from deltatol.description import describe (0.1's module, now a package) still works",
+                   "from deltatol.description import Description, describe\nreturn describe('delta_revolute').path.name", "ok"))
     return out

@@ -149,11 +149,11 @@ def cases():
                     check=lambda c, r: [("silent wrong", f"the allocation's worst case {w} m over the requirement")]
                     if (w := json.loads((c.work / "a/summary.json").read_text()).get("certificate", {}).get("worst", 0) or 0) and isinstance(w, float) and w > 1e-4 * 1.0005 else []))
     out.append(Case("cmd-variants-arm", "variants of a 2R URDF: each file's j2 origin equals the index's deviation", ("cmd:variants", "fmt:urdf"),
-                    argv=["variants", "arm.urdf", "--tol", "j2.x=50um", "--mode", "sweep", "--n", "3", "--out", "v", "--in-process"],
+                    argv=["variants", "arm.urdf", "--tol", "j2.x=50um", "--mode", "sweep", "--count", "3", "--out", "v", "--in-process"],
                     setup=lambda c: c.write("arm.urdf", arm_urdf()), expect="ok", check=_chk_variants, timeout=60))
     for mode in ["corners", "sweep", "monte-carlo", "sobol"]:
         out.append(Case(f"cmd-variants-{mode}", f"variants --mode {mode} of the Delta", ("cmd:variants",),
-                        argv=["variants", D, "--tol", "upper_arm_1=30um", "--tol", "lower_arm_2=-20um:40um", "--mode", mode, "--n", "4", "--out", "v", "--in-process"],
+                        argv=["variants", D, "--tol", "upper_arm_1=30um", "--tol", "lower_arm_2=-20um:40um", "--mode", mode, "--count", "4", "--out", "v", "--in-process"],
                         expect="ok", timeout=90))
     out.append(Case("cmd-view-html", "view --html writes one page and starts no server", ("cmd:view",), argv=["view", D, "--html", "s.html", "--q", "20deg,30deg,40deg"],
                     expect="ok", check=_chk_view_html, timeout=60))
@@ -205,12 +205,95 @@ def cases():
     out.append(Case("cmd-study-delta-tolerance", "study delta-tolerance --grid 3", ("cmd:study",), argv=["study", "delta-tolerance", "--grid", "3", "--out", "s", "--quiet"],
                     expect="ok", timeout=200))
     out.append(Case("cmd-study-sensitivity", "study sensitivity --grid-plane 4", ("cmd:study",),
-                    argv=["study", "sensitivity", "--robot", D, "--grid-plane", "4", "--out", "s", "--quiet", "--in-process"], expect="ok", timeout=200))
-    out.append(Case("cmd-study-serial", "study serial-links kuka --points 2 --samples 5 --no-xlsx", ("cmd:study",),
-                    argv=["study", "serial-links", "--robot", "kuka_kr6", "--points", "2", "--samples", "5", "--no-xlsx", "--out", "s", "--quiet"], expect="ok", timeout=200))
+                    argv=["study", "sensitivity", D, "--grid-plane", "4", "--out", "s", "--quiet", "--in-process"], expect="ok", timeout=200))
+    out.append(Case("cmd-study-serial", "study serial-links kuka_kr6 --points 2 --link-samples 5 --no-xlsx", ("cmd:study",),
+                    argv=["study", "serial-links", "kuka_kr6", "--points", "2", "--link-samples", "5", "--no-xlsx", "--out", "s", "--quiet"], expect="ok", timeout=200))
     out.append(Case("cmd-reproduce-quick", "reproduce --quick --no-xlsx: a smoke run of every study", ("cmd:reproduce",),
                     argv=["reproduce", "--quick", "--no-xlsx", "--quiet", "--out", "r"], expect="ok", timeout=400))
     out.append(Case("cmd-analyze-workers", "analyze --workers 2 (a local Dask cluster): no process or file left", ("cmd:analyze", "concurrency"),
                     argv=["analyze", D, "--grid", "3", "--tol", "upper_arm_?=30um", "--samples", "100", "--require", "0.2mm", "--out", "o", "--quiet", "--workers", "2"],
                     expect="ok", timeout=200))
+    out.extend(deprecated_cases())
     return out
+
+
+# --- the old spellings of the redesign (deprecated aliases, kept for one release) --------------
+
+def _warned(r, old, new):
+    """(flags) unless stderr holds the one line `deltatol: warning: OLD is deprecated; use NEW`."""
+    line = f"deltatol: warning: {old} is deprecated; use {new}"
+    n = r.stderr.count(line)
+    return [] if n == 1 else [("misleading", f"{n} lines {line!r} on stderr, not one")]
+
+
+def _same_folder(c, a, b):
+    """(flags) unless folders a and b (under work) hold the same files with the same bytes."""
+    def files(rel):
+        top = c.work / rel
+        return {p.relative_to(top).as_posix(): p.read_bytes() for p in sorted(top.rglob("*")) if p.is_file()}
+    fa, fb = files(a), files(b)
+    if not fa:
+        return [("silent wrong", f"{a} holds no file")]
+    if fa.keys() != fb.keys():
+        return [("silent wrong", f"{a} and {b} hold different files: {sorted(fa.keys() ^ fb.keys())[:4]}")]
+    diff = [k for k in fa if fa[k] != fb[k]]
+    return [("silent wrong", f"{a} and {b} differ in {diff[:4]}")] if diff else []
+
+
+def deprecated_cases():
+    out = []
+    VN = ["variants", D, "--tol", "upper_arm_1=30um", "--mode", "sweep", "--in-process"]
+    out.append(Case("deprecated-variants-n", "variants --n 3 warns once and writes the same folder as --count 3", ("cmd:variants", "deprecated"),
+                    argv=VN + ["--n", "3", "--out", "v"], pre=[VN + ["--count", "3", "--out", "w"]], expect="ok", timeout=90,
+                    check=lambda c, r: _warned(r, "--n", "--count") + _same_folder(c, "v", "w")))
+    out.append(Case("deprecated-variants-n-twice", "variants --n 2 --n 3: one warning, the last value (as --count 3)", ("cmd:variants", "deprecated"),
+                    argv=VN + ["--n", "2", "--n", "3", "--out", "v"], pre=[VN + ["--count", "3", "--out", "w"]], expect="ok", timeout=90,
+                    check=lambda c, r: _warned(r, "--n", "--count") + _same_folder(c, "v", "w")))
+    out.append(Case("deprecated-variants-n-zero", "variants --n 0 (the old spelling of a bad count) is refused, naming --count",
+                    ("cmd:variants", "deprecated"), argv=VN[:5] + ["monte-carlo", "--in-process", "--n", "0", "--out", "v"],
+                    words=("--count|samples", "0"), timeout=60, check=lambda c, r: _warned(r, "--n", "--count")))
+    out.append(Case("deprecated-variants-n-text", "variants --n three: argparse's refusal, no traceback", ("cmd:variants", "deprecated"),
+                    argv=VN + ["--n", "three", "--out", "v"], words=("--n", "three"), timeout=60))
+    out.append(Case("deprecated-study-robot", "study sensitivity --robot delta_revolute warns and runs as the positional ROBOT",
+                    ("cmd:study", "deprecated"), argv=["study", "sensitivity", "--robot", D, "--grid-plane", "4", "--out", "s", "--quiet", "--in-process"],
+                    expect="ok", timeout=200, check=lambda c, r: _warned(r, "--robot", "the positional ROBOT")))
+    out.append(Case("deprecated-study-robot-both-same", "study sensitivity delta_revolute --robot delta_revolute (the same robot twice) runs",
+                    ("cmd:study", "deprecated"), argv=["study", "sensitivity", D, "--robot", D, "--grid-plane", "4", "--out", "s", "--quiet", "--in-process"],
+                    expect="ok", timeout=200, check=lambda c, r: _warned(r, "--robot", "the positional ROBOT")))
+    out.append(Case("deprecated-study-robot-conflict", "study sensitivity delta_revolute --robot delta_prismatic names two robots: refused",
+                    ("cmd:study", "deprecated"), argv=["study", "sensitivity", D, "--robot", "delta_prismatic", "--out", "s", "--quiet"],
+                    words=("ROBOT", "--robot", "delta_prismatic"), timeout=60))
+    out.append(Case("deprecated-study-robot-unknown", "study sensitivity --robot ghost: refused, naming the choices",
+                    ("cmd:study", "deprecated"), argv=["study", "sensitivity", "--robot", "ghost", "--out", "s", "--quiet"],
+                    words=("ghost", D), timeout=60))
+    out.append(Case("deprecated-study-robot-wrong-study", "study delta-tolerance --robot kuka_kr6: refused as with the positional ROBOT",
+                    ("cmd:study", "deprecated"), argv=["study", "delta-tolerance", "--robot", "kuka_kr6", "--out", "s", "--quiet"],
+                    words=("ROBOT",), timeout=60))
+    out.append(Case("deprecated-study-samples", "study serial-links kuka_kr6 --samples 5 warns and runs as --link-samples 5",
+                    ("cmd:study", "deprecated"), argv=["study", "serial-links", "kuka_kr6", "--points", "2", "--samples", "5", "--no-xlsx", "--out", "s", "--quiet"],
+                    expect="ok", timeout=200, check=lambda c, r: _warned(r, "--samples", "--link-samples")))
+    out.append(Case("deprecated-study-samples-huge", "study serial-links --samples 10^10 (old spelling): refused, naming --link-samples",
+                    ("cmd:study", "deprecated"), argv=["study", "serial-links", "kuka_kr6", "--samples", "10000000000", "--out", "s", "--quiet"],
+                    words=("--link-samples", "memory|bytes|limit"), timeout=60))
+    FREE = '[free]\n"upper_arm_?" = "2um:300um"\n'
+    AL = ["allocate", D, "--grid", "3", "--require", "0.1mm", "--out", "a", "--quiet", "--in-process", "--no-figures"]
+    out.append(Case("deprecated-allocate-tol-file", "allocate --tol-file f.toml warns and allocates as --free-file f.toml",
+                    ("cmd:allocate", "deprecated", "fmt:toml"), argv=AL + ["--tol-file", "f.toml"], pre=[AL[:7] + ["b", *AL[8:], "--free-file", "f.toml"]],
+                    setup=lambda c: c.write("f.toml", FREE), expect="ok", timeout=150,
+                    check=lambda c, r: _warned(r, "--tol-file", "--free-file") + _same_folder_csv(c, "a", "b", "allocation.csv")))
+    out.append(Case("deprecated-allocate-tol-file-and-free", "allocate --tol-file with --free items: refused, naming --free-file",
+                    ("cmd:allocate", "deprecated"), argv=AL + ["--free", "upper_arm_?=5um:100um", "--tol-file", "f.toml"],
+                    setup=lambda c: c.write("f.toml", FREE), words=("--free-file|both",), timeout=60))
+    out.append(Case("deprecated-allocate-tol-file-missing", "allocate --tol-file none.toml: refused, naming the file",
+                    ("cmd:allocate", "deprecated"), argv=AL + ["--tol-file", "none.toml"], words=("none.toml",), timeout=60))
+    for sub, argv in [("info", ["info", D, "--quiet"]), ("check", ["check", "--quiet"]),
+                      ("view", ["view", D, "--html", "s.html", "--quiet"]),
+                      ("compensate", ["compensate", D, "--grid", "3", "--as-built-set", "upper_arm_1=0.4001m", "--out", "c", "--quiet"])]:
+        out.append(Case(f"quiet-{sub}", f"{sub} --quiet (every command takes it)", (f"cmd:{sub}", "opt:quiet"), argv=argv, expect="ok", timeout=120,
+                        check=lambda c, r: [("misleading", "a warning printed with --quiet")] if "deltatol: warning" in r.stderr else []))
+    return out
+
+
+def _same_folder_csv(c, a, b, name):
+    ta, tb = (c.work / a / name).read_text(), (c.work / b / name).read_text()
+    return [] if ta == tb else [("silent wrong", f"{a}/{name} and {b}/{name} differ")]

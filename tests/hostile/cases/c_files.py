@@ -63,7 +63,7 @@ def cases():
     out.append(f("toml-devzero", "--tol-file symlink to /dev/zero", TA, ANA + ["--tol-file", "t.toml"], {}, "refuse", ("t.toml",), timeout=30,
                  special=lambda c: os.symlink("/dev/zero", c.work / "t.toml")))
     out.append(f("toml-canary", "--tol-file is the canary (a text file): the error must not print it", TA, ANA + ["--tol-file", "{canary}"], {}, "refuse", ("canary",)))
-    AL = ["allocate", D, "--grid", "3", "--out", "a", "--quiet", "--in-process", "--no-figures", "--require", "0.2mm", "--tol-file", "f.toml"]
+    AL = ["allocate", D, "--grid", "3", "--out", "a", "--quiet", "--in-process", "--no-figures", "--require", "0.2mm", "--free-file", "f.toml"]
     FREE = [("bare", '[free]\n"upper_arm_1" = "0.000005:0.0001"\n', ("upper_arm_1", "unit|um")),
             ("reversed", '[free]\n"upper_arm_1" = "100um:5um"\n', ("upper_arm_1",)),
             ("cost-negative", '[free]\n"upper_arm_1" = { tightest = "5um", loosest = "100um", b = -1 }\n', ("b|cost",)),

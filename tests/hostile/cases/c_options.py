@@ -177,7 +177,7 @@ def cases():
              ("cost-k-inf", F + ["--require", "0.1mm", "--cost-k", "inf"], ("--cost-k|k", "inf")),
              ("samples-small", F + ["--require", "0.1mm", "--probability", "0.99", "--samples", "10"], ("--samples", "10")),
              ("limit-param", ["--free", "motor_upper=1deg:2deg", "--require", "0.1mm"], ("motor_upper", "limit")),
-             ("tol-and-free", F + ["--tol-file", "x.toml", "--require", "0.1mm"], ("--free|both",)),
+             ("tol-and-free", F + ["--free-file", "x.toml", "--require", "0.1mm"], ("--free-file|both",)),
              ("distribution-bad", F + ["--require", "0.1mm", "--distribution", "truncnormal"], ("truncnormal",)),
              ("impossible", ["--free", "upper_arm_?=50um:100um", "--require", "1um"], ("1um|0.001|requirement|tightest",))]
     for cid, extra, w in ALLOC:
@@ -201,28 +201,28 @@ def cases():
     out.append(c("view-html-empty", "view --html ''", ("cmd:view", "opt:html"), ["view", D, "--html", ""], words=("--html",)))
     # study options
     S = [("dt-grid-1", ["delta-tolerance", "--grid", "1"], ("--grid", "1")), ("dt-grid-huge", ["delta-tolerance", "--grid", "1000"], ("--grid", "poses")),
-         ("dt-robot", ["delta-tolerance", "--robot", "kuka_kr6"], ("--robot",)), ("sens-norobot", ["sensitivity"], ("--robot",)),
-         ("sens-plane-0", ["sensitivity", "--robot", D, "--grid-plane", "0"], ("--grid-plane", "0")),
-         ("sens-plane-huge", ["sensitivity", "--robot", D, "--grid-plane", "100000"], ("--grid-plane",)),
-         ("sens-arm", ["sensitivity", "--robot", "kuka_kr6"], ("kuka_kr6",)), ("serial-delta", ["serial-links", "--robot", D], ("--robot", D)),
-         ("serial-points-0", ["serial-links", "--robot", "kuka_kr6", "--points", "0"], ("--points", "0")),
-         ("serial-samples-huge", ["serial-links", "--robot", "kuka_kr6", "--samples", "10000000000"], ("--samples|samples", "memory|bytes|limit")),
-         ("serial-seed-neg", ["serial-links", "--robot", "kuka_kr6", "--seed", "-1"], ("--seed",)),
+         ("dt-robot", ["delta-tolerance", "kuka_kr6"], ("ROBOT",)), ("sens-norobot", ["sensitivity"], ("ROBOT",)),
+         ("sens-plane-0", ["sensitivity", D, "--grid-plane", "0"], ("--grid-plane", "0")),
+         ("sens-plane-huge", ["sensitivity", D, "--grid-plane", "100000"], ("--grid-plane",)),
+         ("sens-arm", ["sensitivity", "kuka_kr6"], ("kuka_kr6",)), ("serial-delta", ["serial-links", D], ("ROBOT", D)),
+         ("serial-points-0", ["serial-links", "kuka_kr6", "--points", "0"], ("--points", "0")),
+         ("serial-samples-huge", ["serial-links", "kuka_kr6", "--link-samples", "10000000000"], ("--link-samples", "memory|bytes|limit")),
+         ("serial-seed-neg", ["serial-links", "kuka_kr6", "--seed", "-1"], ("--seed",)),
          ("cal-grid", ["calibration", "--grid", "5"], ("--grid",)), ("name-bad", ["tolerance"], ("tolerance",)),
-         ("cal-workers", ["calibration", "--workers", "2"], ("--workers",)), ("sens-workers-0", ["sensitivity", "--robot", D, "--workers", "0"], ("--workers", "0"))]
+         ("cal-workers", ["calibration", "--workers", "2"], ("--workers",)), ("sens-workers-0", ["sensitivity", D, "--workers", "0"], ("--workers", "0"))]
     for cid, extra, w in S:
         out.append(c(f"study-{cid}", f"study {' '.join(extra)}", ("cmd:study", "opt:study"), ["study", *extra, "--out", "s", "--quiet"], words=w, timeout=60))
     # variants options
     VA = ["variants", D, "--out", "v", "--in-process"]
-    VAR = [("n-zero", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--n", "0"], ("--n|samples", "0")),
-           ("n-negative", ["--tol", "upper_arm_1=30um", "--mode", "sweep", "--n", "-3"], ("--n|samples", "-3")),
-           ("n-huge", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--n", "10000000"], ("--n|files", "limit|65,536|too")),
+    VAR = [("n-zero", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--count", "0"], ("--count|samples", "0")),
+           ("n-negative", ["--tol", "upper_arm_1=30um", "--mode", "sweep", "--count", "-3"], ("--count|samples", "-3")),
+           ("n-huge", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--count", "10000000"], ("--count|files", "limit|65,536|too")),
            ("corners-many", ["--tol", "*.x=1um", "--tol", "*.y=1um", "--tol", "*.z=1um", "--tol", "*.roll=1urad", "--tol", "*.pitch=1urad", "--tol", "*.yaw=1urad"],
             ("corners", "2^18|262,144|262144")),
            ("mode-bad", ["--tol", "upper_arm_1=30um", "--mode", "grid"], ("grid", "corners")),
-           ("seed-neg", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--n", "3", "--seed", "-5"], ("--seed",)),
+           ("seed-neg", ["--tol", "upper_arm_1=30um", "--mode", "monte-carlo", "--count", "3", "--seed", "-5"], ("--seed",)),
            ("tol-bare", ["--tol", "upper_arm_1=0.00003"], ("upper_arm_1", "unit|um")),
-           ("sobol-n1", ["--tol", "upper_arm_1=30um", "--mode", "sobol", "--n", "1"], ("--n|sobol",))]
+           ("sobol-n1", ["--tol", "upper_arm_1=30um", "--mode", "sobol", "--count", "1"], ("--count|sobol",))]
     for cid, extra, w in VAR:
         e = "any" if cid == "sobol-n1" else "refuse"
         argv = (["variants", "arm.urdf", "--out", "v", "--in-process"] + extra) if cid == "corners-many" else VA + extra

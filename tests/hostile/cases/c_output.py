@@ -78,6 +78,6 @@ def cases():
                     ("cmd:analyze", "out", "concurrency"), argv=["analyze", D, "--grid", "3", "--tol", "upper_arm_1=30um", "--out", "o", "--quiet", "--in-process"],
                     concurrent=2, expect="any", words=("pid",), outputs_whole=("o",), timeout=120))
     out.append(Case("out-killed-then-rerun", "a variants run killed mid-write (SIGKILL) leaves nothing a rerun cannot clean",
-                    ("cmd:variants", "out", "signal"), shell="($DT variants delta_revolute --tol 'upper_arm_?=30um' --mode monte-carlo --n 400 --in-process --out v >/dev/null 2>&1 & p=$!; sleep 5; kill -9 $p; wait $p); $DT variants delta_revolute --tol upper_arm_1=30um --in-process --out v",
+                    ("cmd:variants", "out", "signal"), shell="($DT variants delta_revolute --tol 'upper_arm_?=30um' --mode monte-carlo --count 400 --in-process --out v >/dev/null 2>&1 & p=$!; sleep 5; kill -9 $p; wait $p); $DT variants delta_revolute --tol upper_arm_1=30um --in-process --out v",
                     expect="ok", timeout=120, check=lambda c, r: [] if (c.work / "v/index.csv").exists() else [("silent wrong", "rerun did not write v")]))
     return out

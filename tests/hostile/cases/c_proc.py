@@ -22,14 +22,14 @@ def cases():
     out.append(s("term-analyze", "SIGTERM during analyze (in process): one line, exit 143, nothing left", LONG + ["--in-process"], signal.SIGTERM, 8, "cmd:analyze"))
     out.append(s("int-analyze-workers", "Ctrl-C during analyze --workers 2: no Dask process left", LONG + ["--workers", "2"], signal.SIGINT, 12, "cmd:analyze"))
     out.append(s("term-analyze-workers", "SIGTERM during analyze --workers 2: no Dask process left", LONG + ["--workers", "2"], signal.SIGTERM, 12, "cmd:analyze"))
-    out.append(s("int-variants", "Ctrl-C during variants", ["variants", D, "--tol", "upper_arm_?=30um", "--mode", "monte-carlo", "--n", "3000", "--out", "v", "--in-process"],
+    out.append(s("int-variants", "Ctrl-C during variants", ["variants", D, "--tol", "upper_arm_?=30um", "--mode", "monte-carlo", "--count", "3000", "--out", "v", "--in-process"],
                  signal.SIGINT, 6, "cmd:variants"))
-    out.append(s("term-variants", "SIGTERM during variants", ["variants", D, "--tol", "upper_arm_?=30um", "--mode", "monte-carlo", "--n", "3000", "--out", "v", "--in-process"],
+    out.append(s("term-variants", "SIGTERM during variants", ["variants", D, "--tol", "upper_arm_?=30um", "--mode", "monte-carlo", "--count", "3000", "--out", "v", "--in-process"],
                  signal.SIGTERM, 6, "cmd:variants"))
     out.append(s("int-allocate", "Ctrl-C during allocate", ["allocate", D, "--grid", "9", "--free", "upper_arm_?=2um:300um", "--free", "lower_arm_?[ab]=2um:300um",
                                                           "--require", "0.1mm", "--out", "a", "--quiet", "--in-process"], signal.SIGINT, 8, "cmd:allocate"))
     out.append(s("int-study", "Ctrl-C during study delta-tolerance", ["study", "delta-tolerance", "--grid", "15", "--out", "s", "--quiet"], signal.SIGINT, 8, "cmd:study"))
-    out.append(s("term-study", "SIGTERM during study sensitivity", ["study", "sensitivity", "--robot", D, "--grid-plane", "30", "--out", "s", "--quiet", "--in-process"],
+    out.append(s("term-study", "SIGTERM during study sensitivity", ["study", "sensitivity", D, "--grid-plane", "30", "--out", "s", "--quiet", "--in-process"],
                  signal.SIGTERM, 8, "cmd:study"))
     out.append(s("int-calibrate", "Ctrl-C during calibrate (early)", ["calibrate", D, "--measurements", "m.csv", "--out", "k"], signal.SIGINT, 2.5, "cmd:calibrate",
                  setup=lambda c: c.write("m.csv", __import__("cases.fixtures", fromlist=["x"]).delta_measurements(
