@@ -128,79 +128,6 @@ def _mul_motion_lanes(a: np.ndarray, x: np.ndarray, ix: int, kind: int, out: np.
             out[4 * i + 3, v] = a[4 * i + 3, v]
 
 
-@numba.njit(cache=True, inline="always")
-def _edit(
-    placements: np.ndarray,
-    rows: np.ndarray,
-    offset: np.ndarray,
-    params: np.ndarray,
-    twists: np.ndarray,
-    count: np.ndarray,
-    low: np.ndarray,
-    high: np.ndarray,
-    dev: np.ndarray,
-    p: int,
-    s: int,
-    e: int,
-    how: int,
-    built: np.ndarray,
-) -> None:  # pragma: no cover - compiled
-    """``built[0]`` = placement ``e``'s as-built value at pose ``p``, variant ``s``: its
-    ``BY_CORNER`` row where every deviation is at a bound, else (``DIRECT``) the product of
-    its exponentials (see ``_exact``)."""
-    listed = how == BY_CORNER
-    c = 0
-    if listed:
-        for i in range(count[e]):
-            j = params[e, i]
-            x = dev[p, s, j]
-            up = x == high[j]
-            listed &= up | (x == low[j])
-            c |= int(up) << i
-    if listed:
-        row = np.uint64(offset[e] + c)
-        for i in range(12):
-            built[0, i] = rows[row, i]
-        return
-    # DIRECT (or a value the table lacks): the exponentials of the deviations
-    _copy(placements, e, built, 0)
-    for i in range(count[e] - 1, -1, -1):
-        _exp6(dev[p, s, params[e, i]], twists[e], i, built, 1)
-        _mul(built, 1, built, 0, built, 2)
-        _copy(built, 2, built, 0)
-
-
-@numba.njit(cache=True, inline="always")
-def _store(
-    acc: np.ndarray, tool: np.ndarray, p: int, first: int, used: int, out: np.ndarray
-) -> None:  # pragma: no cover - compiled
-    """``out[p, first + v]`` = the error (point [m], rotation vector [rad]) of the as-built tool
-    pose ``acc[:, v]`` from the nominal ``tool``, for the first ``used`` lanes."""
-    for v in range(used):
-        s = first + v
-        out[p, s, 0] = acc[3, v] - tool[3]
-        out[p, s, 1] = acc[7, v] - tool[7]
-        out[p, s, 2] = acc[11, v] - tool[11]
-        # the rotation vector of R tool_R^T, from its trace and antisymmetric part
-        trace = 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for j in range(3):
-            r0, r1, r2 = acc[j, v], acc[4 + j, v], acc[8 + j, v]
-            n0, n1, n2 = tool[j], tool[4 + j], tool[8 + j]
-            trace += r0 * n0 + r1 * n1 + r2 * n2
-            ax += r2 * n1 - r1 * n2
-            ay += r0 * n2 - r2 * n0
-            az += r1 * n0 - r0 * n1
-        sin2 = math.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(theta)
-        small = sin2 < 1e-8
-        scale = 0.5 + sin2 * sin2 / 48.0 if small else math.atan2(0.5 * sin2, 0.5 * (trace - 1.0)) / sin2
-        out[p, s, 3] = ax * scale
-        out[p, s, 4] = ay * scale
-        out[p, s, 5] = az * scale
-
-
 @numba.njit(cache=True, nogil=True)
 def _exact(
     start: int,
@@ -276,10 +203,29 @@ def _exact(
                     for i in range(12):
                         for v in range(lanes):
                             edit[i, v] = columns[i, base + np.uint64(v)]
-                else:
+                else:  # written out here, not called: the corner rows go straight into the lanes
                     for v in range(lanes):
                         s = min(first + v, samples - 1)  # the last lanes repeat the last variant
-                        _edit(placements, rows, offset, params, twists, count, low, high, dev, p, s, e, how, built)
+                        listed = how == BY_CORNER
+                        c = 0
+                        if listed:
+                            for i in range(count[e]):
+                                j = params[e, i]
+                                x = dev[p, s, j]
+                                up = x == high[j]
+                                listed &= up | (x == low[j])
+                                c |= int(up) << i
+                        if listed:
+                            row = np.uint64(offset[e] + c)
+                            for i in range(12):
+                                edit[i, v] = rows[row, i]
+                            continue
+                        # DIRECT (or a value the table lacks): the exponentials of the deviations
+                        _copy(placements, e, built, 0)
+                        for i in range(count[e] - 1, -1, -1):
+                            _exp6(dev[p, s, params[e, i]], twists[e], i, built, 1)
+                            _mul(built, 1, built, 0, built, 2)
+                            _copy(built, 2, built, 0)
                         for i in range(12):
                             edit[i, v] = built[0, i]
                 if e == 0:
@@ -292,7 +238,29 @@ def _exact(
                     _mul_motion_lanes(tmp, motion, e, kinds[e], acc)
                 else:
                     acc, tmp = tmp, acc
-            _store(acc, tool, p, first, min(lanes, samples - first), out)
+            for v in range(min(lanes, samples - first)):
+                s = first + v
+                out[p, s, 0] = acc[3, v] - tool[3]
+                out[p, s, 1] = acc[7, v] - tool[7]
+                out[p, s, 2] = acc[11, v] - tool[11]
+                # the rotation vector of R tool_R^T, from its trace and antisymmetric part
+                trace = 0.0
+                ax = 0.0
+                ay = 0.0
+                az = 0.0
+                for j in range(3):
+                    r0, r1, r2 = acc[j, v], acc[4 + j, v], acc[8 + j, v]
+                    n0, n1, n2 = tool[j], tool[4 + j], tool[8 + j]
+                    trace += r0 * n0 + r1 * n1 + r2 * n2
+                    ax += r2 * n1 - r1 * n2
+                    ay += r0 * n2 - r2 * n0
+                    az += r1 * n0 - r0 * n1
+                sin2 = math.sqrt(ax * ax + ay * ay + az * az)  # 2 sin(theta)
+                small = sin2 < 1e-8
+                scale = 0.5 + sin2 * sin2 / 48.0 if small else math.atan2(0.5 * sin2, 0.5 * (trace - 1.0)) / sin2
+                out[p, s, 3] = ax * scale
+                out[p, s, 4] = ay * scale
+                out[p, s, 5] = az * scale
 
 
 def exact(chain: tuple[np.ndarray, ...], *tables: object, samples: int, lanes: int) -> np.ndarray:
