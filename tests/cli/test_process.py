@@ -58,7 +58,7 @@ def _run_until_busy(args: list[str], cpu_seconds: float, log: Path) -> tuple[sub
     """``python -m deltatol ARGS`` once it has spent ``cpu_seconds`` of CPU (imports, the robot,
     then the work itself)."""
     with log.open("wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen([sys.executable, "-P", "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err)
     process = psutil.Process(proc.pid)
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline and proc.poll() is None:
@@ -102,7 +102,7 @@ def test_a_signal_closes_the_local_cluster(tmp_path: Path, signum: int) -> None:
     args = [*LONG["analyze"][:-1], "--workers", "2", "--out", str(out)]
     log = tmp_path / "stderr.txt"
     with log.open("wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen([sys.executable, "-P", "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err)
     parent = psutil.Process(proc.pid)
     try:
         deadline = time.monotonic() + 120
@@ -135,7 +135,10 @@ def test_a_terminal_ctrl_c_reaches_the_workers_too_and_none_prints(tmp_path: Pat
     log = tmp_path / "stderr.txt"
     with log.open("wb") as err:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "deltatol", *args], stdout=subprocess.DEVNULL, stderr=err, start_new_session=True
+            [sys.executable, "-P", "-m", "deltatol", *args],
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+            start_new_session=True,
         )
     parent = psutil.Process(proc.pid)
     try:
@@ -166,7 +169,7 @@ def test_a_signal_ends_the_viewer_like_every_command(tmp_path: Path, signum: int
     """``deltatol view`` serving a scene: the signal stops it with its status and one line, and
     its meshcat server is gone."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "deltatol", "view", "kuka_kr6", "--q", "0,-60deg,30deg,0,0,0"],
+        [sys.executable, "-P", "-m", "deltatol", "view", "kuka_kr6", "--q", "0,-60deg,30deg,0,0,0"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         env={**os.environ, "BROWSER": "true"},  # no browser is opened
@@ -343,11 +346,14 @@ def _grandchildren_die_with(script: str, tmp_path: Path, count: int) -> None:
     """Run ``script`` in a child Python that prints the pids it started (one line, space
     separated) and then sleeps; SIGKILL the child; its processes must be gone within 10 s."""
     child = subprocess.Popen(
-        [sys.executable, "-c", textwrap.dedent(script)],
+        [sys.executable, "-P", "-c", textwrap.dedent(script)],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         cwd=tmp_path,
-        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), str(TESTS / "analysis"), str(TESTS.parent)])},
+        env={
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join([str(TESTS), str(TESTS / "analysis")]),
+        },  # deltatol: the installed one
     )
     try:
         assert child.stdout is not None
@@ -423,7 +429,7 @@ def test_a_reader_that_goes_away_ends_the_command_quietly(tmp_path: Path) -> Non
 def test_a_full_stdout_is_one_error_line(argv: list[str], tmp_path: Path) -> None:
     with open("/dev/full", "w") as full:
         done = subprocess.run(
-            [sys.executable, "-m", "deltatol", *argv], stdout=full, stderr=subprocess.PIPE, text=True, timeout=120
+            [sys.executable, "-P", "-m", "deltatol", *argv], stdout=full, stderr=subprocess.PIPE, text=True, timeout=120
         )
     assert done.returncode == 2
     assert done.stderr.splitlines() == ["deltatol: error: cannot write the standard output: No space left on device"]
@@ -441,7 +447,7 @@ def test_a_local_cluster_leaves_no_scratch_folder(interrupt: bool, tmp_path: Pat
     args = ["analyze", "delta_revolute", "--grid", "3", "--tol", "upper_arm_?=30um", "--samples", "100"]
     args += ["--require", "0.2mm", "--out", str(tmp_path / "o"), "--quiet", "--workers", "2"]
     env = {**os.environ, "TMPDIR": str(scratch)}
-    proc = subprocess.Popen([sys.executable, "-m", "deltatol", *args], env=env, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, "-P", "-m", "deltatol", *args], env=env, stderr=subprocess.PIPE)
     if interrupt:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None and not list(scratch.glob("deltatol-dask-*")):
@@ -478,7 +484,7 @@ except KeyboardInterrupt as exc:
 def test_a_signal_raised_inside_a_gc_callback_is_delivered_again() -> None:
     """Python ignores an exception raised in a garbage-collector callback (Dask runs one): the
     signal must still end the command, without an 'Exception ignored' traceback."""
-    proc = subprocess.run([sys.executable, "-c", _GC_SIGNAL], capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-P", "-c", _GC_SIGNAL], capture_output=True, text=True, timeout=60)
     assert proc.stdout.strip() == f"interrupted {int(signal.SIGTERM)}", proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr and "ignored" not in proc.stderr
 
@@ -518,7 +524,7 @@ def test_the_command_line_ends_the_process_after_its_exit_hooks() -> None:
     """``main()`` on the process's own command line ends the process with the command's status
     once the exit hooks have run (no second of module teardown under Python's default handlers,
     where a late SIGTERM killed the process silently)."""
-    proc = subprocess.run([sys.executable, "-c", _ENDS_HERE], capture_output=True, text=True, timeout=120)
+    proc = subprocess.run([sys.executable, "-P", "-c", _ENDS_HERE], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "tool frame: tool0" in proc.stdout and proc.stdout.rstrip().endswith("exit hook ran")
     assert "after main" not in proc.stdout
