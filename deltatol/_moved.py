@@ -13,8 +13,9 @@ import importlib.machinery
 import importlib.util
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import ModuleType
+from typing import Any
 
 #: old module path -> new module path
 MOVED: dict[str, str] = {
@@ -88,3 +89,23 @@ def install() -> None:
     """Put the finder on ``sys.meta_path`` once."""
     if not any(isinstance(finder, MovedFinder) for finder in sys.meta_path):
         sys.meta_path.append(MovedFinder())
+
+
+def old_names(package: str, module: str) -> Callable[[str], Any]:
+    """A module ``__getattr__`` for ``package``, a 0.1 module that is now a package: a name of the
+    old module comes from ``package.module`` with one DeprecationWarning; a submodule of the
+    package is imported as usual, without one."""
+
+    def look_up(name: str) -> Any:
+        if name.startswith("__") or importlib.util.find_spec(f"{package}.{name}") is not None:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(f"{package}.{module}"), name)  # AttributeError if it never was
+        warnings.warn(
+            f"{package}.{name} is now {package}.{module}.{name}; the old path goes in the next release",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        setattr(sys.modules[package], name, value)  # warned once: ``from x import name`` looks a name up twice
+        return value
+
+    return look_up

@@ -36,6 +36,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "deltatol._signals",
             "deltatol._choices",
             "deltatol._addresses",
+            "deltatol._moved",
             "deltatol.io",
         ),
     ),
