@@ -2,8 +2,10 @@
 
 Constants, names, arithmetic, comparisons, boolean and conditional expressions, list / tuple /
 set / dict displays, subscripts and slices, calls of the functions :func:`offered_functions`
-lists, and attribute access only on namespaces and ``load_yaml`` dictionaries; everything else is
-refused (:class:`RefusedError`). Every value is bounded (:data:`MAX_INT_BITS`,
+lists, attribute access only on namespaces and ``load_yaml`` dictionaries, and calls of the
+data methods :data:`METHODS` lists (``xyz.split(' ')``, ``name.startswith('ur')``,
+``limits.get('effort', 0)``: no method that mutates, formats or reaches an object); everything
+else is refused (:class:`RefusedError`). Every value is bounded (:data:`MAX_INT_BITS`,
 :data:`MAX_VALUE_SIZE`, :data:`MAX_FACTORIAL`; past one, :class:`TooLargeError`).
 :class:`deltatol.description.xacro_sandbox.Sandbox` puts it in place of xacro's ``eval``.
 """
@@ -17,8 +19,8 @@ import functools
 import math
 import operator
 import re
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any, Protocol, TypeVar
+from collections.abc import Callable, Collection, ItemsView, Iterable, KeysView, Mapping, Sequence, ValuesView
+from typing import Any, Protocol, TypeVar, cast
 
 import xacro
 
@@ -65,7 +67,10 @@ class TooLargeError(Exception):
 _DATA_TYPES = frozenset(
     {bool, int, float, complex, str, bytes, type(None), list, tuple, dict, set, frozenset, range, slice}
     | {datetime.date, datetime.datetime, datetime.time}  # yaml timestamps
+    | {type({}.keys()), type({}.values()), type({}.items())}  # what dict.keys() ... give
 )
+#: the containers whose items are counted one by one (dict views: as large as their dict)
+_SEQUENCES: tuple[type[Collection[Any]], ...] = (list, tuple, set, frozenset, KeysView, ValuesView, ItemsView)
 
 
 _BINARY: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
@@ -183,6 +188,8 @@ def _is_data(value: object) -> bool:
 def _kind(value: object) -> str:
     if isinstance(value, xacro.Table):
         return "namespace"
+    if isinstance(value, _Method):
+        return "method"
     if callable(value):
         return "function"
     return f"{type(value).__name__} object"
@@ -202,7 +209,7 @@ def value_size(value: object, cap: int = MAX_VALUE_SIZE) -> int:
             total += 2 * len(item) + 1
             stack.extend(dict.keys(item))
             stack.extend(dict.values(item))
-        elif isinstance(item, list | tuple | set | frozenset):
+        elif isinstance(item, _SEQUENCES):
             total += len(item) + 1
             stack.extend(item)
         elif isinstance(item, range):
@@ -252,6 +259,76 @@ def _precheck(op: type[ast.operator], left: Any, right: Any) -> None:
             for number in (width, precision):
                 if number == "*" or (number and int(number) > 1000):
                     raise RefusedError(f"a printf width or precision {number!r} is not allowed (at most 1000)")
+
+
+def _replace(text: str, old: str, new: str, count: int = -1) -> str:
+    """``str.replace``, its result's length computed (and bounded) before it is built."""
+    if not (type(text) is str and isinstance(old, str) and isinstance(new, str) and isinstance(count, int)):
+        raise TypeError("str.replace takes strings and a count")
+    found = text.count(old) if old else len(text) + 1
+    if count >= 0:
+        found = min(found, count)
+    size = len(text) + found * (len(new) - len(old))
+    if size > MAX_VALUE_SIZE:
+        raise TooLargeError("the characters of one value", size, MAX_VALUE_SIZE, "MAX_VALUE_SIZE")
+    return text.replace(old, new, count)
+
+
+def _join(separator: str, items: Iterable[Any]) -> str:
+    """``str.join``, its result's length computed (and bounded) before it is built."""
+    if not isinstance(items, (str, dict, *_SEQUENCES)):
+        raise TypeError(f"can only join an iterable of strings, not {type(items).__name__}")
+    parts: list[Any] = list(items)
+    size = sum(len(p) for p in parts if isinstance(p, str)) + len(separator) * max(len(parts) - 1, 0)
+    if size > MAX_VALUE_SIZE:
+        raise TooLargeError("the characters of one value", size, MAX_VALUE_SIZE, "MAX_VALUE_SIZE")
+    return separator.join(parts)
+
+
+_STR_METHODS = (
+    "split", "rsplit", "splitlines", "partition", "rpartition", "strip", "lstrip", "rstrip",
+    "lower", "upper", "capitalize", "title", "swapcase", "casefold",
+    "startswith", "endswith", "find", "rfind", "index", "rindex", "count",
+    "isdigit", "isdecimal", "isnumeric", "isalpha", "isalnum", "isspace", "islower", "isupper",
+    "istitle", "isidentifier", "removeprefix", "removesuffix",
+)  # fmt: skip
+
+#: the methods an expression may call on a value, by the value's kind: none mutates its value,
+#: none formats (``str.format`` reads attributes of its arguments), none makes a text much
+#: longer than its value unbounded (``replace``, ``join`` check the result's length first;
+#: ``center``, ``ljust``, ``zfill``, ``expandtabs``, ``encode`` are not offered) [name -> function]
+METHODS: dict[str, dict[str, Callable[..., Any]]] = {
+    "str": {**{name: getattr(str, name) for name in _STR_METHODS}, "replace": _replace, "join": _join},
+    "dict": {"get": dict.get, "keys": dict.keys, "values": dict.values, "items": dict.items},
+    "list": {"index": list.index, "count": list.count},
+    "tuple": {"index": tuple.index, "count": tuple.count},
+}
+#: the attributes every dict has (on a ``load_yaml`` dictionary, xacro finds these before keys)
+_DICT_ATTRIBUTES = frozenset(name for name in dir(dict) if not name.startswith("_"))
+
+
+def _methods_of(value: object) -> tuple[str, dict[str, Callable[..., Any]]] | None:
+    """The kind of ``value`` and its offered methods, for the data that has some."""
+    if type(value) is str:
+        return "str", METHODS["str"]
+    if isinstance(value, dict) and (type(value) is dict or isinstance(value, xacro.YamlDictWrapper)):
+        return "dict", METHODS["dict"]
+    if type(value) is list or isinstance(value, xacro.YamlListWrapper):
+        return "list", METHODS["list"]
+    if type(value) is tuple:
+        return "tuple", METHODS["tuple"]
+    return None
+
+
+class _Method:
+    """A method of :data:`METHODS` with the value it was read from: only ever called, never a value."""
+
+    __slots__ = ("function", "name", "owner")
+
+    def __init__(self, owner: object, name: str, function: Callable[..., Any]) -> None:
+        self.owner = owner
+        self.name = name
+        self.function = function
 
 
 class Evaluator:
@@ -331,11 +408,20 @@ class Evaluator:
                     return base[node.attr]
                 except KeyError:
                     raise NameError(f"name {node.attr!r} is not defined") from None
+            methods = _methods_of(base)
+            if methods is not None and node.attr in methods[1]:  # 'a b'.split, d.get
+                return _Method(base, node.attr, methods[1][node.attr])
             if isinstance(base, xacro.YamlDictWrapper):  # a key of load_yaml's data
+                if node.attr in _DICT_ATTRIBUTES:  # xacro finds dict's own attribute first
+                    raise RefusedError(f"the method dict.{node.attr} is not offered")
                 return base[node.attr]
+            if methods is not None and hasattr(base, node.attr):
+                offered = ", ".join(sorted(methods[1]))
+                raise RefusedError(f"the method {methods[0]}.{node.attr} is not offered (offered: {offered})")
             raise RefusedError(
                 f"attribute access '.{node.attr}' on a {_kind(base)} is not allowed (only namespaces such "
-                "as math, python, xacro or an include's ns, and load_yaml dictionaries, have attributes here)"
+                "as math, python, xacro or an include's ns, load_yaml dictionaries, and the methods of "
+                "strings, lists and dictionaries that read them, have attributes here)"
             )
         return self.value(node)
 
@@ -344,9 +430,9 @@ class Evaluator:
         for node in nodes:
             if isinstance(node, ast.Starred):
                 sequence = self.value(node.value)
-                if not isinstance(sequence, str | bytes | list | tuple | dict | set | frozenset | range):
+                if not isinstance(sequence, (str, bytes, dict, range, *_SEQUENCES)):  # no iterator
                     raise TypeError(f"'{type(sequence).__name__}' object is not iterable")
-                items.extend(sequence)
+                items.extend(cast("Iterable[Any]", sequence))
             else:
                 items.append(self.value(node))
         return items
@@ -359,9 +445,13 @@ class Evaluator:
 
     def _call(self, node: ast.Call) -> Any:
         func = self.reference(node.func)
-        entry = self.functions.get(id(func))
-        if entry is None or entry[0] is not func:
-            raise RefusedError(f"calling {ast.unparse(node.func)!r} (a {_kind(func)}) is not allowed")
+        if isinstance(func, _Method):
+            implementation: Callable[..., Any] = functools.partial(func.function, func.owner)
+        else:
+            entry = self.functions.get(id(func))
+            if entry is None or entry[0] is not func:
+                raise RefusedError(f"calling {ast.unparse(node.func)!r} (a {_kind(func)}) is not allowed")
+            implementation = entry[1]
         args = self._items(node.args)
         kwargs: dict[str, Any] = {}
         for keyword in node.keywords:
@@ -369,7 +459,7 @@ class Evaluator:
                 kwargs.update(self._mapping(keyword.value))
             else:
                 kwargs[keyword.arg] = self.value(keyword.value)
-        result = checked(entry[1](*args, **kwargs))
+        result = checked(implementation(*args, **kwargs))
         if not _is_data(result):
             raise RefusedError(f"{ast.unparse(node)!r} gives a {_kind(result)}, not a value")
         return result

@@ -8,10 +8,12 @@ names. While a :class:`Sandbox` is active (one expansion, under deltatol's xacro
   over an explicit whitelist of ``ast`` nodes: constants, names, arithmetic, comparisons,
   boolean and conditional expressions, list / tuple / set / dict displays, subscripts and
   slices, calls of the functions listed in :func:`offered_functions` (the ``math`` module, the
-  data built-ins xacro exposes, ``xacro.arg``, ``xacro.load_yaml`` ...), and attribute access
+  data built-ins xacro exposes, ``xacro.arg``, ``xacro.load_yaml`` ...), attribute access
   only on namespaces (``math.pi``, ``python.len``, ``xacro.load_yaml``, an include's ``ns``)
-  and on ``load_yaml`` dictionaries (a key). Everything else (attributes of other objects,
-  ``str.format``, lambdas, comprehensions, f-strings, ``:=``, dunder names) is refused;
+  and on ``load_yaml`` dictionaries (a key), and calls of the reading methods of strings,
+  lists and dicts (``xacro_eval.METHODS``: ``xyz.split(' ')``, ``d.get(k)``). Everything else
+  (attributes of other objects, mutating methods, ``str.format``, lambdas, comprehensions,
+  f-strings, ``:=``, dunder names) is refused;
 - files are read (``xacro:include``, ``load_yaml``) only inside the description's folder (or
   the ROS package holding it), the bundled robots folder and the package folders deltatol
   searches, symlinks resolved; ``$(env)`` and ``$(optenv)`` are refused;

@@ -331,14 +331,15 @@ def test_every_command_that_reads_a_robot_takes_trust() -> None:
 
 
 def test_trusted_mode_expands_what_the_default_refuses(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A comprehension and a string method: legitimate, refused by default, expanded with trust."""
+    """A comprehension (beside a string method, which the default allows): legitimate, refused by
+    default, expanded with trust."""
     body = (
         '<xacro:property name="side" value="left"/>'
         '<xacro:property name="reaches" value="${[0.1 * k for k in python.range(1, 4)]}"/>'
     )
     reach = "${python.sum(reaches) if side.upper() == 'LEFT' else 0.0}"
     path = _write(tmp_path / "robot" / "arm.urdf.xacro", body, reach=reach)
-    with pytest.raises(UnsafeDescriptionError, match=r"'\.upper' on a str"):
+    with pytest.raises(UnsafeDescriptionError, match="a comprehension is not allowed"):
         deltatol.load(path)
     robot = deltatol.load(path, trusted=True)
     assert robot.description.trusted
@@ -510,7 +511,9 @@ def test_hooks_are_removed_after_every_expansion(tmp_path: Path) -> None:
 
 def _corpus() -> list[Path]:
     bundled = [description.resolve(name) for name in description.bundled_robots()]
-    data = sorted((Path(__file__).parents[1] / "data").rglob("*.xacro"))
+    # the test fixtures at the top of tests/data; the ROS packages vendored below it expand with
+    # their arguments and package folder in tests/project/test_ros_descriptions.py
+    data = sorted((Path(__file__).parents[1] / "data").glob("*.xacro"))
     dist = importlib.metadata.distribution("example-robot-data")
     share = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
     return bundled + data + sorted(share.rglob("*.xacro"))
@@ -616,3 +619,126 @@ def test_the_cached_lexer_leaves_expansions_unchanged(monkeypatch: pytest.Monkey
     for name in bundled_robots():
         fresh = description.describe(description.resolve(name), [])
         assert fresh.urdf({}) == cached[name], name
+
+
+# --- the data methods real descriptions call (franka_description: xyz.split(' ')) -------------
+
+
+def _method_table() -> xacro.Table:
+    """Properties as xacro holds them: strings, a list, a dict, and load_yaml's wrapped data."""
+    symbols = xacro.Table(xacro._global_symbols)
+    yaml_data = xacro.YamlDictWrapper({"joint1": {"x": 0.1, "rpy": "0 0 1"}, "items": 3, "names": ["a", "b"]})
+    values = {"xyz": "0.1 0.2 0.3", "name": "fr3_link0", "lst": [1, 2, 3], "d": {"k": 1}, "kin": yaml_data}
+    for key, value in values.items():
+        symbols._setitem(key, value, unevaluated=False)
+    return symbols
+
+
+METHOD_EXPRESSIONS = [
+    "xyz.split(' ')[0]",
+    "float(xyz.split()[2]) * 2",
+    "xyz.rsplit(' ', 1) + list(xyz.partition(' ')) + list(xyz.rpartition(' '))",
+    "name.startswith('fr3') and name.endswith('0') and not name.startswith(('ur', 'kuka'))",
+    "name.replace('_', '-') + name.replace('x', 'y', 1) + ''.replace('', '-')",
+    "'/'.join(['a', name, 'b']) + ','.join(kin.names) + '-'.join('abc')",
+    "name.upper() + name.lower() + name.title() + name.capitalize() + ' a '.strip() + 'xa'.lstrip('x')",
+    "name.find('link') + name.rfind('x') + name.index('_') + name.count('l') + 'a\\nb'.splitlines()[0].count('a')",
+    "name.isidentifier() and '12'.isdigit() and not 'a1'.isalpha() and ' '.isspace()",
+    "name.removeprefix('fr3_') + name.removesuffix('0')",
+    "d.get('k') + d.get('missing', 5) + len(d.keys()) + sorted(d.values())[0] + len(list(d.items()))",
+    "kin.joint1.x + kin.get('items') + len(kin.keys()) + kin.joint1.rpy.split()[2].count('1')",
+    "sorted(kin.keys()) + [k for k in ['x']] if False else sorted(kin.keys())",
+    "'items' in kin and 3 in kin.values() and len(kin.items) if False else 'joint1' in kin.keys()",
+    "lst.index(2) + lst.count(3) + (1, 2, 2).count(2) + (4, 5).index(5)",
+    "[*d.keys(), *d.values()]",
+]
+
+
+@pytest.mark.parametrize("expression", METHOD_EXPRESSIONS)
+def test_data_methods_give_what_xacros_evaluator_gives(expression: str) -> None:
+    """Each method call against xacro's own ``safe_eval``: the same value, of the same type."""
+    if "for k in" in expression:  # a comprehension is refused whatever else the expression does
+        with pytest.raises(xacro_eval.RefusedError, match="comprehension"):
+            xacro_eval.evaluate(expression, _method_table(), xacro_eval.offered_functions())
+        return
+    expected = xacro.safe_eval(expression, _method_table())
+    got = xacro_eval.evaluate(expression, _method_table(), xacro_eval.offered_functions())
+    assert type(got) is type(expected) and repr(got) == repr(expected)
+
+
+def test_a_description_with_data_methods_expands_as_xacro_expands_it(tmp_path: Path) -> None:
+    """franka_description's pattern: an origin's ``xyz`` text split into numbers, and keys of a
+    load_yaml dictionary read by ``.get`` and ``.keys()``: the three expansions agree."""
+    (tmp_path / "robot" / "kinematics.yaml").parent.mkdir(parents=True)
+    (tmp_path / "robot" / "kinematics.yaml").write_text("joint1: {xyz: '0.25 0 0.333', effort: 87}\n")
+    body = (
+        '<xacro:property name="kin" value="${xacro.load_yaml(\'kinematics.yaml\')}"/>'
+        '<xacro:property name="xyz" value="${kin.joint1.xyz}"/>'
+        "<material name=\"${xyz.split(' ')[0]}_${'-'.join(sorted(kin.joint1.keys()))}_"
+        "${kin.joint1.get('effort', 1)}\"/>"
+    )
+    path = _write(tmp_path / "robot" / "arm.urdf.xacro", body, reach="${float(xyz.split(' ')[2]) / 2}")
+    default = _expand(path, trusted=False)
+    assert default == _expand(path, trusted=True) == _plain_xacro(path, {})
+    assert '<material name="0.25_effort-xyz_87"/>' in default and 'xyz="0.1665 0 0"' in default
+
+
+@pytest.mark.parametrize(
+    ("expression", "refusal"),
+    [
+        ("xyz.split.__self__", "dunder attribute"),  # the method's owner or globals: never reached
+        ("xyz.split", "a method, not a value"),  # a method is only ever called
+        ("len(xyz.split)", "a method, not a value"),
+        ("xyz.split.function", "on a method"),  # the implementation behind the method object
+        ("xyz.split.owner", "on a method"),
+        ("xyz.format(1)", "str.format"),
+        ("xyz.encode()", "str.encode is not offered"),
+        ("xyz.center(1000000000)", "str.center is not offered"),  # a wide text from a short one
+        ("xyz.zfill(1000000000)", "str.zfill is not offered"),
+        ("xyz.maketrans('a', 'b')", "str.maketrans is not offered"),
+        ("lst.append(4)", "list.append is not offered"),  # no method mutates a property
+        ("lst.pop()", "list.pop is not offered"),
+        ("d.update({'k': 2})", "dict.update is not offered"),
+        ("d.setdefault('k', 2)", "dict.setdefault is not offered"),
+        ("kin.pop('items')", "dict.pop is not offered"),  # a load_yaml dict: dict's own attribute
+        ("kin.copy()", "dict.copy is not offered"),
+        ("(1.5).real", "on a float object"),
+        ("xacro.arg.__globals__", "dunder attribute"),
+    ],
+)
+def test_data_methods_open_no_hole(expression: str, refusal: str) -> None:
+    """What the method whitelist must not let through: the method objects themselves, their
+    internals, formatting, mutation of properties, dict's own attributes on yaml data."""
+    before = repr(_method_table()["lst"]), repr(_method_table()["d"])
+    with pytest.raises(xacro_eval.RefusedError, match=refusal):
+        xacro_eval.evaluate(expression, _method_table(), xacro_eval.offered_functions())
+    assert (repr(_method_table()["lst"]), repr(_method_table()["d"])) == before
+
+
+@pytest.mark.parametrize(
+    "expression",
+    [
+        "('x' * 9000000).replace('x', 'xy')",  # 18 M characters
+        "('ab' * 4000000).replace('', '--')",  # an empty pattern matches between all characters
+        "('x' * 9000000).join(['', '', ''])",
+        "('x' * 4000000).join('abcd')",  # the separator three times: 12 M characters
+    ],
+)
+def test_replace_and_join_are_bounded_before_they_build(expression: str) -> None:
+    """A short expression whose result would be past MAX_VALUE_SIZE: refused from the lengths,
+    before the text is built (fast, no memory spike)."""
+    start = time.perf_counter()
+    with pytest.raises(xacro_eval.TooLargeError):
+        xacro_eval.evaluate(expression, _method_table(), xacro_eval.offered_functions())
+    assert time.perf_counter() - start < 1.0
+
+
+def test_a_hostile_method_call_in_a_description_is_refused_and_nothing_runs(tmp_path: Path) -> None:
+    """In a file: a method call reaching for the method's owner's class; the default expansion
+    refuses it naming the expression (trusted, xacro refuses the dunder too: no code ran)."""
+    marker = tmp_path / "marker"
+    payload = "${name.split.__self__.__class__}" + "${xacro.arg.__globals__['os'].system('touch " + str(marker) + "')}"
+    path = _write(tmp_path / "robot" / "arm.urdf.xacro", '<xacro:property name="name" value="a"/>' + _greedy(payload))
+    with pytest.raises(UnsafeDescriptionError, match="dunder attribute"):
+        _expand(path, trusted=False)
+    assert not marker.exists()
