@@ -1,4 +1,4 @@
-"""ROS descriptions nobody here wrote (vendored in tests/data, and example-robot-data's PR2): the
+"""ROS descriptions nobody here wrote (vendored in tests/data; example-robot-data's PR2 and TIAGo): the
 restricted expansion is xacro's, and the tool frame's FK is plain Pinocchio's.
 
 The reference is independent of deltatol: plain xacro in a child process (``$(find pkg)`` is
@@ -56,6 +56,12 @@ def _pr2() -> Path:
 
 PR2 = _pr2() / "urdf" / "pr2.urdf"
 PR2_SRDF = _pr2() / "srdf" / "pr2.srdf"
+TIAGO = _pr2().parent / "tiago_description" / "robots" / "tiago.urdf"
+#: a planar joint from a world link to the PR2's footprint (a mobile base as odometry gives it)
+PLANAR = (
+    '<link name="odom"/><joint name="base_planar_joint" type="planar"><parent link="odom"/>'
+    '<child link="base_footprint"/><axis xyz="0 0 1"/></joint>'
+)
 #: the PR2's right arm, from torso_lift_link to its wrist (the SRDF group right_arm's chain)
 PR2_RIGHT_ARM = [
     "r_shoulder_pan_joint",
@@ -317,3 +323,24 @@ def test_pr2_srdf_group_fk_is_plain_pinocchios() -> None:
     robot = deltatol.load(PR2, srdf=PR2_SRDF, group="right_arm")
     assert robot.tool_name == "r_wrist_roll_link" and robot.actuated == PR2_RIGHT_ARM
     _check_fk(robot, PR2.read_text(), "torso_lift_link", "r_wrist_roll_link", seed=6)
+
+
+def test_pr2_on_a_planar_base_cut_at_the_torso_fk_is_plain_pinocchios(tmp_path: Path) -> None:
+    """The PR2 edited here onto a planar joint (odom -> base_footprint), which deltatol refuses
+    as a robot's base; cut at the torso it is the right arm alone, as without the planar joint."""
+    text = re.sub(r"(<robot[^>]*>)", lambda m: m.group(1) + PLANAR, PR2.read_text(), count=1)
+    assert pin.buildModelFromXML(text).joints[1].shortname() == "JointModelPlanar"
+    path = tmp_path / "pr2_planar.urdf"
+    path.write_text(text)
+    robot = deltatol.load(path, base="torso_lift_link", tool_frame="r_gripper_tool_frame")
+    assert robot.actuated == PR2_RIGHT_ARM
+    _check_fk(robot, text, "torso_lift_link", "r_gripper_tool_frame", seed=7)
+
+
+def test_tiago_arm_cut_at_the_torso_fk_is_plain_pinocchios() -> None:
+    """TIAGo: two continuous wheels and a prismatic torso below the arm; ``base=`` keeps the arm's
+    seven joints (without it, the torso lift is one of the moving joints)."""
+    assert "torso_lift_joint" in deltatol.load(TIAGO, tool_frame="arm_tool_link").actuated
+    robot = deltatol.load(TIAGO, base="torso_lift_link", tool_frame="arm_tool_link")
+    assert robot.actuated == [f"arm_{k}_joint" for k in range(1, 8)]
+    _check_fk(robot, TIAGO.read_text(), "torso_lift_link", "arm_tool_link", seed=8)
