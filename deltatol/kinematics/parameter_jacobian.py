@@ -21,6 +21,9 @@ from deltatol.errors import ModelError, UnknownParameterError
 from deltatol.kinematics.robot import Robot
 
 _STEP = {"length": 1e-6, "offset": 1e-6, "angle": 1e-5}  # [m], [m], [rad] difference steps
+#: a placement difference below this many machine epsilons (of 1 + the coordinates [m], or [rad])
+#: is rounding, not a rate: a step of 1e-6 m moves a placement by ~1e9 of them
+_ULPS = 64 * float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -95,11 +98,15 @@ class ParameterJacobian:
             raise ModelError(f"parameter {name!r} changes the model's structure, not only its geometry")
 
         def rate(a: pin.SE3, b: pin.SE3) -> tuple[np.ndarray, np.ndarray] | None:
-            dt = (a.translation - b.translation) / span
-            dw = pin.log3(a.rotation @ b.rotation.T) / span
-            if np.abs(dt).max() < 1e-12 and np.abs(dw).max() < 1e-12:
+            # a placement the step did not move differs by rounding only (log3 of R R^T of an
+            # oblique frame is ~1e-17 rad, which divided by the step would pass as a rate): the
+            # test is on the differences, against a few ulps of the coordinates, before dividing
+            moved = a.translation - b.translation
+            turned = pin.log3(a.rotation @ b.rotation.T)
+            scale = 1.0 + max(np.abs(a.translation).max(), np.abs(b.translation).max())
+            if np.abs(moved).max() <= _ULPS * scale and np.abs(turned).max() <= _ULPS:
                 return None
-            return dt, dw
+            return moved / span, turned / span
 
         joints = {}
         for j in range(1, robot.model.njoints):

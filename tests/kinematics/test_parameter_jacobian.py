@@ -96,3 +96,37 @@ def test_a_users_urdf_joint_origins_are_tolerance_parameters(tmp_path) -> None: 
     _, worst = worst_corner(jac[None], spec.centre, spec.half_width)
     # x and y errors are orthogonal; yaw moves the tip 0.5 * 1e-4 along y': |(1e-4, 1.5e-4)|
     assert worst[0, 0] == pytest.approx(np.hypot(1e-4, 1.5e-4), rel=1e-6)
+
+
+_OBLIQUE_HAND = """<robot name="oblique_hand">
+  <link name="base_link"/><link name="arm"/><link name="hand"/><link name="tcp"/>
+  <link name="left"/><link name="right"/>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="arm"/>
+    <origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="flange" type="fixed"><parent link="arm"/><child link="hand"/>
+    <origin xyz="0.4 0 0.1" rpy="0.3 0 -0.7853981633974483"/></joint>
+  <joint name="hand_tcp" type="fixed"><parent link="hand"/><child link="tcp"/>
+    <origin xyz="0 0 0.1034" rpy="0 0 -0.7853981633974483"/></joint>
+  <joint name="finger_left" type="prismatic"><parent link="hand"/><child link="left"/>
+    <origin xyz="0 0 0.0584" rpy="0 0 0.1"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+  <joint name="finger_right" type="prismatic"><parent link="hand"/><child link="right"/>
+    <origin xyz="0 0 0.0584" rpy="0 0 3.141592653589793"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.04" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_fingers_of_an_oblique_hand_cannot_move_the_tool(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Frames at -45 deg (Franka's hand): rounding in log3(R R^T) of an unmoved placement is no rate,
+    so every finger origin is off the tool's chain (by construction: the fingers are leaves) and
+    the chain's origins are not."""
+    path = tmp_path / "oblique_hand.urdf"
+    path.write_text(_OBLIQUE_HAND)
+    robot = deltatol.load(path, tool_frame="tcp", lock={"finger_left": 0.0, "finger_right": 0.0})
+    off = set(ParameterJacobian(robot).off_chain())
+    axes = ("x", "y", "z", "roll", "pitch", "yaw")
+    fingers = {f"{j}.{a}" for j in ("finger_left", "finger_right") for a in axes}
+    chain = {f"{j}.{a}" for j in ("j1", "flange", "hand_tcp") for a in axes}
+    assert fingers <= off
+    assert not (chain & off)
