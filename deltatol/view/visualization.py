@@ -200,7 +200,8 @@ class Scene:
         robot: the model to draw (closed loops are assembled before drawing).
         zmq_url: an existing meshcat server to use, else one is started (see ``host``).
         package_paths: folders to look for the ROS packages of ``package://`` meshes in, before
-            ROS_PACKAGE_PATH and AMENT_PREFIX_PATH (see ``deltatol.description.packages.search_paths``).
+            the robot's own (``robot.description.package_paths``), ROS_PACKAGE_PATH and
+            AMENT_PREFIX_PATH (see ``deltatol.description.packages.search_paths``).
         host: the address the started server's web page listens on (its zmq socket is always on
             127.0.0.1); another than a loopback address makes the scene reachable from the network.
         serve: False for a scene that is only exported (:meth:`html`): no server, no socket.
@@ -219,7 +220,10 @@ class Scene:
         from pinocchio.visualize import MeshcatVisualizer
 
         self.robot = robot
-        urdf = resolve_meshes(robot.urdf, robot.description.path.parent, packages.search_paths(package_paths))
+        # the robot's own package folders too (``--package-path`` at load): every scene (view, the
+        # analyze report, reproduce) finds the meshes the description's expansion found
+        folders = (*package_paths, *robot.description.package_paths)
+        urdf = resolve_meshes(robot.urdf, robot.description.path.parent, packages.search_paths(folders))
         try:
             visual = pin.buildGeomFromUrdfString(robot.model, urdf, pin.GeometryType.VISUAL)
         except (RuntimeError, ValueError) as exc:  # e.g. a mesh file that assimp cannot read
