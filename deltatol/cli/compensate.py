@@ -31,15 +31,17 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
     add_robot_arguments(comp)
     comp.add_argument(
         "--as-built",
-        metavar="FILE.csv",
-        help="as-built parameters: parameter,value (values with units) or calibrate's output",
+        metavar="FILE",
+        help="the as-built robot: a URDF of it (calibrated or varied; .urdf), a Universal Robots kinematics "
+        "yaml (ur_calibration's; .yaml) or a CSV parameter,value (values with units) or calibrate's output",
     )
     comp.add_argument(
         "--as-built-set",
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="an as-built value with a unit (lower_arm_2=1.0001m); repeatable",
+        help="an as-built value with a unit: with a sign a deviation from the nominal (upper_arm_1=+40um), "
+        "without one absolute (lower_arm_2=1.0001m); repeatable",
     )
     add_workspace_arguments(comp)
     add_seed(comp, "workspace-sampling seed")
@@ -50,8 +52,8 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
 
 def as_built_values(args: argparse.Namespace, nominal: Robot) -> dict[str, float | str]:
     """The as-built values of ``--as-built`` and the ``--as-built-set`` items (typed ones as text)."""
+    from deltatol.description.as_built import as_built_value
     from deltatol.folders.as_built import check_built_name, read_as_built
-    from deltatol.units import typed_quantity
 
     built_values: dict[str, float | str] = {}
     if args.as_built:
@@ -77,12 +79,16 @@ def as_built_values(args: argparse.Namespace, nominal: Robot) -> dict[str, float
         check_built_name(key, nominal, "--as-built-set", item)
         described = nominal.description
         # a name the model lacks is left for variant() to refuse with the parameters listed
-        if key in described.defaults:
-            typed_quantity(text, described.kind(key), f"--as-built-set {item}", key)  # converted by variant()
-        built_values[key] = text
+        built_values[key] = (
+            as_built_value(text, described.kind(key), nominal.parameters[key], f"--as-built-set {item}", key)
+            if key in described.defaults
+            else text
+        )
     if not built_values:
         raise InvalidParameterError(
-            "--as-built", None, "give the as-built robot: --as-built FILE.csv or --as-built-set NAME=VALUE"
+            "--as-built",
+            None,
+            "give the as-built robot: --as-built FILE (.urdf, .yaml or .csv) or --as-built-set NAME=VALUE",
         )
     return built_values
 

@@ -1,6 +1,8 @@
-"""An as-built robot's parameter values, read from a person's CSV file (``deltatol compensate
---as-built``): ``parameter,value`` with units, or the ``identified_parameters.csv`` that
-``deltatol calibrate`` writes."""
+"""An as-built robot's parameter values (``deltatol compensate --as-built``): from a URDF of the
+same robot, a Universal Robots kinematics yaml, or a CSV (``parameter,value`` with units, or the
+``identified_parameters.csv`` that ``deltatol calibrate`` writes). Typed values follow one rule
+(``deltatol.description.as_built.as_built_value``): ``+40um`` / ``-30um`` are deviations from
+the nominal, ``0.40004m`` is absolute."""
 
 from __future__ import annotations
 
@@ -17,15 +19,38 @@ def check_built_name(name: str, robot: Robot, option: str, where: str) -> None:
         )
 
 
+#: file name endings read as an as-built URDF, and as a Universal Robots kinematics yaml
+URDF_SUFFIXES = (".urdf", ".xml")
+YAML_SUFFIXES = (".yaml", ".yml")
+
+
 def read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
-    """As-built parameter values [m or rad] from a CSV: ``parameter,value`` (values with units,
-    ``units.typed_quantity``) or the ``identified_parameters.csv`` that ``deltatol calibrate``
-    writes (``identified_m``: the header gives the unit). Read through ``user_files.read_text``."""
+    """As-built parameter values [m or rad] of ``robot`` (the nominal) from ``path``: a URDF of
+    the same robot (``.urdf``, ``.xml``), a ``ur_calibration`` kinematics yaml (``.yaml``) or a
+    CSV (:func:`read_as_built_csv`)."""
+    suffix = path.lower()
+    if suffix.endswith(URDF_SUFFIXES):
+        from deltatol.description.as_built import read_as_built_urdf
+
+        return dict(read_as_built_urdf(path, robot.description, robot.overrides))
+    if suffix.endswith(YAML_SUFFIXES):
+        from deltatol.description.ur_kinematics import read_as_built_yaml
+
+        return dict(read_as_built_yaml(path, robot.description, robot.overrides))
+    return read_as_built_csv(path, robot)
+
+
+def read_as_built_csv(path: str, robot: Robot) -> dict[str, float | str]:
+    """As-built parameter values [m or rad] from a CSV: ``parameter,value`` (values with units;
+    with a sign a deviation from the nominal, without one absolute: ``as_built_value``) or the
+    ``identified_parameters.csv`` that ``deltatol calibrate`` writes (``identified_m``: absolute,
+    the header gives the unit). Read through ``user_files.read_text``."""
     import csv
     import io
 
+    from deltatol.description.as_built import as_built_value
     from deltatol.io.user_files import MAX_TABLE_BYTES, InputFileError, read_text
-    from deltatol.units import parse_number, reason, typed_quantity
+    from deltatol.units import parse_number, reason
 
     try:
         reader = csv.DictReader(io.StringIO(read_text(path, "--as-built", MAX_TABLE_BYTES), newline=""))
@@ -45,6 +70,7 @@ def read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
         )
     column = "value" if "value" in rows[0] else "identified_m"
     kinds = {name: robot.description.kind(name) for name in robot.description.defaults}
+    nominal = robot.parameters
     values: dict[str, float | str] = {}
     for number, row in numbered:
         where = f"{path} row {number}"
@@ -60,8 +86,9 @@ def read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
         if name not in kinds:
             values[name] = cell.strip()  # refused by the model with its parameters listed
         elif column == "value":
-            values[name] = cell.strip()  # checked here, converted by the model as typed
-            typed_quantity(values[name], kinds[name], f"--as-built {where}, {name} (column 'value')", name)
+            values[name] = as_built_value(
+                cell.strip(), kinds[name], nominal[name], f"--as-built {where}, {name} (column 'value')", name
+            )
         else:
             try:
                 values[name] = parse_number(cell, where)

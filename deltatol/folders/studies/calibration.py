@@ -6,8 +6,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from deltatol.errors import InvalidParameterError
 from deltatol.folders.studies.common import UM
-from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_json
+from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_json, write_text
 from deltatol.view import plots
 
 if TYPE_CHECKING:
@@ -81,8 +82,9 @@ def calibrate(
     robot: Robot, measurements: str | Path, out_dir: str | Path, names: Sequence[str] | None = None
 ) -> tuple[Identification, int]:
     """Identify a robot's as-built parameters from a measurement file; write them with uncertainty
-    (``identified_parameters.csv``, ``identification.json``) in ``out_dir``. Returns the
-    identification and the number of measured poses."""
+    (``identified_parameters.csv``, ``identification.json``) and the calibrated model
+    (``calibrated.urdf``; ``calibrated_kinematics.yaml`` for a Universal Robots arm) in
+    ``out_dir``. Returns the identification and the number of measured poses."""
     from deltatol.analysis.calibration import default_parameters, identify
     from deltatol.io.measurements import read_measurements
     from deltatol.units import joint_kinds
@@ -95,15 +97,38 @@ def calibrate(
 
 
 def write_identification(ident: Identification, robot: Robot, poses: int, out_dir: str | Path) -> Path:
-    """``identified_parameters.csv`` and ``identification.json`` of an identification, in
-    ``out_dir`` written whole; returns the folder."""
+    """``identified_parameters.csv``, ``identification.json`` and the calibrated model
+    (:func:`calibrated_files`) of an identification, in ``out_dir`` written whole; returns the folder."""
     with atomic_dir(out_dir, "identification.json") as out:
         _identification_files(ident, robot, poses, out)
     return Path(out_dir)
 
 
+def calibrated_files(ident: Identification, robot: Robot) -> dict[str, str]:
+    """The calibrated robot as files another tool loads: ``calibrated.urdf`` (the description
+    expanded with the identified values [m or rad]; a closed-loop model's open tree with its
+    loop-closure elements) and, for a robot with the six Universal Robots joints,
+    ``calibrated_kinematics.yaml`` in ``ur_calibration``'s format. File name -> text."""
+    from deltatol.description.as_built import joint_origins
+    from deltatol.description.ur_kinematics import kinematics_text, ur_prefix
+
+    values = {**robot.overrides, **{n: float(v) for n, v in zip(ident.names, ident.identified, strict=True)}}
+    urdf = robot.description.urdf(values)
+    files = {"calibrated.urdf": urdf}
+    origins = joint_origins(urdf)
+    try:
+        prefix = ur_prefix(origins)
+    except InvalidParameterError:  # two UR arms: which one a kinematics file is for is not known
+        prefix = None
+    if prefix is not None:
+        files["calibrated_kinematics.yaml"] = kinematics_text(origins, prefix)
+    return files
+
+
 def _identification_files(ident: Identification, robot: Robot, poses: int, out: Path) -> None:
     names = ident.names
+    for name, text in calibrated_files(ident, robot).items():
+        write_text(out / name, text)
     write_csv(
         out / "identified_parameters.csv",
         ["parameter", "nominal_m", "identified_m", "deviation_um", "std_um", "identifiable"],
