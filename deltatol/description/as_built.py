@@ -292,6 +292,12 @@ def _fit(
             f"no values of {description.name}'s parameters give these joint origins (left over beyond "
             f"{FIT_POSITION * 1e9:g} nm / {FIT_ANGLE * 1e9:g} nrad): " + ", ".join(bad),
         )
+    # a step's rounding (1e-30 on an argument no origin moved with) is no deviation: the nominal's
+    # value where dropping it still fits
+    clean = {n: (start[n] if abs(v - start[n]) <= _CONVERGED else v) for n, v in current.items()}
+    cleaned = misfit(clean)
+    if cleaned is not None and _fits(cleaned):
+        current = clean
     return {n: v for n, v in current.items() if v != start[n]}
 
 
