@@ -40,6 +40,7 @@ _STEP = 1e-6  # [m or rad] the finite-difference step of the origins' rates
 _ITERATIONS = 12
 _CONVERGED = 1e-14  # [m or rad] rounding: the values are as close as the expansion's numbers allow
 _AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+_SHOWN = 40  # structural differences named in a refusal
 
 
 def as_built_value(value: object, kind: str, nominal: float, where: str, name: str) -> float:
@@ -204,10 +205,12 @@ def read_as_built_urdf(path: str | Path, description: Description, overrides: Ma
     except ModelError as exc:
         raise InvalidParameterError("--as-built", where, str(exc)) from None
     if differences:
+        shown = differences[:_SHOWN]  # a different robot altogether differs in hundreds of places
+        more = f"; and {len(differences) - _SHOWN} more differences" if len(differences) > _SHOWN else ""
         raise InvalidParameterError(
             "--as-built",
             where,
-            f"not the same robot as {description.name} (only joint origins may differ): " + "; ".join(differences),
+            f"not the same robot as {description.name} (only joint origins may differ): " + "; ".join(shown) + more,
         )
     return origins_to_parameters(description, overrides, built, where)
 

@@ -122,6 +122,14 @@ def _value(value: object, where: str) -> object:
     return float(value)
 
 
+def _yaml_float(value: float) -> str:
+    """``value`` in full precision as a YAML 1.1 float: ``1e-05`` (no point) would be read as text
+    by PyYAML, and so by xacro's ``load_yaml``; ``1.0e-05`` is a float everywhere."""
+    text = repr(float(value))
+    mantissa, e, exponent = text.partition("e")
+    return f"{mantissa}.0e{exponent}" if e and "." not in mantissa else text
+
+
 def kinematics_text(origins: Mapping[str, JointOrigin], prefix: str = "") -> str:
     """A ``ur_calibration`` kinematics yaml of the six UR joints' ``origins`` (joint name with
     ``prefix`` -> origin), every number in full precision (``repr``). Its ``hash`` is deltatol's
@@ -131,9 +139,9 @@ def kinematics_text(origins: Mapping[str, JointOrigin], prefix: str = "") -> str
     for entry, joint in UR_JOINTS.items():
         origin = origins[prefix + joint]
         values = dict(zip(_KEYS, (*origin.xyz, *origin.rpy), strict=True))
-        numbers += [repr(float(v)) for v in values.values()]
+        numbers += [_yaml_float(v) for v in values.values()]
         lines.append(f"  {entry}:")
-        lines += [f"    {k}: {float(v)!r}" for k, v in values.items()]
+        lines += [f"    {k}: {_yaml_float(v)}" for k, v in values.items()]
     digest = hashlib.sha256(" ".join(numbers).encode()).hexdigest()[:32]
     lines.append(f"  hash: calib_deltatol_{digest}")
     return "\n".join(lines) + "\n"
@@ -154,8 +162,8 @@ def read_as_built_yaml(path: str | Path, description: Description, overrides: Ma
         raise InvalidParameterError(
             "--as-built",
             where,
-            f"a Universal Robots kinematics file, and {description.name} lacks the joints "
-            f"{', '.join(missing_ur_joints(nominal))} (it gives the origins of {', '.join(UR_JOINTS.values())})",
+            f"a Universal Robots kinematics file (the origins of {', '.join(UR_JOINTS.values())}), and "
+            f"{description.name} lacks the joints {', '.join(missing_ur_joints(nominal))}",
         )
     targets: dict[str, JointOrigin] = {}
     for entry, joint in UR_JOINTS.items():

@@ -237,3 +237,18 @@ def test_the_hand_made_ur_urdf_has_the_yaml_origins() -> None:
     model = pin.buildModelFromXML(ur_urdf())
     placement = model.jointPlacements[model.getJointId("elbow_joint")]
     assert np.allclose(placement.translation, [-0.425, 0, 0]) and np.allclose(placement.rotation, np.eye(3))
+
+
+def test_the_written_kinematics_yaml_holds_floats_pyyaml_reads_as_floats() -> None:
+    """``1e-05`` is text to YAML 1.1 (PyYAML, xacro's load_yaml): written as ``1.0e-05``."""
+    import yaml
+
+    from deltatol.description.as_built import joint_origins
+    from deltatol.description.ur_kinematics import kinematics_text
+
+    origins = {k: tuple(v) for k, v in UR5E.items()}
+    origins["forearm"] = (-0.425, 1e-05, 3e-21, 0.0, 0.0, -2e-7)
+    data = yaml.safe_load(kinematics_text(joint_origins(ur_urdf(origins=origins))))["kinematics"]
+    assert data["forearm"] == {"x": -0.425, "y": 1e-05, "z": 3e-21, "roll": 0.0, "pitch": 0.0, "yaw": -2e-7}
+    assert all(isinstance(v, float) for e in UR5E for v in data[e].values())
+    assert data["wrist_3"]["pitch"] == 3.141592653589793 and data["hash"].startswith("calib_")
