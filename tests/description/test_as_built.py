@@ -252,3 +252,29 @@ def test_the_written_kinematics_yaml_holds_floats_pyyaml_reads_as_floats() -> No
     assert data["forearm"] == {"x": -0.425, "y": 1e-05, "z": 3e-21, "roll": 0.0, "pitch": 0.0, "yaw": -2e-7}
     assert all(isinstance(v, float) for e in UR5E for v in data[e].values())
     assert data["wrist_3"]["pitch"] == 3.141592653589793 and data["hash"].startswith("calib_")
+
+
+def _ur_xacro(tmp_path: Path) -> Path:
+    """The hand-made UR URDF as a xacro whose arguments set the forearm and the upper arm."""
+    text = ur_urdf().replace('<robot name="ur5e">', '<robot name="ur_args" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<xacro:arg name="forearm" default="0.425"/><xacro:arg name="shoulder_height" default="0.1625"/>')  # fmt: skip
+    text = text.replace('xyz="-0.425 0 0"', 'xyz="${-$(arg forearm)} 0 0"', 1)
+    text = text.replace('xyz="0 0 0.1625"', 'xyz="0 0 $(arg shoulder_height)"', 1)
+    path = tmp_path / "ur_args.urdf.xacro"
+    path.write_text(text)
+    return path
+
+
+def test_a_ur_yaml_on_a_xacro_fits_its_arguments(tmp_path: Path) -> None:
+    nominal = deltatol.load(_ur_xacro(tmp_path))
+    assert set(nominal.description.defaults) == {"forearm", "shoulder_height"}
+    calibrated = {**UR5E, "forearm": (-0.42512, 0, 0, 0, 0, 0), "shoulder": (0, 0, 0.16247, 0, 0, 0)}
+    path = tmp_path / "calibration.yaml"
+    path.write_text(yaml_text(calibrated))
+    got = read_as_built_yaml(path, nominal.description, nominal.overrides)
+    assert set(got) == {"forearm", "shoulder_height"}
+    assert abs(got["forearm"] - 0.42512) < 1e-12 and abs(got["shoulder_height"] - 0.16247) < 1e-12
+    sideways = {**UR5E, "forearm": (-0.425, 0.0001, 0, 0, 0, 0)}  # no argument moves the elbow along y
+    path.write_text(yaml_text(sideways))
+    with pytest.raises(InvalidParameterError, match=r"no values of ur_args's parameters.*elbow_joint \(1e\+05 nm"):
+        read_as_built_yaml(path, nominal.description, nominal.overrides)
