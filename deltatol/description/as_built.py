@@ -37,7 +37,7 @@ FIT_ANGLE = 1e-9
 #: relative for efforts and velocities)
 STRUCTURE_TOLERANCE = 1e-9
 _STEP = 1e-6  # [m or rad] the finite-difference step of the origins' rates
-_ITERATIONS = 12
+_ITERATIONS = 30
 _CONVERGED = 1e-14  # [m or rad] rounding: the values are as close as the expansion's numbers allow
 _AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 _SHOWN = 40  # structural differences named in a refusal
@@ -269,20 +269,29 @@ def _fit(
     residual = misfit(current)
     if residual is None:
         raise InvalidParameterError("--as-built", where, f"the nominal {description.name} cannot be expanded")
+    rates: np.ndarray | None = None
     for _ in range(_ITERATIONS):
-        if np.abs(residual).max() <= _CONVERGED:
+        size = float(np.abs(residual).max())
+        if size <= _CONVERGED:
             break
-        rates = np.zeros((residual.size, len(names)))
-        for i, name in enumerate(names):
-            moved = misfit({**current, name: current[name] + _STEP})
-            if moved is not None:
-                rates[:, i] = (residual - moved).ravel() / _STEP  # d(origin)/d(parameter)
+        fresh = rates is None
+        if rates is None:  # the rates are kept while the steps converge fast (origins nearly linear)
+            rates = np.zeros((residual.size, len(names)))
+            for i, name in enumerate(names):
+                moved = misfit({**current, name: current[name] + _STEP})
+                if moved is not None:
+                    rates[:, i] = (residual - moved).ravel() / _STEP  # d(origin)/d(parameter)
         step = np.linalg.lstsq(rates, residual.ravel(), rcond=1e-10)[0]
         trial = {**current, **{n: current[n] + float(s) for n, s in zip(names, step, strict=True)}}
         after = misfit(trial)
-        if after is None or np.abs(after).max() >= np.abs(residual).max():
-            break  # no progress: what is left is no parameter's
-        current, residual = trial, after
+        if after is not None and np.abs(after).max() < size:
+            current, residual = trial, after
+            if np.abs(after).max() > 0.1 * size:
+                rates = None  # slow: new rates where the values are now
+        elif fresh:
+            break  # no progress even with fresh rates: what is left is no parameter's
+        else:
+            rates = None
     if not _fits(residual):
         bad = [
             f"{joint} ({np.linalg.norm(r[:3]) * 1e9:.3g} nm, {np.linalg.norm(r[3:]) * 1e9:.3g} nrad)"
