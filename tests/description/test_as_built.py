@@ -278,3 +278,38 @@ def test_a_ur_yaml_on_a_xacro_fits_its_arguments(tmp_path: Path) -> None:
     path.write_text(yaml_text(sideways))
     with pytest.raises(InvalidParameterError, match=r"no values of ur_args's parameters.*elbow_joint \(1e\+05 nm"):
         read_as_built_yaml(path, nominal.description, nominal.overrides)
+
+
+def test_structural_differences_name_parents_links_mimics_and_closures() -> None:
+    from deltatol.description.as_built import structural_differences
+
+    def robot(parent: str = "a", extra: str = "", mimic: str = "", closure: str = "c1") -> str:
+        return (
+            f'<robot name="r"><link name="a"/><link name="b"/><link name="c"/>{extra}'
+            '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.1"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="2"/></joint>'
+            f'<joint name="j2" type="revolute"><parent link="{parent}"/><child link="c"/><axis xyz="0 0 2"/>'
+            f'<limit lower="-1" upper="1" effort="10" velocity="2"/>{mimic}</joint>'
+            f'<loop_closure name="{closure}" type="point" frame_a="b" frame_b="c"/></robot>'
+        )
+
+    assert structural_differences(robot(), robot()) == []
+    # an axis is a direction: 0 0 2 is 0 0 1; an origin is no structure
+    assert structural_differences(robot(), robot().replace('xyz="0 0 2"', 'xyz="0 0 1"')) == []
+    assert structural_differences(robot(), robot().replace('xyz="0 0 0.1"', 'xyz="0 0 0.2"')) == []
+    found = structural_differences(
+        robot(),
+        robot(parent="b", extra='<link name="d"/>', mimic='<mimic joint="j1" multiplier="2"/>', closure="c2"),
+    )
+    assert found == [
+        "link 'd' extra (not in the nominal)",
+        "joint 'j2': parent 'b', nominal 'a'",
+        "joint 'j2': mimic 'j1', nominal None",
+        "loop closure name='c1' type='point' frame_a='b' frame_b='c' missing",
+        "loop closure name='c2' type='point' frame_a='b' frame_b='c' extra (not in the nominal)",
+    ]
+    with_mimic = robot(mimic='<mimic joint="j1" multiplier="2"/>')
+    assert structural_differences(with_mimic, with_mimic.replace('multiplier="2"', 'multiplier="2.001"')) == [
+        "joint 'j2': mimic multiplier '2.001', nominal '2'"
+    ]
+    assert structural_differences(robot(), robot().replace('effort="10"', 'effort="10.0000000001"')) == []
