@@ -220,19 +220,19 @@ def origins_to_parameters(
 ) -> dict[str, float]:
     """The parameter values [m or rad] (those differing from the nominal, ``description`` with
     ``overrides``) whose URDF has the joint origins ``targets`` (joint name -> origin); read
-    directly for joint-origin parameters, fitted for xacro arguments. InvalidParameterError naming
-    the joints that do not fit."""
+    directly where the targets' origins are parameters (``<joint>.x`` ...), else fitted on the
+    description's arguments. InvalidParameterError naming the joints that do not fit."""
     values = description.values(dict(overrides))
+    keys = [
+        (f"{joint}.{axis}", value)
+        for joint, o in targets.items()
+        for axis, value in zip(_AXES, (*o.xyz, *o.rpy), strict=True)
+    ]
+    if all(key in values for key, _ in keys):  # the origins are parameters: read as they stand
+        return {key: value for key, value in keys if value != values[key]}
     if description.origins:
-        out: dict[str, float] = {}
-        for joint, origin in targets.items():
-            for axis, value in zip(_AXES, (*origin.xyz, *origin.rpy), strict=True):
-                key = f"{joint}.{axis}"
-                if key not in values:
-                    raise InvalidParameterError("--as-built", where, f"{description.name} has no parameter {key!r}")
-                if value != values[key]:
-                    out[key] = value
-        return out
+        missing = [key for key, _ in keys if key not in values]
+        raise InvalidParameterError("--as-built", where, f"{description.name} has no parameters {', '.join(missing)}")
     return _fit(description, values, targets, where)
 
 
