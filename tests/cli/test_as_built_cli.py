@@ -94,7 +94,7 @@ def test_compensate_with_a_variant_urdf_recovers_its_parameters(
         common = [robot, "--poses", str(poses)]
         assert main(["compensate", *common, "--as-built", str(urdf), "--out", str(out_urdf)]) == 0
         assert main(["compensate", *common, "--as-built", str(table), "--out", str(out_csv)]) == 0
-        assert np.allclose(_commands(out_urdf), _commands(out_csv), rtol=0, atol=1e-6)
+        assert np.allclose(_commands(out_urdf), _commands(out_csv), rtol=0, atol=2e-6)  # [deg], as printed
 
 
 @pytest.mark.slow
