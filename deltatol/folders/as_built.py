@@ -29,6 +29,12 @@ def read_as_built(path: str, robot: Robot) -> dict[str, float | str]:
     the same robot (``.urdf``, ``.xml``), a ``ur_calibration`` kinematics yaml (``.yaml``) or a
     CSV (:func:`read_as_built_csv`)."""
     suffix = path.lower()
+    if suffix.endswith(".xacro"):
+        raise InvalidParameterError(
+            "--as-built",
+            path,
+            "a xacro is not an as-built robot: give its expansion (a .urdf) or its values (--as-built-set NAME=VALUE)",
+        )
     if suffix.endswith(URDF_SUFFIXES):
         from deltatol.description.as_built import read_as_built_urdf
 

@@ -237,3 +237,25 @@ def test_a_closed_loop_calibrated_urdf_loads_in_plain_pinocchio(tmp_path: Path) 
         for a, b in zip(model.jointPlacements, nominal.jointPlacements, strict=True)
     ]
     assert 1e-6 < max(moved) < 1e-3  # calibrated: some placements moved by about the identified deviations
+
+
+def test_an_as_built_file_compensate_cannot_read_is_refused_with_what_it_takes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    poses = tmp_path / "poses.csv"
+    poses.write_text("motor_1_deg,motor_2_deg,motor_3_deg\n10,20,30\n")
+    (tmp_path / "built.urdf.xacro").write_text("<robot/>")
+    (tmp_path / "other.urdf").write_text(
+        '<robot name="o"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/>'
+        '<child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    for name, expected in (
+        ("built.urdf.xacro", "a xacro is not an as-built robot"),
+        ("missing.urdf", "cannot open it"),
+        ("other.urdf", "not the same robot as delta_revolute"),
+    ):
+        command = ["compensate", "delta_revolute", "--as-built", str(tmp_path / name), "--poses", str(poses)]
+        assert main([*command, "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert expected in err and "Traceback" not in err, err
+    assert "more differences" in err and "joint 'motor_1' missing" in err  # a long list is cut
