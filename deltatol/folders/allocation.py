@@ -34,6 +34,7 @@ import numpy as np
 from deltatol.analysis.allocation import STATISTICAL, UNIT_VARIANCE, Allocation, CostModel, Design, FreeParameter
 from deltatol.description.models import Description
 from deltatol.errors import DeltatolError, InvalidParameterError, ToleranceFileError
+from deltatol.folders.analysis import robot_joint_columns
 from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json
 from deltatol.tolerance.spec import expand_pattern, parse_quantity, read_toml
 from deltatol.tolerance.toml_file import DEFAULT_KEYS, TABLES
@@ -314,15 +315,11 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
             (
                 [
                     n,
-                    *(
-                        [f"{design.lower[i] * UM:.4f}", f"{design.upper[i] * UM:.4f}"]
-                        if asym
-                        else [f"{design.upper[i] * UM:.4f}"]
-                    ),
-                    f"{design.cost[i]:.6g}",
+                    *([design.lower[i] * UM, design.upper[i] * UM] if asym else [design.upper[i] * UM]),
+                    design.cost[i],
                     allocation.status[i],
-                    f"{p.tightest * UM:.4f}",
-                    f"{p.loosest * UM:.4f}",
+                    p.tightest * UM,
+                    p.loosest * UM,
                     _unit(allocation, n),
                 ]
                 for i, (n, p) in enumerate(zip(names, allocation.parameters, strict=True))
@@ -335,14 +332,12 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
                 rows.append([rule, "total", "", "", "", "", "", "cannot meet the requirement within the ranges"])
                 continue
             for i, n in enumerate(names):
-                bounds_um = [f"{d.half_width[i] * UM:.4f}", f"{d.lower[i] * UM:.4f}", f"{d.upper[i] * UM:.4f}"]
-                rows.append([rule, n, *bounds_um, f"{d.cost[i]:.6g}", "", ""])
+                bounds_um = [d.half_width[i] * UM, d.lower[i] * UM, d.upper[i] * UM]
+                rows.append([rule, n, *bounds_um, d.cost[i], "", ""])
             worst = _worst(d, req.kind)
-            shown = f"p_low {worst['p_low']:.5f}" if req.kind == STATISTICAL else f"{worst['worst_um']:.4f} um"
+            shown = f"p_low {worst['p_low']!r}" if req.kind == STATISTICAL else f"{worst['worst_um']!r} um"
             saving = allocation.saving(rule) if rule != "allocated" else None
-            rows.append(
-                [rule, "total", "", "", "", f"{d.total_cost:.6g}", "" if saving is None else f"{saving:.2f}", shown]
-            )
+            rows.append([rule, "total", "", "", "", d.total_cost, "" if saving is None else saving, shown])
         write_csv(
             folder / "comparison.csv",
             ["rule", "parameter", "tolerance_um", "lower_um", "upper_um", "cost", "saving_percent", "certified_worst"],
@@ -360,9 +355,7 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
 
 def _write_poses(allocation: Allocation, folder: Path) -> None:
     robot = allocation.robot
-    joints = [f"{n}_mm" if p else f"{n}_deg" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)]
-    scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
-    values = allocation.q * scale
+    joints, values = robot_joint_columns(robot, allocation.q)
     cert = allocation.design.certificate
     binding = np.zeros(len(allocation.q), dtype=bool)
     binding[allocation.binding] = True
@@ -374,15 +367,11 @@ def _write_poses(allocation: Allocation, folder: Path) -> None:
         folder / "poses.csv",
         [*header, "binding"],
         (
-            [*(f"{v:.6g}" for v in values[i]), *(f"{v:.6f}" for v in allocation.points[i] * MM)]
+            [*values[i], *(allocation.points[i] * MM)]
             + (
-                [f"{cert.p_within[i]:.5f}", f"{cert.p_low[i]:.5f}", f"{cert.p_high[i]:.5f}"]  # type: ignore[index]
+                [cert.p_within[i], cert.p_low[i], cert.p_high[i]]  # type: ignore[index]
                 if stat
-                else [
-                    f"{cert.error[i] * UM:.4f}" if cert.exact[i] else "",
-                    f"{cert.bound[i] * UM:.4f}",
-                    bool(cert.exact[i]),
-                ]
+                else [cert.error[i] * UM if cert.exact[i] else "", cert.bound[i] * UM, bool(cert.exact[i])]
             )
             + [bool(binding[i])]
             for i in range(len(allocation.q))

@@ -16,6 +16,7 @@ import numpy as np
 
 from deltatol.analysis.compensation import Compensation
 from deltatol.analysis.engine import Analysis
+from deltatol.io.measurements import AXES, JOINT_PREFIX
 from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_json, write_text
 from deltatol.kinematics.robot import Robot
 
@@ -25,10 +26,19 @@ MM = 1e3
 
 def joint_columns(analysis: Analysis) -> tuple[list[str], np.ndarray]:
     """Joint column names with their unit, and the values in those units."""
-    robot = analysis.robot
-    names = [f"{n}_mm" if p else f"{n}_deg" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)]
+    return robot_joint_columns(analysis.robot, analysis.q)
+
+
+def robot_joint_columns(robot: Robot, q: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """The columns of the actuated joints of poses ``q`` (N, n) [rad or m]: their names with their
+    unit (``<joint>_deg``, ``<joint>_mm``; ``joint:<joint>_mm`` for a joint named like a tool-point
+    column, x, y or z, which a pose file reads back as the joint) and the values in those units."""
+    names = [
+        f"{JOINT_PREFIX if n in AXES else ''}{n}_{'mm' if p else 'deg'}"
+        for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)
+    ]
     scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
-    return names, analysis.q * scale
+    return names, q * scale
 
 
 def summary(analysis: Analysis) -> dict[str, object]:
@@ -105,14 +115,14 @@ def write(
             + [f"sign_{n}" for n in names],
             (
                 [
-                    *(f"{v:.6g}" for v in values[i]),
-                    *(f"{v:.6f}" for v in analysis.points[i] * MM),
-                    f"{worst.error[i] * UM:.4f}",
+                    *values[i],
+                    *(analysis.points[i] * MM),
+                    worst.error[i] * UM,
                     bool(worst.proven[i]),
-                    f"{worst.upper_bound[i] * UM:.4f}",
+                    worst.upper_bound[i] * UM,
                 ]
                 + (
-                    [f"{np.degrees(turn.error[i]):.6f}", bool(turn.proven[i]), f"{np.degrees(turn.upper_bound[i]):.6f}"]
+                    [np.degrees(turn.error[i]), bool(turn.proven[i]), np.degrees(turn.upper_bound[i])]
                     if turn is not None
                     else []
                 )
@@ -126,12 +136,8 @@ def write(
             folder / "statistics.csv",
             header,
             (
-                [*(f"{v:.6g}" for v in values[i]), f"{analysis.moments.rss[i] * UM:.4f}"]
-                + (
-                    [f"{prob.p_within[i]:.4f}", f"{prob.p_low[i]:.4f}", f"{prob.p_high[i]:.4f}", int(prob.samples[i])]
-                    if prob is not None
-                    else []
-                )
+                [*values[i], analysis.moments.rss[i] * UM]
+                + ([prob.p_within[i], prob.p_low[i], prob.p_high[i], int(prob.samples[i])] if prob is not None else [])
                 for i in range(len(analysis.q))
             ),
         )
@@ -140,7 +146,7 @@ def write(
             folder / "contributions.csv",
             ["parameter", "worst_case_um", "percent_variance", "rank"],
             (
-                [n, f"{c.worst_case[k] * UM:.4f}", f"{c.percent_variance[k]:.2f}", int(c.rank[k])]
+                [n, c.worst_case[k] * UM, c.percent_variance[k], int(c.rank[k])]
                 for k, n in sorted(enumerate(names), key=lambda kn: c.rank[kn[0]])
             ),
         )
@@ -204,7 +210,7 @@ def _um(value: float | None) -> float | None:
 def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:
     """``compensation.csv`` (per pose: nominal and compensated commands, errors before and after,
     reason) and ``summary.json``, written whole."""
-    names = [f"{n}_mm" if p else f"{n}_deg" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True)]
+    names, values = robot_joint_columns(robot, result.q)
     scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
     after = result.residual
     with atomic_dir(out_dir, "summary.json") as folder:
@@ -223,11 +229,11 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
             ],
             (
                 [
-                    *(f"{v:.6g}" for v in result.q[i] * scale),
-                    *(f"{v:.6f}" for v in result.desired[i] * MM),
-                    f"{result.error_before[i] * UM:.4f}",
-                    *(f"{v:.8g}" for v in result.commands[i] * scale),
-                    f"{after[i] * UM:.6f}",
+                    *values[i],
+                    *(result.desired[i] * MM),
+                    result.error_before[i] * UM,
+                    *(result.commands[i] * scale),
+                    after[i] * UM,
                     bool(result.ok[i]),
                     result.reasons[i],
                 ]

@@ -117,9 +117,13 @@ def write_json(path: str | Path, data: object) -> Path:
 def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object]]) -> Path:
     """Write a CSV table (a header row, then ``rows``) to ``path`` whole (:func:`atomic_open`).
 
-    A cell with no value (a NaN or infinite number: a pose that was not solved, whose row says
-    why) is left empty, as spreadsheets and CSV readers take a missing value; ``nan`` is no
-    number in the grammar deltatol reads (``units.NUMBER``) and would not read back."""
+    Give numbers as numbers, not as formatted text: every float (numpy's too) is written with
+    round-trip precision (:func:`csv_number`, the shortest text that reads back as the same
+    float), so that a program reading the file gets the values the run computed; a person's
+    view (a report, a summary line) rounds. A cell with no value (a NaN or infinite number: a
+    pose that was not solved, whose row says why) is left empty, as spreadsheets and CSV readers
+    take a missing value; ``nan`` is no number in the grammar deltatol reads (``units.NUMBER``)
+    and would not read back."""
     with atomic_open(path, newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
@@ -127,11 +131,21 @@ def write_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[o
     return Path(path)
 
 
+def csv_number(value: float) -> str:
+    """``value`` [any unit] as CSV text that reads back as the same float64: Python's ``repr``
+    (the shortest such text, ``0.1``, ``1e-05``); "" for NaN and +-inf (no value)."""
+    number = float(value)
+    return repr(number) if math.isfinite(number) else ""
+
+
 def _cell(value: object) -> object:
-    """``value`` for a CSV cell: a non-finite float (numpy's too) as an empty cell."""
-    floating = isinstance(value, float) or getattr(getattr(value, "dtype", None), "kind", "") == "f"
-    if floating and not math.isfinite(float(value)):  # type: ignore[arg-type]
-        return ""
+    """``value`` for a CSV cell: a float (numpy's too) as :func:`csv_number`, a numpy integer or
+    bool as Python's; anything else as it is."""
+    kind = getattr(getattr(value, "dtype", None), "kind", "")
+    if isinstance(value, float) or kind == "f":
+        return csv_number(value)  # type: ignore[arg-type]
+    if kind in "biu" and kind:
+        return value.item()  # type: ignore[attr-defined]
     return value
 
 

@@ -17,6 +17,12 @@ from deltatol.units import describe_unit, dimension, parse_number, reason, unit_
 #: the units a column may carry: a revolute joint's (angle), a prismatic joint's (length), the tool point's
 JOINT_UNITS = {"angle": ("rad", "deg"), "length": ("m", "mm")}
 POINT_UNITS = ("m", "mm", "um")
+#: the tool point's coordinates, the stems of its columns (``x_mm``)
+AXES = ("x", "y", "z")
+#: a column ``joint:<joint>_<unit>`` always gives a joint (one named x, y or z, like a tool-point
+#: coordinate, too); ``point:<axis>_<unit>`` always the tool point
+JOINT_PREFIX = "joint:"
+POINT_PREFIX = "point:"
 
 
 class MeasurementError(DeltatolError):
@@ -86,7 +92,7 @@ def joint_columns(joints: Sequence[str], kinds: Sequence[str]) -> list[Wanted]:
 
 def point_columns() -> list[Wanted]:
     """The tool point's columns ``x_<unit>``, ``y_<unit>``, ``z_<unit>`` (``m``, ``mm``, ``um``)."""
-    return [(axis, "length", POINT_UNITS, "tool point coordinate") for axis in "xyz"]
+    return [(axis, "length", POINT_UNITS, "tool point coordinate") for axis in AXES]
 
 
 def read_table(

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from deltatol.folders.studies.common import MM, UM
+from deltatol.io.files import csv_number
 from deltatol.io.output import FIGURE_DPI, atomic_dir, atomic_open, save_figure, write_csv, write_json, write_xlsx
 from deltatol.view import plots
 
@@ -219,10 +220,20 @@ def _write_all_links(result: SerialLinksResult, out: Path) -> None:
 
 
 def _write_table(path: Path, header: list[str], table: np.ndarray, progress: bool) -> None:
+    """The table (its first column the row number) as CSV, every value with round-trip precision
+    (``io.files.csv_number``: a program reading the joints back gets the joints of the run)."""
+    import csv
+
     from tqdm import tqdm
 
-    fmt = ["%d", *["%.6f"] * 6, *["%.4f"] * 6, *["%.6f"] * 3, "%.6f"]
     with atomic_open(path, newline="") as handle:
-        handle.write(",".join(header) + "\n")
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(header)
         for lo in tqdm(range(0, len(table), 50000), desc=path.name, unit="chunk", disable=not progress):
-            np.savetxt(handle, table[lo : lo + 50000], fmt=fmt, delimiter=",")
+            chunk = table[lo : lo + 50000]
+            rows: list[list[object]] = chunk.tolist()  # Python floats: csv writes their repr (round trip)
+            if not np.isfinite(chunk).all():  # a NaN is an empty cell, as io.files.write_csv writes it
+                rows = [[csv_number(v) for v in row] for row in rows]  # type: ignore[arg-type]
+            for row in rows:
+                row[0] = int(float(row[0]))  # type: ignore[arg-type]
+            writer.writerows(rows)
