@@ -234,7 +234,17 @@ def add_workspace_arguments(parser: argparse.ArgumentParser) -> None:
     )
     ws.add_argument("--xy", metavar="X0:X1,Y0:Y1", help="the plane's rectangle (with units)")
     ws.add_argument("--counts", help="points per axis of --box or --plane (NX,NY[,NZ])")
-    ws.add_argument("--poses", metavar="FILE.csv", help="poses: joint columns (motor_1_deg, ...) or x_mm,y_mm,z_mm")
+    ws.add_argument(
+        "--poses",
+        metavar="FILE.csv",
+        help="poses: joint columns (motor_1_deg, ...; joint:x_mm for a joint named x) or x_mm,y_mm,z_mm",
+    )
+    ws.add_argument(
+        "--joint-limits",
+        metavar="FILE.yaml",
+        help="MoveIt joint_limits.yaml: its position limits (has_position_limits: true) narrow the joints' "
+        "for the grid, --joint-range, the sample, --poses and the IK of --box/--plane",
+    )
     ws.add_argument(
         "--workspace-samples", type=whole, help="seeded poses for more than 3 joints (default 10,000; no grid given)"
     )
@@ -266,6 +276,7 @@ def workspace(args: argparse.Namespace, robot: Robot) -> np.ndarray:
         poses=args.poses,
         samples=workspace.DEFAULT_SAMPLES if samples is None else samples,
         seed=args.seed,
+        joint_limits=getattr(args, "joint_limits", None),
     )
     usable = np.asarray(space.ok, dtype=bool)
     if not usable.any():  # which rows and why: a unit slip in a pose file shows in its first rows

@@ -16,7 +16,11 @@ Intended CLI flags (for ``deltatol analyze``; ``parse_workspace`` reads them):
   ``-100mm:100mm,-100mm:100mm,-1.2m:-1.0m``), solved by IK;
 - ``--plane Z --xy X0:X1,Y0:Y1 [--counts NX,NY]``: a grid of tool points in the plane z = Z;
 - ``--poses FILE.csv``: a pose file, joint columns ``<joint>_deg|_rad`` (``_mm|_m`` for prismatic
-  joints) for every actuated joint, or tool point columns ``x_mm,y_mm,z_mm`` (or ``_m``, ``_um``).
+  joints) for every actuated joint, or tool point columns ``x_mm,y_mm,z_mm`` (or ``_m``, ``_um``);
+  ``joint:<joint>_<unit>`` always names a joint (``deltatol.tolerance.pose_files``);
+- ``--joint-limits FILE.yaml``: a MoveIt joint-limits file narrowing the joints' limits for every
+  workspace above (``deltatol.tolerance.joint_bounds``). Continuous joints take any angle; their
+  default grid is one turn.
 
 A person types these: every length and angle of ``--joint-range``, ``--box``, ``--plane`` and
 ``--xy`` needs its unit (``units.typed_quantity``; only 0 may be bare). The Python constructors
@@ -44,17 +48,11 @@ from deltatol.errors import (
     TooLargeError,
     UnknownParameterError,
 )
-from deltatol.io.measurements import (
-    column_values,
-    duplicate_rows,
-    find_column,
-    joint_columns,
-    missing_column,
-    point_columns,
-    read_table,
-)
+from deltatol.io.measurements import duplicate_rows
 from deltatol.kinematics.robot import Robot
 from deltatol.limits import FLOAT, amount, check_memory
+from deltatol.tolerance.joint_bounds import JointBounds, JointLimitsSource, joint_bounds
+from deltatol.tolerance.pose_files import read_pose_table
 from deltatol.units import joint_kinds, parse_quantity, typed_quantity
 
 #: a grid with more poses than this is refused before anything is allocated
@@ -145,6 +143,7 @@ def joint_grid(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     max_poses: int = MAX_POSES,
+    joint_limits: JointLimitsSource | None = None,
 ) -> Workspace:
     """A grid of actuated joint values (rows in C order: the last joint varies fastest).
 
@@ -152,16 +151,18 @@ def joint_grid(
         robot: the model; its joint limits are the default ranges (continuous joints: -pi..pi).
         ranges: per joint ``(lo, hi)`` [rad or m, or strings with units of the joint's kind], as a
             mapping joint -> range (the other joints keep their limits) or one pair per joint;
-            a range must lie within the joint's limits.
+            a range must lie within the joint's limits (a continuous joint's: any angle).
         counts: values per joint (one int for all, a mapping or one per joint; 1 gives ``lo``).
             Default: ``DEFAULT_COUNT`` per joint for up to 3 joints; for more joints, ``samples``
             poses drawn uniformly within the ranges with ``seed`` (no grid).
         max_poses: a grid larger than this is refused before any allocation.
+        joint_limits: a MoveIt ``joint_limits.yaml`` (path, or the mapping its YAML reads) whose
+            position limits narrow the joints' (``deltatol.tolerance.joint_bounds``).
     """
     instance(robot, Robot, "robot", "deltatol.load gives one")
     max_poses = check_count(max_poses, "max_poses")
     names = list(robot.actuated)
-    lo, hi = _joint_ranges(robot, ranges)
+    lo, hi = _joint_ranges(robot, ranges, joint_bounds(robot, joint_limits))
     if counts is None and len(names) > GRID_JOINTS:
         if isinstance(samples, bool) or not (isinstance(samples, int) and 0 < samples <= max_poses):
             raise WorkspaceError(f"samples = {samples!r}: give a whole number of poses from 1 to {max_poses:,}")
@@ -187,20 +188,15 @@ def _joint_workspace(robot: Robot, q: np.ndarray, text: str, shape: tuple[int, .
     return Workspace(q, None, np.ones(n, dtype=bool), [""] * n, text, shape, tuple(robot.actuated))
 
 
-def _limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The actuated joints' limits, continuous joints as -pi..pi."""
-    lo, hi = robot.lower, robot.upper
-    for j, name in enumerate(robot.actuated):
-        if name in robot.continuous:
-            lo[j], hi[j] = -math.pi, math.pi
-    return lo, hi
-
-
 def _joint_ranges(
-    robot: Robot, ranges: Mapping[str, tuple[Quantity, Quantity]] | Sequence[tuple[Quantity, Quantity]] | None
+    robot: Robot,
+    ranges: Mapping[str, tuple[Quantity, Quantity]] | Sequence[tuple[Quantity, Quantity]] | None,
+    bounds: JointBounds,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """The grid's range per joint: ``ranges`` where given (checked against the bounds), else the
+    bounds' default (a continuous joint's: one turn)."""
     names = list(robot.actuated)
-    lo, hi = _limits(robot)
+    lo, hi = bounds.grid_lower.copy(), bounds.grid_upper.copy()
     if ranges is None:
         return lo, hi
     if isinstance(ranges, Mapping):
@@ -222,15 +218,17 @@ def _joint_ranges(
         a, b = (parse_quantity(v, kinds[name], name, what="joint") for v in pair)
         if not (math.isfinite(a) and math.isfinite(b)) or a > b:
             raise InvalidParameterError(name, pair, "a joint range needs finite lo <= hi")
+        low, high = bounds.lower[j], bounds.upper[j]
         slack = 1e-9
-        if a < lo[j] - slack or b > hi[j] + slack:
+        if a < low - slack or b > high + slack:
+            origin = f", from {bounds.source}" if name in bounds.narrowed else ""
             raise InvalidParameterError(
                 name,
                 pair,
-                f"the range leaves the joint's limits [{lo[j]:.6g}, {hi[j]:.6g}] "
-                f"({'m' if kinds[name] == 'length' else 'rad'})",
+                f"the range leaves the joint's limits [{low:.6g}, {high:.6g}] "
+                f"({'m' if kinds[name] == 'length' else 'rad'}{origin})",
             )
-        lo[j], hi[j] = max(a, lo[j]), min(b, hi[j])
+        lo[j], hi[j] = max(a, low), min(b, high)
     return lo, hi
 
 
@@ -274,6 +272,7 @@ def cartesian_grid(
     plane: tuple[Quantity, Sequence[Quantity], Sequence[Quantity]] | None = None,
     counts: int | Sequence[int] | None = None,
     max_poses: int = MAX_POSES,
+    joint_limits: JointLimitsSource | None = None,
 ) -> Workspace:
     """Tool points on a grid, solved by the robot's IK (``robot.solve_ik``).
 
@@ -283,6 +282,8 @@ def cartesian_grid(
             give exactly one of ``box`` and ``plane``.
         counts: points per axis (one int or one per axis; default 11 per axis for a box, 21 per
             side for a plane). Rows in C order (x slowest, then y, then z).
+        joint_limits: a MoveIt joint-limits file (or its mapping): a solution outside its
+            position limits is a failed row (``joint limit: ...``), as one outside the model's.
 
     The IK runs in one batch, warm-started along a serpentine path through the grid (each
     point next to the last solved one); a point that cannot be reached, or only outside the
@@ -290,6 +291,7 @@ def cartesian_grid(
     """
     instance(robot, Robot, "robot", "deltatol.load gives one")
     max_poses = check_count(max_poses, "max_poses")
+    bounds = joint_bounds(robot, joint_limits)
     if (box is None) == (plane is None):
         raise InvalidParameterError(
             "box/plane", (box, plane), "give exactly one of box=(lo, hi) and plane=(z, lo_xy, hi_xy)"
@@ -318,7 +320,7 @@ def cartesian_grid(
     order = serpentine(shape)
     ranges = ", ".join(f"{ax} {a * 1e3:g}..{b * 1e3:g} mm" for ax, a, b in zip("xyz", lo, hi, strict=True))
     text = f"Cartesian {kind} {' x '.join(map(str, shape))} points, {ranges}, solved by IK"
-    return _solved(robot, points, order, text, shape)
+    return _solved(robot, points, order, text, shape, bounds)
 
 
 def serpentine(shape: Sequence[int]) -> np.ndarray:
@@ -338,8 +340,16 @@ def _snake(block: np.ndarray) -> np.ndarray:
     return np.concatenate([p if i % 2 == 0 else p[::-1] for i, p in enumerate(paths)])
 
 
-def _solved(robot: Robot, points: np.ndarray, order: np.ndarray, text: str, shape: tuple[int, ...] | None) -> Workspace:
-    """IK of ``points`` (visited in ``order``), kept in the points' own order."""
+def _solved(
+    robot: Robot,
+    points: np.ndarray,
+    order: np.ndarray,
+    text: str,
+    shape: tuple[int, ...] | None,
+    bounds: JointBounds,
+) -> Workspace:
+    """IK of ``points`` (visited in ``order``), kept in the points' own order; a solution outside
+    ``bounds`` (a joint-limits file's) is a failed row."""
     sol = robot.solve_ik(points[order])
     n = points.shape[0]
     q = np.full((n, robot.n_actuated), np.nan)
@@ -349,6 +359,12 @@ def _solved(robot: Robot, points: np.ndarray, order: np.ndarray, text: str, shap
     ok[order] = sol.ok
     for k, i in enumerate(order):
         reasons[int(i)] = _classify(sol.reasons[k])
+    if bounds.narrowed:
+        outside = bounds.outside(q)
+        for i in np.flatnonzero(ok & outside.any(axis=1)):
+            j = int(np.flatnonzero(outside[i])[0])
+            ok[i] = False
+            reasons[i] = f"{bounds.reason(robot, j, float(q[i, j]))} (the IK's solution)"
     return Workspace(q, points, ok, reasons, text, shape, tuple(robot.actuated))
 
 
@@ -375,50 +391,25 @@ def _lengths(values: Sequence[Quantity], n: int, label: str) -> np.ndarray:
 # ----------------------------------------------------------------------------- pose files
 
 
-def from_csv(path: str | Path, robot: Robot) -> Workspace:
+def from_csv(path: str | Path, robot: Robot, joint_limits: JointLimitsSource | None = None) -> Workspace:
     """Poses from a CSV file: either a column per actuated joint (``<joint>_deg`` or ``_rad`` for a
-    revolute joint, ``_mm`` or ``_m`` for a prismatic one) or tool point columns ``x_mm, y_mm,
-    z_mm`` (or ``_m``, ``_um``), solved by IK in file order. Other columns are ignored.
+    revolute joint, ``_mm`` or ``_m`` for a prismatic one; ``joint:<joint>_<unit>`` always names a
+    joint) or tool point columns ``x_mm, y_mm, z_mm`` (or ``_m``, ``_um``), solved by IK in file
+    order. A file with joint columns is read by them (its tool-point columns ignored: a
+    ``worst_case.csv`` is a pose file). Other columns are ignored (``deltatol.tolerance.pose_files``).
 
     The column rules are those of measurement files (``deltatol.io.measurements``): a unit of the
     wrong dimension is a ``UnitError``; a missing column, two columns for one value, an empty
     cell or a non-number a ``WorkspaceError`` naming its row (the header is row 1) and column.
-    Rows outside the joint limits (or points the IK cannot reach) are kept with ``ok=False`` and a
-    reason that starts with the row's number (``row 4: joint limit: ...``).
+    Rows outside the joint limits (the model's, narrowed by ``joint_limits``, a MoveIt
+    joint-limits file; a continuous joint takes any angle) or points the IK cannot reach are kept
+    with ``ok=False`` and a reason that starts with the row's number (``row 4: joint limit: ...``).
     """
     instance(robot, Robot, "robot", "deltatol.load gives one")
     path = file_path(path, "path")
-    file, header, rows = read_table(path, WorkspaceError)
-    joints = joint_columns(robot.actuated, joint_kinds(robot.solver.prismatic))
-    found_joints = {w[0]: find_column(file, header, *w, error=WorkspaceError) for w in joints}
-    found_points = {w[0]: find_column(file, header, *w, error=WorkspaceError) for w in point_columns()}
-    have_joints = [c[0] for c in found_joints.values() if c is not None]
-    have_points = [c[0] for c in found_points.values() if c is not None]
-    if have_joints and have_points:
-        raise WorkspaceError(
-            f"{file}: both joint columns ({', '.join(have_joints)}) and tool point columns "
-            f"({', '.join(have_points)}); a pose file gives one of them"
-        )
-    if have_joints:
-        for name, _, accepted, _ in joints:
-            if found_joints[name] is None:
-                raise missing_column(file, header, name, accepted, WorkspaceError)
-        columns = [c for c in found_joints.values() if c is not None]
-    elif have_points:
-        for name, _, accepted, _ in point_columns():
-            if found_points[name] is None:
-                raise missing_column(file, header, name, accepted, WorkspaceError)
-        columns = [c for c in found_points.values() if c is not None]
-    else:
-        joint_text = "; ".join(f"{n}_{'|_'.join(acc)}" for n, _, acc, _ in joints)
-        raise WorkspaceError(
-            f"{file}: no pose columns; give one column per actuated joint ({joint_text}) or the tool point "
-            f"x_mm, y_mm, z_mm (or _m, _um); columns found: {', '.join(header) or 'none'}"
-        )
-    if not rows:
-        raise WorkspaceError(f"{file}: no pose rows below the header")
-    values = column_values(file, rows, columns, WorkspaceError)
-    numbers = [number for number, _ in rows]
+    bounds = joint_bounds(robot, joint_limits)
+    table = read_pose_table(path, robot.actuated, joint_kinds(robot.solver.prismatic), WorkspaceError)
+    file, values, numbers = table.file, table.values, table.rows
     twice = duplicate_rows(values, numbers)
     if twice:
         warnings.warn(
@@ -427,30 +418,21 @@ def from_csv(path: str | Path, robot: Robot) -> Workspace:
             DeltatolWarning,
             stacklevel=2,
         )
-    used = ", ".join(c for c, _ in columns)
-    if have_points:
-        ws = _solved(robot, values, np.arange(len(rows)), f"{len(rows):,} tool points from {file} ({used})", None)
+    used = ", ".join(table.columns)
+    n = len(numbers)
+    if table.kind == "points":
+        ws = _solved(robot, values, np.arange(n), f"{n:,} tool points from {file} ({used})", None, bounds)
         reasons = [
             f"row {number}: {reason}" if reason else "" for number, reason in zip(numbers, ws.reasons, strict=True)
         ]
         return Workspace(ws.q, ws.points, ws.ok, reasons, ws.description, None, ws.joints)
-    lo, hi = _limits(robot)
-    slack = 1e-9
-    ok = np.ones(len(rows), dtype=bool)
-    reasons = [""] * len(rows)
-    for i, qa in enumerate(values):
-        outside = np.flatnonzero((qa < lo - slack) | (qa > hi + slack))
-        if outside.size:
-            j = int(outside[0])
-            col = columns[j][0]
-            ok[i] = False
-            reasons[i] = (
-                f"row {numbers[i]}: joint limit: {robot.actuated[j]} = {qa[j]:.6g} (column {col!r}) not in "
-                f"[{lo[j]:.6g}, {hi[j]:.6g}]"
-            )
-    return Workspace(
-        values, None, ok, reasons, f"{len(rows):,} joint poses from {file} ({used})", None, tuple(robot.actuated)
-    )
+    outside = bounds.outside(values)
+    ok = np.asarray(~outside.any(axis=1), dtype=bool)
+    reasons = [""] * n
+    for i in np.flatnonzero(~ok):
+        j = int(np.flatnonzero(outside[i])[0])
+        reasons[i] = f"row {numbers[i]}: {bounds.reason(robot, j, float(values[i, j]), table.columns[j])}"
+    return Workspace(values, None, ok, reasons, f"{n:,} joint poses from {file} ({used})", None, tuple(robot.actuated))
 
 
 # ----------------------------------------------------------------------------- CLI-facing parser
@@ -485,8 +467,10 @@ def parse_workspace(
     poses: str | Path | None = None,
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
+    joint_limits: JointLimitsSource | None = None,
 ) -> Workspace:
-    """The workspace the CLI flags ask for (see the module's docstring); the default is the joint grid."""
+    """The workspace the CLI flags ask for (see the module's docstring); the default is the joint
+    grid; ``joint_limits`` (``--joint-limits``) bounds every kind of workspace."""
     instance(robot, Robot, "robot", "deltatol.load gives one")
     if xy is not None and plane is None:
         raise InvalidParameterError("--xy", xy, "--xy is the rectangle of a --plane: give --plane Z too")
@@ -500,11 +484,14 @@ def parse_workspace(
     if len(chosen) > 1:
         raise InvalidParameterError("workspace", chosen, "give one workspace: a joint grid, --box, --plane or --poses")
     if poses is not None:
-        return from_csv(poses, robot)
+        return from_csv(poses, robot, joint_limits)
     if box is not None:
         ranges = _typed_ranges(_split_ranges(box, 3, "--box", "X0:X1,Y0:Y1,Z0:Z1"), f"--box {box}")
         return cartesian_grid(
-            robot, box=([r[0] for r in ranges], [r[1] for r in ranges]), counts=_parse_counts(counts, "--counts")
+            robot,
+            box=([r[0] for r in ranges], [r[1] for r in ranges]),
+            counts=_parse_counts(counts, "--counts"),
+            joint_limits=joint_limits,
         )
     if plane is not None:
         if xy is None:
@@ -518,6 +505,7 @@ def parse_workspace(
                 [r[1] for r in ranges],
             ),
             counts=_parse_counts(counts, "--counts"),
+            joint_limits=joint_limits,
         )
     names = list(robot.actuated)
     ranges_by_joint: dict[str, tuple[Quantity, Quantity]] = {}
@@ -539,12 +527,12 @@ def parse_workspace(
         if len(parts) == 3:
             counts_by_joint[name] = _parse_counts(parts[2], "--joint-range COUNT")  # type: ignore[assignment]
     if grid is None and not counts_by_joint and not ranges_by_joint:
-        return joint_grid(robot, samples=samples, seed=seed)
+        return joint_grid(robot, samples=samples, seed=seed, joint_limits=joint_limits)
     base = grid if grid is not None else DEFAULT_COUNT
     if grid is None and len(names) > GRID_JOINTS and not counts_by_joint:
-        return joint_grid(robot, ranges=ranges_by_joint, samples=samples, seed=seed)
+        return joint_grid(robot, ranges=ranges_by_joint, samples=samples, seed=seed, joint_limits=joint_limits)
     per_joint = {n: counts_by_joint.get(n, base) for n in names}
-    return joint_grid(robot, ranges=ranges_by_joint or None, counts=per_joint)
+    return joint_grid(robot, ranges=ranges_by_joint or None, counts=per_joint, joint_limits=joint_limits)
 
 
 def _split_ranges(text: str, n: int, flag: str, syntax: str) -> list[tuple[str, str]]:

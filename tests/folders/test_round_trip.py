@@ -17,6 +17,7 @@ from deltatol.analysis.engine import Analysis, analyze
 from deltatol.folders import allocation as allocation_files
 from deltatol.folders import analysis as analysis_files
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
+from deltatol.tolerance.workspace import from_csv
 
 UM, MM = 1e6, 1e3
 
@@ -111,6 +112,13 @@ def test_analysis_csvs_read_back_as_the_runs_floats(written: tuple[Analysis, Pat
     order = sorted(range(len(result.spec.names)), key=lambda k: c.rank[k])
     assert _same(_column(contributions, "worst_case_um"), c.worst_case[order] * UM)
     assert _same(_column(contributions, "percent_variance"), c.percent_variance[order])
+
+
+def test_analyze_reads_its_own_worst_case_file_as_poses(written: tuple[Analysis, Path]) -> None:
+    result, out = written
+    space = from_csv(out / "worst_case.csv", result.robot)
+    assert space.ok.all() and space.points is None
+    assert np.abs(space.q - result.q).max() <= 1e-15
 
 
 @pytest.fixture(scope="module")

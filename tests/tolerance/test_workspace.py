@@ -147,7 +147,10 @@ def test_from_csv_tool_points_solved_by_ik(delta_prismatic: deltatol.Robot, tmp_
         ("motor_1_deg,motor_2_deg\n1,2\n", WorkspaceError, "no column for 'motor_3'; expected one of motor_3_rad"),
         ("x_mm,y_mm,z_deg\n1,2,3\n", deltatol.UnitError, "'z_deg'"),
         ("x_mm,y_mm\n1,2\n", WorkspaceError, "no column for 'z'"),
-        ("motor_1_deg,motor_2_deg,motor_3_deg,x_mm,y_mm,z_mm\n1,2,3,4,5,6\n", WorkspaceError, "one of them"),
+        # joint columns make a joint file (its tool point ignored): every joint needs its column
+        ("motor_1_deg,motor_2_deg,x_mm,y_mm,z_mm\n1,2,4,5,6\n", WorkspaceError, "no column for 'motor_3'"),
+        ("joint:motor_1_deg,motor_1_deg,motor_2_deg,motor_3_deg\n1,1,2,3\n", WorkspaceError, "both give"),
+        ("joint:motor_9_deg,motor_2_deg\n1,2\n", WorkspaceError, "'motor_9' is not an actuated joint"),
         ("motor_1_deg,motor_1_rad,motor_2_deg,motor_3_deg\n1,2,3,4\n", WorkspaceError, "both give 'motor_1'"),
         ("motor_1_deg,motor_2_deg,motor_3_deg\n1,2,3\n4,five,6\n", WorkspaceError, "row 3, column 'motor_2_deg'"),
         ("motor_1_deg,motor_2_deg,motor_3_deg\n1,2,3\n4,,6\n", WorkspaceError, "row 3, column 'motor_2_deg'"),
