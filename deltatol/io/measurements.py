@@ -35,18 +35,32 @@ def read_measurements(path: str | Path, joints: Sequence[str], kinds: Sequence[s
     Columns: ``<joint>_<unit>`` for every actuated joint, in a unit of its kind (``kinds``, one
     per joint: ``angle`` for a revolute joint, ``rad``/``deg``; ``length`` for a prismatic one,
     ``m``/``mm``; see ``units.joint_kinds``) and ``x_<unit>``, ``y_<unit>``, ``z_<unit>`` (``m``,
-    ``mm``, ``um``). A column in a unit of the wrong dimension (``motor_1_mm`` on a revolute
-    joint, ``x_deg``) is a ``UnitError``; two columns for one value a ``MeasurementError``.
+    ``mm``, ``um``); ``joint:<joint>_<unit>`` and ``point:<axis>_<unit>`` say which is which
+    (a joint named x, y or z needs its ``joint:`` column). A column in a unit of the wrong
+    dimension (``motor_1_mm`` on a revolute joint, ``x_deg``) is a ``UnitError``; two columns for
+    one value a ``MeasurementError``.
     Other columns are ignored. Row numbers in errors count the header as row 1.
     """
     if len(kinds) != len(joints):
         raise InvalidParameterError("kinds", list(kinds), f"give one kind per joint ({len(joints)})")
     file, header, rows = read_table(path)
     columns = []
-    for name, dim, accepted, label in [*joint_columns(joints, kinds), *point_columns()]:
-        found = find_column(file, header, name, dim, accepted, label)
+    for wanted in joint_columns(joints, kinds):
+        found = joint_column(file, header, wanted, MeasurementError)
+        name, _, accepted, _ = wanted
+        if found is None and name in AXES and _stems(header, name):
+            raise MeasurementError(
+                f"{file}: joint {name!r} is named like the tool point's {name}: the column "
+                f"{_stems(header, name)[0]!r} is the tool point's; name the joint's column {JOINT_PREFIX}{name}_"
+                f"{accepted[-1]} (or the point's {POINT_PREFIX}{name}_mm)"
+            )
         if found is None:
             raise missing_column(file, header, name, accepted)
+        columns.append(found)
+    for wanted in point_columns():
+        found = point_column(file, header, wanted, MeasurementError, joints)
+        if found is None:
+            raise missing_column(file, header, wanted[0], wanted[2])
         columns.append(found)
     if not rows:
         raise MeasurementError(f"{file}: no measurement rows")
@@ -80,6 +94,8 @@ def duplicate_rows(values: np.ndarray, numbers: Sequence[int]) -> list[tuple[int
 
 #: a wanted column: (value name, dimension, accepted units, label for messages)
 Wanted = tuple[str, str, Sequence[str], str]
+#: a column found: its name and its unit's SI factor
+Found = tuple[str, float]
 
 
 def joint_columns(joints: Sequence[str], kinds: Sequence[str]) -> list[Wanted]:
@@ -93,6 +109,39 @@ def joint_columns(joints: Sequence[str], kinds: Sequence[str]) -> list[Wanted]:
 def point_columns() -> list[Wanted]:
     """The tool point's columns ``x_<unit>``, ``y_<unit>``, ``z_<unit>`` (``m``, ``mm``, ``um``)."""
     return [(axis, "length", POINT_UNITS, "tool point coordinate") for axis in AXES]
+
+
+def joint_column(file: Path, header: Sequence[str], wanted: Wanted, error: type[DeltatolError]) -> Found | None:
+    """A joint's column: ``joint:<joint>_<unit>``, else ``<joint>_<unit>`` (for a joint named like
+    an axis, only when the axis has its ``point:`` column: otherwise that column is the point's)."""
+    name, dim, accepted, label = wanted
+    prefixed = find_column(file, header, JOINT_PREFIX + name, dim, accepted, label, error)
+    if name in AXES and not _stems(header, POINT_PREFIX + name):
+        return prefixed  # x_mm is the tool point's here
+    plain = find_column(file, header, name, dim, accepted, label, error)
+    if prefixed is not None and plain is not None:
+        raise error(f"{file}: columns {prefixed[0]!r} and {plain[0]!r} both give joint {name!r}; keep one of them")
+    return prefixed or plain
+
+
+def point_column(
+    file: Path, header: Sequence[str], wanted: Wanted, error: type[DeltatolError], joints: Sequence[str]
+) -> Found | None:
+    """An axis' column: ``point:<axis>_<unit>``, else ``<axis>_<unit>`` unless a joint of that name
+    takes it (it has no ``joint:`` column)."""
+    name, dim, accepted, label = wanted
+    prefixed = find_column(file, header, POINT_PREFIX + name, dim, accepted, label, error)
+    if name in joints and not _stems(header, JOINT_PREFIX + name):
+        return prefixed
+    plain = find_column(file, header, name, dim, accepted, label, error)
+    if prefixed is not None and plain is not None:
+        raise error(f"{file}: columns {prefixed[0]!r} and {plain[0]!r} both give the tool point's {name}; keep one")
+    return prefixed or plain
+
+
+def _stems(header: Sequence[str], name: str) -> list[str]:
+    """The columns ``<name>_<anything>``."""
+    return [c for c in header if c.rpartition("_")[0] == name]
 
 
 def read_table(

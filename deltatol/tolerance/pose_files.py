@@ -26,16 +26,16 @@ from deltatol.io.measurements import (
     AXES,
     JOINT_PREFIX,
     POINT_PREFIX,
+    Found,
     Wanted,
     column_values,
-    find_column,
+    joint_column,
     joint_columns,
     missing_column,
+    point_column,
     point_columns,
     read_table,
 )
-
-Found = tuple[str, float]  # a column and its unit's SI factor
 
 
 @dataclass(frozen=True)
@@ -75,8 +75,8 @@ def read_pose_table(
     wanted_points = point_columns()
     contested = [a for a in AXES if a in joints and _plain(header, a) and not _prefixed(header, a)]
     if not contested:
-        joint_found = {w[0]: _joint_column(file, header, w, error) for w in wanted_joints}
-        point_found = {w[0]: _point_column(file, header, w, error, joints) for w in wanted_points}
+        joint_found = {w[0]: joint_column(file, header, w, error) for w in wanted_joints}
+        point_found = {w[0]: point_column(file, header, w, error, joints) for w in wanted_points}
         kind, columns = _choose(file, header, wanted_joints, wanted_points, joint_found, point_found, error)
     else:
         kind, columns = _resolve(file, header, joints, wanted_joints, wanted_points, contested, error)
@@ -92,34 +92,6 @@ def _plain(header: Sequence[str], name: str) -> list[str]:
 
 def _prefixed(header: Sequence[str], axis: str) -> bool:
     return bool(_plain(header, JOINT_PREFIX + axis) or _plain(header, POINT_PREFIX + axis))
-
-
-def _joint_column(file: Path, header: Sequence[str], wanted: Wanted, error: type[DeltatolError]) -> Found | None:
-    """A joint's column: ``joint:<joint>_<unit>``, else ``<joint>_<unit>`` (for a joint named like
-    an axis, only when the axis has its ``point:`` column: otherwise that column is the point's)."""
-    name, dim, accepted, label = wanted
-    prefixed = find_column(file, header, JOINT_PREFIX + name, dim, accepted, label, error)
-    if name in AXES and not _plain(header, POINT_PREFIX + name):
-        return prefixed  # x_mm is the tool point's here
-    plain = find_column(file, header, name, dim, accepted, label, error)
-    if prefixed is not None and plain is not None:
-        raise error(f"{file}: columns {prefixed[0]!r} and {plain[0]!r} both give joint {name!r}; keep one of them")
-    return prefixed or plain
-
-
-def _point_column(
-    file: Path, header: Sequence[str], wanted: Wanted, error: type[DeltatolError], joints: Sequence[str]
-) -> Found | None:
-    """An axis' column: ``point:<axis>_<unit>``, else ``<axis>_<unit>`` unless a joint of that name
-    takes it (it has no ``joint:`` column)."""
-    name, dim, accepted, label = wanted
-    prefixed = find_column(file, header, POINT_PREFIX + name, dim, accepted, label, error)
-    if name in joints and not _plain(header, JOINT_PREFIX + name):
-        return prefixed
-    plain = find_column(file, header, name, dim, accepted, label, error)
-    if prefixed is not None and plain is not None:
-        raise error(f"{file}: columns {prefixed[0]!r} and {plain[0]!r} both give the tool point's {name}; keep one")
-    return prefixed or plain
 
 
 def _choose(
@@ -171,8 +143,8 @@ def _resolve(
             for c in header  # a copy of the header with the contested columns prefixed for the role
         ]
         try:
-            joint_found = {w[0]: _joint_column(file, marked, w, error) for w in wanted_joints}
-            point_found = {w[0]: _point_column(file, marked, w, error, joints) for w in wanted_points}
+            joint_found = {w[0]: joint_column(file, marked, w, error) for w in wanted_joints}
+            point_found = {w[0]: point_column(file, marked, w, error, joints) for w in wanted_points}
             found = _choose(file, marked, wanted_joints, wanted_points, joint_found, point_found, error, header)
         except DeltatolError as exc:
             readings[role] = exc

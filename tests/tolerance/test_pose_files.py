@@ -141,3 +141,19 @@ def test_analysis_files_of_a_robot_with_joints_named_x_y_z_read_back(gantry: del
     assert header[:6] == ["joint:x_mm", "joint:y_mm", "joint:z_mm", "x_mm", "y_mm", "z_mm"]
     back = from_csv(out / "worst_case.csv", gantry)
     assert back.ok.all() and np.abs(back.q - q).max() <= 1e-15
+
+
+def test_measurement_files_of_joints_named_x_y_z(gantry: deltatol.Robot, tmp_path: Path) -> None:
+    from deltatol.io.measurements import MeasurementError, read_measurements
+
+    kinds = ["length"] * 3
+    path = _csv(tmp_path, "joint:x_mm,joint:y_mm,joint:z_mm,x_mm,y_mm,z_mm\n100,200,50,1,2,3\n", "m.csv")
+    q, points = read_measurements(path, gantry.actuated, kinds)
+    assert np.allclose(q, [[0.1, 0.2, 0.05]], rtol=0, atol=0) and np.allclose(
+        points, [[1e-3, 2e-3, 3e-3]], rtol=0, atol=0
+    )
+    swapped = _csv(tmp_path, "x_mm,y_mm,z_mm,point:x_mm,point:y_mm,point:z_mm\n100,200,50,1,2,3\n", "n.csv")
+    q2, points2 = read_measurements(swapped, gantry.actuated, kinds)
+    assert np.array_equal(q2, q) and np.array_equal(points2, points)
+    with pytest.raises(MeasurementError, match=r"joint 'x' is named like the tool point's x.*joint:x_mm"):
+        read_measurements(_csv(tmp_path, "x_mm,y_mm,z_mm\n1,2,3\n", "o.csv"), gantry.actuated, kinds)
