@@ -6,6 +6,10 @@ Files: ``worst_case.csv`` (a row per pose: joint columns ``<joint>_deg`` or ``<j
 ``contributions.csv`` (per parameter: ``parameter, worst_case_um, percent_variance, rank``)
 ``summary.json`` (the robot, its parameters, the spec, the figures that matter) and, unless
 skipped, the figures (``deltatol.view.analysis_plots``) and ``report.html`` (``deltatol.view.analysis_report``).
+
+The tables hold every number at full precision (``io.files.write_csv``): FK of a row's joints
+gives its tool point to the nanometre, and ``--poses worst_case.csv`` runs the same poses again.
+A joint named like a tool-point column (x, y, z) is written ``joint:<joint>_mm`` (or ``_deg``).
 """
 
 from __future__ import annotations

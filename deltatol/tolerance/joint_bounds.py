@@ -36,6 +36,9 @@ from deltatol.units import joint_kinds, parse_quantity
 JointLimitsSource = str | os.PathLike[str] | Mapping[str, object] | JointLimits
 #: [rad or m] rounding allowed at a bound (as ``Robot.check_limits``)
 SLACK = 1e-9
+#: [rad or m] a file's side wider than the description's by less than this is the same limit
+#: printed with other digits (360deg against a URDF's 6.28318530718): clipped without a warning
+ROUNDING = 1e-6
 
 
 @dataclass(frozen=True)
@@ -100,7 +103,7 @@ def joint_bounds(robot: Robot, limits: JointLimitsSource | None = None) -> Joint
         )
         if low is not None and high is not None and low > high:
             raise JointLimitsError(table.source, name, f"min_position {low:.6g} > max_position {high:.6g}")
-        if (low is not None and low < lower[j] - SLACK) or (high is not None and high > upper[j] + SLACK):
+        if (low is not None and low < lower[j] - ROUNDING) or (high is not None and high > upper[j] + ROUNDING):
             clipped.append(name)
         new_low = lower[j] if low is None else max(low, lower[j])
         new_high = upper[j] if high is None else min(high, upper[j])

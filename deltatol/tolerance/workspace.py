@@ -162,13 +162,15 @@ def joint_grid(
     instance(robot, Robot, "robot", "deltatol.load gives one")
     max_poses = check_count(max_poses, "max_poses")
     names = list(robot.actuated)
-    lo, hi = _joint_ranges(robot, ranges, joint_bounds(robot, joint_limits))
+    bounds = joint_bounds(robot, joint_limits)
+    lo, hi = _joint_ranges(robot, ranges, bounds)
+    source = f" (limits of {', '.join(bounds.narrowed)} from {bounds.source})" if bounds.narrowed else ""
     if counts is None and len(names) > GRID_JOINTS:
         if isinstance(samples, bool) or not (isinstance(samples, int) and 0 < samples <= max_poses):
             raise WorkspaceError(f"samples = {samples!r}: give a whole number of poses from 1 to {max_poses:,}")
         check_seed(seed)
         q = np.random.default_rng(seed).uniform(lo, hi, size=(samples, len(names)))
-        text = f"{samples:,} poses sampled uniformly (seed {seed}) within {_describe_ranges(robot, lo, hi)}"
+        text = f"{samples:,} poses sampled uniformly (seed {seed}) within {_describe_ranges(robot, lo, hi)}{source}"
         return _joint_workspace(robot, q, text, None)
     per_joint = _counts(names, DEFAULT_COUNT if counts is None else counts, "counts")
     q = _grid(
@@ -179,7 +181,7 @@ def joint_grid(
         "a joint grid",
         "use a smaller --grid (fewer values per joint), a sample or a pose CSV",
     )
-    text = f"joint grid {' x '.join(map(str, per_joint))} over {_describe_ranges(robot, lo, hi)}"
+    text = f"joint grid {' x '.join(map(str, per_joint))} over {_describe_ranges(robot, lo, hi)}{source}"
     return _joint_workspace(robot, q, text, tuple(per_joint))
 
 

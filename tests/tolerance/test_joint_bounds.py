@@ -169,3 +169,44 @@ def test_cli_joint_limits_option(tmp_path: Path, capsys: pytest.CaptureFixture[s
         != 0
     )
     assert "--joint-limits" in capsys.readouterr().err
+
+
+#: Universal Robots' ur_description config/ur5e/joint_limits.yaml, its position entries (the
+#: unit tags as there), with wrist 3 narrowed to +-90 deg here
+UR = """joint_limits:
+""" + "".join(
+    f"""  {name}:
+    has_position_limits: true
+    min_position: !degrees -{span}
+    max_position: !degrees  {span}
+    has_velocity_limits: true
+    max_velocity: !degrees  180.0
+    has_effort_limits: true
+    max_effort: 150.0
+"""
+    for name, span in [
+        ("shoulder_pan_joint", "360.0"),
+        ("shoulder_lift_joint", "360.0"),
+        ("elbow_joint", "180.0"),
+        ("wrist_1_joint", "360.0"),
+        ("wrist_2_joint", "360.0"),
+        ("wrist_3_joint", "90.0"),
+    ]
+)
+
+
+def test_universal_robots_file_with_unit_tags(tmp_path: Path) -> None:
+    dist = importlib.metadata.distribution("example-robot-data")
+    ur5 = deltatol.load(
+        Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf")))
+    )
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # 360deg against the URDF's printed 2 pi: the same limit, no warning
+        bounds = joint_bounds(ur5, _yaml(tmp_path, UR))
+    assert np.allclose(bounds.lower[:5], ur5.lower[:5], rtol=0, atol=1e-8)
+    assert (bounds.lower >= ur5.lower).all() and (bounds.upper <= ur5.upper).all()
+    assert bounds.lower[5] == pytest.approx(-math.pi / 2, abs=1e-15) and bounds.upper[5] == pytest.approx(
+        math.pi / 2, abs=1e-15
+    )

@@ -157,3 +157,37 @@ def test_measurement_files_of_joints_named_x_y_z(gantry: deltatol.Robot, tmp_pat
     assert np.array_equal(q2, q) and np.array_equal(points2, points)
     with pytest.raises(MeasurementError, match=r"joint 'x' is named like the tool point's x.*joint:x_mm"):
         read_measurements(_csv(tmp_path, "x_mm,y_mm,z_mm\n1,2,3\n", "o.csv"), gantry.actuated, kinds)
+
+
+def test_pr2_joint_states_with_turned_roll_joints(tmp_path: Path) -> None:
+    """A real description's continuous joints (the PR2's forearm and wrist roll, from
+    example-robot-data): rows of a joint_states log with turned roll joints are poses, and their
+    FK is plain Pinocchio's on the same URDF."""
+    import importlib.metadata
+
+    dist = importlib.metadata.distribution("example-robot-data")
+    urdf = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/pr2_description/urdf/pr2.urdf")))
+    robot = deltatol.load(urdf, tool_frame="r_gripper_tool_frame")
+    rolls = [robot.actuated.index(n) for n in ("r_forearm_roll_joint", "r_wrist_roll_joint")]
+    rng = np.random.default_rng(4)
+    q = rng.uniform(robot.lower, robot.upper, size=(40, robot.n_actuated))
+    q[:, rolls] = rng.uniform(-4 * math.pi, 4 * math.pi, size=(40, 2))  # turned several times
+    assert (np.abs(q[:, rolls]) > math.pi).any(axis=1).sum() >= 30
+    header = ",".join(f"{n}_{'m' if p else 'rad'}" for n, p in zip(robot.actuated, robot.solver.prismatic, strict=True))
+    poses = _csv(tmp_path, header + "\n" + "\n".join(",".join(map(repr, row)) for row in q.tolist()) + "\n")
+    ws = from_csv(poses, robot)
+    assert ws.ok.all(), ws.reasons[:3]
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    frame = model.getFrameId("r_gripper_tool_frame")
+    joints = {model.names[i]: model.joints[i] for i in range(1, model.njoints)}
+    for qa, point in zip(ws.q, robot.fk(ws.q), strict=True):
+        full = pin.neutral(model)
+        for name, value in zip(robot.actuated, qa, strict=True):
+            joint = joints[name]
+            if joint.nq == 2:  # a continuous joint: (cos, sin)
+                full[joint.idx_q : joint.idx_q + 2] = [math.cos(value), math.sin(value)]
+            else:
+                full[joint.idx_q] = value
+        pin.framesForwardKinematics(model, data, full)
+        assert np.abs(data.oMf[frame].translation - point).max() <= 1e-12
