@@ -153,6 +153,11 @@ def test_cli_joint_limits_option(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert summary["poses"] == 27
     rows = (out / "worst_case.csv").read_text().splitlines()[1:]
     assert sorted({float(r.split(",")[1]) for r in rows}) == [0.0, math.degrees(0.25), math.degrees(0.5)]
+    again = tmp_path / "again"  # the file it wrote is a pose file: the same poses, the same figures
+    assert main(["analyze", "delta_revolute", "--tol", "upper_arm_?=30um", "--poses", str(out / "worst_case.csv"),
+                 "--out", str(again), "--quiet"]) == 0  # fmt: skip
+    repeated = json.loads((again / "summary.json").read_text())
+    assert repeated["poses"] == 27 and repeated["worst_error_um"] == summary["worst_error_um"]
     assert (
         main(
             [
