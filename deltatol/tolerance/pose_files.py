@@ -26,6 +26,7 @@ from deltatol.io.measurements import (
     AXES,
     JOINT_PREFIX,
     POINT_PREFIX,
+    POINT_UNITS,
     Found,
     Wanted,
     column_values,
@@ -48,6 +49,7 @@ class PoseTable:
         rows: (N,) the row numbers as a spreadsheet shows them (the header is row 1).
         columns: the columns read, in the order of ``values``.
         file: the file.
+        unread: the tool-point columns of a file read by its joints (not read).
     """
 
     kind: str
@@ -55,6 +57,7 @@ class PoseTable:
     rows: tuple[int, ...]
     columns: tuple[str, ...]
     file: Path
+    unread: tuple[str, ...] = ()
 
 
 def read_pose_table(
@@ -83,7 +86,18 @@ def read_pose_table(
     if not rows:
         raise error(f"{file}: no pose rows below the header")
     values = column_values(file, rows, columns, error)
-    return PoseTable(kind, values, tuple(n for n, _ in rows), tuple(c for c, _ in columns), file)
+    used = tuple(c for c, _ in columns)
+    unread: tuple[str, ...] = ()
+    if kind == "joints":
+        taken = set(used)
+        unread = tuple(
+            c
+            for c in header
+            if c not in taken
+            and c.removeprefix(POINT_PREFIX).rpartition("_")[0] in AXES
+            and c.rpartition("_")[2] in POINT_UNITS
+        )
+    return PoseTable(kind, values, tuple(n for n, _ in rows), used, file, unread)
 
 
 def _plain(header: Sequence[str], name: str) -> list[str]:

@@ -420,6 +420,12 @@ def from_csv(path: str | Path, robot: Robot, joint_limits: JointLimitsSource | N
             DeltatolWarning,
             stacklevel=2,
         )
+    if table.unread:  # not silently: a tool point that is not the joints' FK would go unnoticed
+        warnings.warn(
+            f"{file}: the poses are its joint columns; its tool-point columns ({', '.join(table.unread)}) are not read",
+            DeltatolWarning,
+            stacklevel=2,
+        )
     used = ", ".join(table.columns)
     n = len(numbers)
     if table.kind == "points":

@@ -14,6 +14,7 @@ import pytest
 import deltatol
 from deltatol.analysis import allocation as al
 from deltatol.analysis.engine import Analysis, analyze
+from deltatol.errors import DeltatolWarning
 from deltatol.folders import allocation as allocation_files
 from deltatol.folders import analysis as analysis_files
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
@@ -116,7 +117,8 @@ def test_analysis_csvs_read_back_as_the_runs_floats(written: tuple[Analysis, Pat
 
 def test_analyze_reads_its_own_worst_case_file_as_poses(written: tuple[Analysis, Path]) -> None:
     result, out = written
-    space = from_csv(out / "worst_case.csv", result.robot)
+    with pytest.warns(DeltatolWarning, match=r"tool-point columns \(x_mm, y_mm, z_mm\) are not read"):
+        space = from_csv(out / "worst_case.csv", result.robot)
     assert space.ok.all() and space.points is None
     assert np.abs(space.q - result.q).max() <= 1e-15
 

@@ -11,6 +11,7 @@ import pinocchio as pin
 import pytest
 
 import deltatol
+from deltatol.errors import DeltatolWarning
 from deltatol.folders import analysis as analysis_files
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.tolerance.workspace import WorkspaceError, from_csv, joint_grid, parse_workspace
@@ -93,7 +94,8 @@ def test_prefixed_joint_columns(gantry: deltatol.Robot, tmp_path: Path) -> None:
     ws = from_csv(_csv(tmp_path, "joint:x_mm,joint:y_mm,joint:z_mm\n100,200,50\n"), gantry)
     assert ws.points is None and np.allclose(ws.q, [[0.1, 0.2, 0.05]], rtol=0, atol=1e-15)
     # a worst_case.csv of this robot: its joints prefixed, its tool point not
-    both = from_csv(_csv(tmp_path, "joint:x_mm,joint:y_mm,joint:z_mm,x_mm,y_mm,z_mm\n100,200,50,1,2,3\n"), gantry)
+    with pytest.warns(DeltatolWarning, match=r"tool-point columns \(x_mm, y_mm, z_mm\) are not read"):
+        both = from_csv(_csv(tmp_path, "joint:x_mm,joint:y_mm,joint:z_mm,x_mm,y_mm,z_mm\n100,200,50,1,2,3\n"), gantry)
     assert both.points is None and np.allclose(both.q, ws.q, rtol=0, atol=0)
     point = gantry.fk([0.3, 0.4, 0.1])
     text = "point:x_mm,point:y_mm,point:z_mm\n" + ",".join(repr(float(v) * 1e3) for v in point) + "\n"
@@ -139,7 +141,8 @@ def test_analysis_files_of_a_robot_with_joints_named_x_y_z_read_back(gantry: del
     out = analysis_files.write(result, tmp_path / "run", figures=False)
     header = (out / "worst_case.csv").read_text().splitlines()[0].split(",")
     assert header[:6] == ["joint:x_mm", "joint:y_mm", "joint:z_mm", "x_mm", "y_mm", "z_mm"]
-    back = from_csv(out / "worst_case.csv", gantry)
+    with pytest.warns(DeltatolWarning, match="are not read"):
+        back = from_csv(out / "worst_case.csv", gantry)
     assert back.ok.all() and np.abs(back.q - q).max() <= 1e-15
 
 

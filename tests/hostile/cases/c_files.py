@@ -96,7 +96,8 @@ def cases():
         ("dup-rows", f"{HDR}\n10,20,30\n10,20,30\n", "ok", ()),
         ("outside-limits", f"{HDR}\n10,20,30\n100,20,30\n", "ok", ()),
         ("all-outside", f"{HDR}\n100,20,30\n", "refuse", ("pose|limit",)),
-        ("both-kinds", f"{HDR},x_mm,y_mm,z_mm\n10,20,30,0,0,-1000\n", "refuse", ("both",)),
+        # joints and a tool point: read by the joints (a worst_case.csv is a pose file), with a warning
+        ("both-kinds", f"{HDR},x_mm,y_mm,z_mm\n10,20,30,0,0,-1000\n", "ok", ()),
         ("points-unreachable", "x_mm,y_mm,z_mm\n5000,0,0\n", "refuse", ("pose|reach|solved",)),
         ("points-ok", "x_mm,y_mm,z_mm\n0,0,-1200\n20,10,-1150\n", "ok", ()),
         ("points-bare", "x,y,z\n0,0,-1.2\n", "refuse", ("x_mm|x", "unit|mm")),
