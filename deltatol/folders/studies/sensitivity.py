@@ -136,7 +136,7 @@ def claim_rows(result: SensitivityResult) -> list[list[object]]:
                         int(claims.expected[c]),
                         direction,
                         direction == claims.paper_direction,
-                        round(float(z) * MM, 6),
+                        float(z) * MM,
                         float(claims.usable[h]),
                         float(claims.values[c, d, h]),
                         bool(claims.holds[c, d, h]),
