@@ -27,6 +27,9 @@ def run(args: argparse.Namespace) -> None:
     print(f"  actuated joints: {', '.join(robot.actuated)}")
     unit = ["mm" if p else "deg" for p in robot.solver.prismatic]
     for name, lo, hi, u in zip(robot.actuated, robot.lower, robot.upper, unit, strict=True):
+        if name in robot.continuous:  # its solver limits are a stand-in for none
+            print(f"    {name:10s} continuous (any angle)")
+            continue
         scale = np.degrees(1.0) if u == "deg" else 1000.0
         print(f"    {name:10s} [{lo * scale:9.3f}, {hi * scale:9.3f}] {u}")
     print(f"  loop closures: {len(robot.closures)}")
