@@ -136,3 +136,64 @@ def instance(value: object, kind: type, name: str, hint: str) -> None:
             brief(value),
             f"a {kind.__module__}.{kind.__name__} is expected ({hint}), not a {type(value).__name__}",
         )
+
+
+#: the longest xacro argument value and link or group name taken (real ones are a few words)
+MAX_NAME_CHARS = 4096
+
+
+def _text(item: object, name: str, what: str, shown: object) -> str:
+    """``item`` if it is a ``str`` of at most :data:`MAX_NAME_CHARS` characters that UTF-8 can
+    write (not a command line's undecodable bytes), without NUL."""
+    if not isinstance(item, str):
+        raise InvalidParameterError(name, brief(shown), f"{what} must be a str, not a {type(item).__name__}")
+    if len(item) > MAX_NAME_CHARS:
+        raise InvalidParameterError(name, brief(shown), f"{what} is longer than {MAX_NAME_CHARS} characters")
+    try:
+        item.encode("utf-8")
+    except UnicodeEncodeError:
+        raise InvalidParameterError(name, brief(shown), f"{what} is not valid UTF-8 text") from None
+    if "\x00" in item:
+        raise InvalidParameterError(name, brief(shown), f"{what} holds a NUL character")
+    return item
+
+
+def xacro_args(value: object, name: str = "xacro_args") -> tuple[tuple[str, str], ...]:
+    """``value`` as xacro arguments: a mapping of argument name (``str``) -> text (``str``, as
+    xacro's ``NAME:=VALUE`` gives it; a number is refused, not guessed into text); None is none.
+    Returned as (name, text) pairs sorted by name."""
+    if value is None:
+        return ()
+    if isinstance(value, tuple) and all(isinstance(p, tuple) and len(p) == 2 for p in value):
+        value = dict(value)  # a Description's own pairs
+    if not isinstance(value, Mapping):
+        raise InvalidParameterError(
+            name,
+            brief(value),
+            "a mapping of xacro argument name -> text is expected ({'ur_type': 'ur5e'}), "
+            f"not a {type(value).__name__}",
+        )
+    out: dict[str, str] = {}
+    for key, item in value.items():
+        key = _text(key, name, "an argument name", value)
+        if not key.strip() or key != key.strip():
+            raise InvalidParameterError(name, brief(value), f"argument name {key!r} is empty or has spaces around it")
+        if not isinstance(item, str):
+            raise InvalidParameterError(
+                key,
+                brief(item),
+                f"a xacro argument's value is text, as on xacro's command line ('{key}': '{item!r}'), "
+                f"not a {type(item).__name__}",
+            )
+        out[key] = _text(item, key, "a xacro argument's value", item)
+    return tuple(sorted(out.items()))
+
+
+def link_name(value: object, name: str) -> str | None:
+    """``value`` if it is a non-empty link or group name (``str``), or None."""
+    if value is None:
+        return None
+    text = _text(value, name, "a name", value)
+    if not text.strip():
+        raise InvalidParameterError(name, brief(value), "an empty name names nothing")
+    return text

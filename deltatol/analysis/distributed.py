@@ -90,6 +90,7 @@ class ModelRecipe:
         lock: (joint, value [rad or m, or a string with a unit]) pairs of held joints.
         names: the toleranced parameters.
         centre, half_width: the tolerance box [m or rad] (a hint some models take).
+        xacro_args: (name, text) xacro arguments of the description; base: the link it is cut at.
     """
 
     source: str
@@ -101,6 +102,8 @@ class ModelRecipe:
     names: tuple[str, ...]
     centre: tuple[float, ...]
     half_width: tuple[float, ...]
+    xacro_args: tuple[tuple[str, str], ...] = ()
+    base: str | None = None
 
     @classmethod
     def of(cls, robot: Robot, spec: ToleranceSpec | None) -> ModelRecipe:
@@ -118,6 +121,8 @@ class ModelRecipe:
             names=() if spec is None else tuple(spec.names),
             centre=() if spec is None else tuple(float(v) for v in spec.centre),
             half_width=() if spec is None else tuple(float(v) for v in spec.half_width),
+            xacro_args=robot.description.xacro_args,
+            base=robot.description.base,
         )
 
     def description(self) -> Description:
@@ -130,7 +135,7 @@ class ModelRecipe:
                 f"{path}: this worker's description file differs from the one the analysis was started "
                 "with; give every worker the same file (or a bundled robot)"
             )
-        return describe(path, self.package_paths)
+        return describe(path, self.package_paths, xacro_args=dict(self.xacro_args), base=self.base)
 
     def robot(self) -> Robot:
         """The robot, rebuilt from its description (here: a worker's)."""

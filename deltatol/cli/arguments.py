@@ -83,7 +83,28 @@ def add_samples(parser: argparse.ArgumentParser, default: int, what: str = "") -
 
 def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     """ROBOT and the options every command that reads a description takes."""
-    parser.add_argument("robot", help=f"bundled name ({', '.join(bundled_robots())}) or a URDF/xacro path")
+    parser.add_argument(
+        "robot",
+        help=f"bundled name ({', '.join(bundled_robots())}), a URDF/xacro path (.urdf, .xml, .xacro) or "
+        "package://PKG/PATH (PKG/PATH) in a ROS package",
+    )
+    parser.add_argument(
+        "--arg",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="a xacro argument, in xacro's syntax (ur_type:=ur5e, name:=ur); text as given; not a "
+        "deltatol parameter (those take --set); repeatable",
+    )
+    parser.add_argument(
+        "--base",
+        metavar="LINK",
+        help="cut the model at LINK: only its subtree is kept (a mobile base, a torso cut away)",
+    )
+    parser.add_argument(
+        "--srdf", metavar="FILE.srdf", help="a MoveIt SRDF; with --group, the group's chain gives base, tool and joints"
+    )
+    parser.add_argument("--group", metavar="NAME", help="the SRDF planning group (with --srdf)")
     parser.add_argument(
         "--set",
         action="append",
@@ -117,28 +138,22 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
-    """The robot named by ROBOT, --set, --tool, --lock, --package-path and --trust; every --set and
-    --lock value needs its unit (``units.typed_quantity``: a bare 80 would be 80 rad)."""
+    """The robot named by ROBOT, --arg, --base, --srdf, --group, --set, --tool, --lock,
+    --package-path and --trust; every --set and --lock value needs its unit
+    (``units.typed_quantity``: a bare 80 would be 80 rad)."""
     from deltatol.description.models import describe
     from deltatol.kinematics.robot import load
     from deltatol.units import typed_quantity
 
-    lock: dict[str, float | str] = {}
-    for item in args.lock:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise InvalidParameterError("--lock", item, "write JOINT=VALUE, e.g. panda_finger_joint1=0mm")
-        if name.strip() in lock:
-            raise InvalidParameterError("--lock", item, f"{name.strip()!r} is locked twice")
-        lock[name.strip()] = value.strip()
-    settings: dict[str, str] = {}
-    for item in getattr(args, "set", []):
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise InvalidParameterError("--set", item, "write NAME=VALUE with a unit, e.g. upper_arm=0.35m")
-        if name.strip() in settings:
-            raise InvalidParameterError("--set", item, f"{name.strip()!r} is set twice")
-        settings[name.strip()] = value.strip()
+    lock = _pairs(args.lock, "--lock", "=", "JOINT=VALUE, e.g. panda_finger_joint1=0mm", "locked")
+    settings = _pairs(getattr(args, "set", []), "--set", "=", "NAME=VALUE with a unit, e.g. upper_arm=0.35m", "set")
+    xacro_args = _pairs(
+        getattr(args, "arg", []), "--arg", ":=", "NAME:=VALUE (xacro's syntax), e.g. ur_type:=ur5e", "given"
+    )
+    base, srdf, group = getattr(args, "base", None), getattr(args, "srdf", None), getattr(args, "group", None)
+    if (srdf is None) != (group is None):
+        given, missing = ("--srdf", "--group NAME") if group is None else ("--group", "--srdf FILE")
+        raise InvalidParameterError(given, srdf if group is None else group, f"give {missing} too")
     for folder in args.package_path:
         if not os.path.isdir(os.path.expanduser(folder)):
             warnings.warn(
@@ -147,7 +162,7 @@ def load_robot(args: argparse.Namespace) -> Robot:
     if settings or lock:
         # checked here with the kinds the description gives, passed on as typed (load() converts them
         # the same way, and its messages then show the text); unknown names are left to load()
-        description = describe(args.robot, args.package_path, args.trust)
+        description = describe(args.robot, args.package_path, args.trust, xacro_args, base)
         for name, value in settings.items():
             if name in description.defaults:
                 typed_quantity(value, description.kind(name), f"--set {name}={value}", name)
@@ -160,8 +175,32 @@ def load_robot(args: argparse.Namespace) -> Robot:
                     kind = "length" if types[name] == "prismatic" else "angle"
                     typed_quantity(value, kind, f"--lock {name}={value}", name, "locked joint")
     return load(
-        args.robot, tool_frame=args.tool, lock=lock, package_paths=args.package_path, trusted=args.trust, **settings
+        args.robot,
+        tool_frame=args.tool,
+        lock=dict(lock),
+        package_paths=args.package_path,
+        trusted=args.trust,
+        xacro_args=xacro_args,
+        base=base,
+        srdf=srdf,
+        group=group,
+        **settings,
     )
+
+
+def _pairs(items: Sequence[str], option: str, sep: str, form: str, done: str) -> dict[str, str]:
+    """``NAME<sep>VALUE`` items of a repeatable option as a dict (each name once)."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, found, value = item.partition(sep)
+        if sep == "=" and name.endswith(":"):  # NAME:=VALUE given to --set or --lock
+            raise InvalidParameterError(option, item, f"write {form}; NAME:=VALUE is for xacro arguments (--arg)")
+        if not found or not name.strip():
+            raise InvalidParameterError(option, item, f"write {form}")
+        if name.strip() in out:
+            raise InvalidParameterError(option, item, f"{name.strip()!r} is {done} twice")
+        out[name.strip()] = value.strip() if sep == "=" else value
+    return out
 
 
 def add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True) -> None:

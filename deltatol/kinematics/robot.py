@@ -7,6 +7,8 @@ metres for lengths and prismatic joints, radians for revolute joints.
 
 from __future__ import annotations
 
+import warnings
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +19,7 @@ import pinocchio as pin
 from deltatol import _arguments
 from deltatol.arrays import as_rows
 from deltatol.description.models import Description, describe
+from deltatol.description.srdf import GroupChain, group_chain, read_srdf
 from deltatol.description.structure import (
     LoopClosure,
     actuated_joints,
@@ -29,6 +32,7 @@ from deltatol.description.structure import (
 from deltatol.description.urdf_checks import MAX_COORDINATE, check_urdf
 from deltatol.errors import (
     AssemblyError,
+    DeltatolWarning,
     InvalidParameterError,
     JointLimitError,
     ModelError,
@@ -453,29 +457,101 @@ def load(
     lock: Mapping[str, float | str] | None = None,
     package_paths: Sequence[str | Path] = (),
     trusted: bool = False,
+    xacro_args: Mapping[str, str] | None = None,
+    base: str | None = None,
+    srdf: str | Path | None = None,
+    group: str | None = None,
     **overrides: float | str,
 ) -> Robot:
-    """Load a bundled robot by name, or a ``.urdf`` / ``.xacro`` file, with overrides [m or rad].
+    """Load a bundled robot by name, or a description file, with overrides [m or rad].
 
     Args:
-        name_or_path: a bundled model's name or a description file.
-        tool_frame: the frame whose origin is the tool point (default: ``tool0``, else the
-            one end link of a serial chain).
+        name_or_path: a bundled model's name, a description file (``.urdf``, ``.xml``,
+            ``.urdf.xml``, ``.xacro``) or ``package://PKG/PATH`` (``PKG/PATH``) in a ROS package.
+        tool_frame: the frame whose origin is the tool point (default: the SRDF group's tip,
+            else ``tool0``, else the one end link of a serial chain).
         lock: joint name -> value [rad or m] for joints to hold (a gripper, a second arm).
-        package_paths: folders holding ROS packages, for ``$(find pkg)`` in xacros (besides
-            ROS_PACKAGE_PATH and AMENT_PREFIX_PATH).
+        package_paths: folders holding ROS packages, for ``$(find pkg)`` in xacros and robots
+            by package (besides ROS_PACKAGE_PATH and AMENT_PREFIX_PATH).
         trusted: expand a xacro with xacro's own evaluator and unrestricted reads (only for
             descriptions you trust); by default expressions are restricted and reads stay in
             the description's folder and the package folders (``deltatol.description.xacro_sandbox``).
+        xacro_args: xacro argument name -> text (``{"ur_type": "ur5e", "name": "ur"}``), as
+            ``NAME:=VALUE`` on xacro's command line; never a deltatol parameter.
+        base: cut the model at this link: only the subtree below it is kept (a mobile base,
+            a torso or another arm cut away).
+        srdf: a MoveIt SRDF file whose ``group`` chooses the arm: the group's base link is
+            the base, its tip link the tool frame; movable joints on the tool's chain outside
+            the group are locked at 0 (clipped into their limits) unless ``lock`` gives them.
+        group: the SRDF group's name (given with ``srdf`` only).
         overrides: parameter name -> value [m or rad].
 
     Raises:
         InvalidParameterError: an argument of the wrong type (``package_paths="/tmp"``,
             ``trusted="false"``, a tool frame that is not a str, a lock that is not a mapping
-            of joint names to values), before anything is read.
+            of joint names to values, xacro arguments that are not a mapping of str to str),
+            before anything is read; ``srdf`` without ``group`` or the reverse.
     """
     tool_frame, lock = _check_load_arguments(tool_frame, lock)
-    return Robot(describe(name_or_path, package_paths, trusted), overrides, tool_frame, lock)
+    base = _arguments.link_name(base, "base")
+    group = _arguments.link_name(group, "group")
+    if (srdf is None) != (group is None):
+        given, missing = ("srdf", "group") if group is None else ("group", "srdf")
+        raise InvalidParameterError(
+            given, srdf if group is None else group, f"give {missing} too (--srdf FILE --group NAME)"
+        )
+    if srdf is None or group is None:
+        return Robot(describe(name_or_path, package_paths, trusted, xacro_args, base), overrides, tool_frame, lock)
+    whole = describe(name_or_path, package_paths, trusted, xacro_args)
+    chain = group_chain(read_srdf(srdf), group, parse_joints(whole.source_urdf()), srdf)
+    if base is not None and base != chain.base:
+        raise InvalidParameterError(
+            "base", base, f"group {group!r} of {srdf} has its base at link {chain.base!r}; give one of --base, --group"
+        )
+    if tool_frame is not None and tool_frame not in chain.links:
+        raise InvalidParameterError(
+            "tool_frame",
+            tool_frame,
+            f"not a link on group {group!r}'s chain from {chain.base!r} to {chain.tip!r} ({', '.join(chain.links)})",
+        )
+    tool = tool_frame or chain.tip
+    description = describe(name_or_path, package_paths, trusted, xacro_args, chain.base)
+    held = _group_locks(description.source_urdf(), chain, tool, lock)
+    if held:
+        warnings.warn(
+            f"group {group!r} of {srdf}: locked at 0 (clipped into their limits) the movable joints on the "
+            f"tool's chain outside the group: {', '.join(held)}; give --lock JOINT=VALUE to hold them elsewhere",
+            DeltatolWarning,
+            stacklevel=2,
+        )
+    return Robot(description, overrides, tool, {**held, **lock})
+
+
+def _group_locks(urdf: str, chain: GroupChain, tool: str, lock: Mapping[str, object]) -> dict[str, float]:
+    """Movable joints from the chain's base to link ``tool`` that are not the group's and not in
+    ``lock`` (mimic joints follow their leaders) -> 0 clipped into their limits [rad or m]."""
+    decls = {j.child: j for j in parse_joints(urdf)}
+    root = ET.fromstring(urdf)
+    limits = {el.attrib.get("name", ""): el.find("limit") for el in root.findall("joint")}
+    held: dict[str, float] = {}
+    link = tool
+    while link != chain.base and link in decls:
+        joint = decls[link]
+        link = joint.parent
+        if joint.type not in ("revolute", "continuous", "prismatic") or joint.mimic is not None:
+            continue
+        if joint.name in chain.joints or joint.name in lock:
+            continue
+        value = 0.0
+        limit = limits.get(joint.name)
+        if joint.type != "continuous" and limit is not None:
+            try:  # a malformed limit is refused, with its joint named, when the model is checked
+                lower, upper = (float(limit.attrib.get(k, "0")) for k in ("lower", "upper"))
+                value = min(max(value, lower), upper)
+            except ValueError:
+                pass
+        held[joint.name] = value
+    return dict(reversed(list(held.items())))
 
 
 def _check_load_arguments(tool_frame: object, lock: object) -> tuple[str | None, dict[str, float | str]]:

@@ -109,7 +109,7 @@ def expand_pattern(pattern: str, description: Description) -> list[str]:
     valid = list(description.defaults)
     if not any(c in pattern for c in "*?["):
         if pattern not in description.defaults:
-            raise UnknownParameterError(pattern, valid, description.name)
+            raise description.unknown(pattern)
         refuse_limit(pattern, description)
         return [pattern]
     matched = [p for p in valid if fnmatch.fnmatchcase(p, pattern)]

@@ -127,7 +127,7 @@ class ToleranceSpec:
         valid = list(description.defaults)
         for tol in self.tolerances:
             if tol.name not in valid:
-                raise UnknownParameterError(tol.name, valid, description.name)
+                raise description.unknown(tol.name)
             refuse_limit(tol.name, description)
             check_size(tol, description.kind(tol.name), nominal[tol.name])
         check_followers(self.names, description, {})

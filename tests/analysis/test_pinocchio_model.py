@@ -346,6 +346,8 @@ def test_exactness_names_a_parameter_that_enters_nonlinearly(tmp_path: Path) -> 
         """<robot name="bent_arm" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:arg name="reach" default="0.4"/><xacro:arg name="hand" default="0.3"/>
   <xacro:arg name="bend" default="0.2"/>
+  <deltatol_parameter name="reach" kind="length"/><deltatol_parameter name="hand" kind="length"/>
+  <deltatol_parameter name="bend" kind="length"/>
   <link name="base_link"/><link name="l1"/><link name="l2"/><link name="tool0"/>
   <joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/>
     <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>

@@ -52,6 +52,7 @@ def test_transmission_joints_are_not_joints(tmp_path: Path) -> None:
 _XACRO = """<?xml version="1.0"?>
 <robot name="arm" xmlns:xacro="{ns}">
   <xacro:arg name="length" default="0.4"/>
+  <deltatol_parameter name="length" kind="length"/>
   <xacro:property name="l" value="$(arg length)"/>
   <link name="base_link"/><link name="tool0"/>
   <joint name="j1" type="revolute"><parent link="base_link"/><child link="tool0"/>

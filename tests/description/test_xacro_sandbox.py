@@ -371,6 +371,7 @@ def legit(tmp_path: Path) -> Path:
     )
     body = """
   <xacro:arg name="upper" default="0.4"/>
+  <deltatol_parameter name="upper" kind="length"/>
   <xacro:include filename="macros.xacro" ns="m"/>
   <xacro:property name="cfg" value="${xacro.load_yaml('config/kinematics.yaml')}"/>
   <xacro:property name="lengths" value="${[$(arg upper), cfg['links'][1], cfg.links[2]]}"/>

@@ -27,7 +27,8 @@ def arm_urdf(j2="0.3 0 0", tool="0.2 0 0", extra="", name="arm2r", j1_limit='low
 
 def arm_xacro(extra="", before="", args=True, l1="0.3", l2="0.2", ns=XNS) -> str:
     """The 2R arm as a xacro with arguments l1, l2 (or, args=False, none: joint origins are the parameters)."""
-    a = (f'<xacro:arg name="l1" default="{l1}"/>\n  <xacro:arg name="l2" default="{l2}"/>' if args else "")
+    a = (f'<xacro:arg name="l1" default="{l1}"/>\n  <xacro:arg name="l2" default="{l2}"/>\n'
+         '  <deltatol_parameter name="l1" kind="length"/><deltatol_parameter name="l2" kind="length"/>' if args else "")
     x1 = "$(arg l1)" if args else "0.3"
     x2 = "$(arg l2)" if args else "0.2"
     return f"""<?xml version="1.0"?>
