@@ -331,6 +331,8 @@ def describe(
         root = ET.fromstring(read_description(path))
     except ET.ParseError as exc:
         raise ModelError(f"{path}: not valid XML ({exc})") from None
+    if root.tag != "robot":  # a package.xml or a launch file named .xml
+        raise ModelError(f"{path}: not a robot description (its root element is <{root.tag}>, not <robot>)")
     if description_format(path) == "urdf":
         if given:
             raise InvalidParameterError(
@@ -560,7 +562,8 @@ def expand(
 
 class _Arguments(dict[str, str]):
     """xacro's argument table (``NAME:=VALUE`` mappings) that records the names xacro asks for:
-    each ``<xacro:arg>`` it reads asks whether its name was given, so these are the declared ones."""
+    each ``<xacro:arg>`` it reads asks whether its name was given, each ``$(arg NAME)`` looks its
+    name up, so these are the arguments the files declare or use."""
 
     def __init__(self, items: Mapping[str, str]) -> None:
         super().__init__(items)
@@ -570,6 +573,10 @@ class _Arguments(dict[str, str]):
         if isinstance(key, str):
             self.asked.add(key)
         return super().__contains__(key)
+
+    def __getitem__(self, key: str) -> str:  # ``$(arg NAME)`` of an argument used, not declared
+        self.asked.add(key)
+        return super().__getitem__(key)
 
 
 def _run_xacro(

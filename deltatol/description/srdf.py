@@ -114,10 +114,12 @@ def group_chain(groups: dict[str, Group], name: str, joints: list[JointDecl], wh
         base, tip = chains[0]
         for link in (base, tip):
             if link not in known_links:
-                raise ModelError(f"{where}: group {name!r}'s chain names link {link!r}, which the URDF does not have")
+                raise ModelError(
+                    f"{where}: the chain of group {name!r} names link {link!r}, which the URDF does not have"
+                )
         path = _path(by_child, base, tip)
         if path is None:
-            raise ModelError(f"{where}: group {name!r}'s chain: link {tip!r} does not hang below {base!r}")
+            raise ModelError(f"{where}: the chain of group {name!r}: link {tip!r} does not hang below {base!r}")
         moving = [j.name for j in path if j.type in _MOVABLE]
         return GroupChain(name, base, tip, (base, *(j.child for j in path)), tuple(moving))
     for link in links:
@@ -141,7 +143,7 @@ def group_chain(groups: dict[str, Group], name: str, joints: list[JointDecl], wh
     off = [j for j in ordered if j not in on_path]
     if off:
         raise ModelError(
-            f"{where}: group {name!r}'s joints do not form one chain: {', '.join(off)} not on the chain from "
+            f"{where}: the joints of group {name!r} do not form one chain: {', '.join(off)} not on the chain from "
             f"{first.parent!r} to {last.child!r}"
         )
     moving = [j for j in ordered if by_name[j].type in _MOVABLE]
