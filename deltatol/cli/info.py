@@ -22,6 +22,11 @@ def run(args: argparse.Namespace) -> None:
     robot = load_robot(args)
     print(f"{robot.name}: {robot.description.path}")
     print(f"  tool frame: {robot.tool_name}")
+    if robot.description.xacro_args:
+        print(f"  xacro arguments: {' '.join(f'{k}:={v}' for k, v in robot.description.xacro_args)}")
+    cut = robot.description.cut()
+    if cut is not None:
+        print(f"  base: {cut.base} (joints cut away: {', '.join(cut.joints) or 'none'})")
     if robot.lock:
         print(f"  locked joints: {', '.join(robot.lock)}")
     print(f"  actuated joints: {', '.join(robot.actuated)}")

@@ -512,7 +512,8 @@ def load(
         raise InvalidParameterError(
             "tool_frame",
             tool_frame,
-            f"not a link on the chain of group {group!r} from {chain.base!r} to {chain.tip!r} ({', '.join(chain.links)})",
+            f"not a link on the chain of group {group!r} from {chain.base!r} to {chain.tip!r} "
+            f"({', '.join(chain.links)})",
         )
     tool = tool_frame or chain.tip
     description = describe(name_or_path, package_paths, trusted, xacro_args, chain.base)

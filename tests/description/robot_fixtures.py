@@ -66,11 +66,11 @@ def cut_subtree(urdf: str, base: str) -> str:
                 keep.add(child)
                 grew = True
     for el in list(root):
-        if el.tag == "link" and el.attrib["name"] not in keep:
-            root.remove(el)
-        elif el.tag == "joint" and el.find("parent").attrib["link"] not in keep:  # type: ignore[union-attr]
-            root.remove(el)
-        elif el.tag == "transmission":
+        if (
+            (el.tag == "link" and el.attrib["name"] not in keep)
+            or (el.tag == "joint" and el.find("parent").attrib["link"] not in keep)
+            or el.tag == "transmission"
+        ):
             root.remove(el)
     return ET.tostring(root, encoding="unicode")
 

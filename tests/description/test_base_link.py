@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from robot_fixtures import cut_subtree, mobile_manipulator, plain_fk
 
 import deltatol
-from robot_fixtures import cut_subtree, mobile_manipulator, plain_fk
 
 
 @pytest.fixture
@@ -64,7 +64,7 @@ def test_an_as_built_origin_of_a_cut_robot_moves_its_tool(mobile: Path) -> None:
     assert (
         np.abs(robot.fk(q) - plain_fk(reference, "left_tool", dict(zip(robot.actuated, q, strict=True)))).max() < 1e-12
     )
-    with pytest.raises(deltatol.UnknownParameterError, match="unknown parameter 'torso_joint.x'"):
+    with pytest.raises(deltatol.UnknownParameterError, match=r"unknown parameter 'torso_joint\.x'"):
         deltatol.load(mobile, base="torso_link", tool_frame="left_tool", **{"torso_joint.x": "0.05m"})
 
 
@@ -73,7 +73,7 @@ def test_an_unknown_base_link_is_refused_with_close_matches(mobile: Path) -> Non
         deltatol.ModelError, match=r"no link 'torso_lnk' to cut the model at \(--base\); close matches: torso_link"
     ):
         deltatol.load(mobile, base="torso_lnk")
-    with pytest.raises(deltatol.ModelError, match="no link 'zzz'.*its links are odom, base_link"):
+    with pytest.raises(deltatol.ModelError, match=r"no link 'zzz'.*its links are odom, base_link"):
         deltatol.describe(mobile, base="zzz")
 
 

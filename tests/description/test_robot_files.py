@@ -69,9 +69,8 @@ def packages(tmp_path: Path) -> Path:
     (package / "urdf").mkdir(parents=True)
     (package / "package.xml").write_text("<package><name>arm_description</name></package>")
     (package / "urdf" / "arm.urdf").write_text(TWO_LINK_URDF)
-    (package / "urdf" / "arm.urdf.xacro").write_text(
-        f'<robot name="arm" xmlns:xacro="{NS}"><xacro:include filename="$(find arm_description)/urdf/body.xacro"/></robot>'
-    )
+    include = '<xacro:include filename="$(find arm_description)/urdf/body.xacro"/>'
+    (package / "urdf" / "arm.urdf.xacro").write_text(f'<robot name="arm" xmlns:xacro="{NS}">{include}</robot>')
     (package / "urdf" / "body.xacro").write_text(
         f'<robot xmlns:xacro="{NS}">' + TWO_LINK_URDF.split(">", 1)[1].replace("</robot>", "") + "</robot>"
     )

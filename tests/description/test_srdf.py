@@ -25,7 +25,8 @@ SRDF = """<?xml version="1.0"?>
   <group name="left_wrist"><joint name="left_j3"/><joint name="left_tool_joint"/></group>
   <group name="left_by_parts"><group name="left_upper"/><group name="left_wrist"/></group>
   <group name="loop_a"><group name="loop_b"/></group><group name="loop_b"><group name="loop_a"/></group>
-  <group name="two_arms"><chain base_link="torso_link" tip_link="left_tool"/><chain base_link="torso_link" tip_link="right_tool"/></group>
+  <group name="two_arms"><chain base_link="torso_link" tip_link="left_tool"/>
+    <chain base_link="torso_link" tip_link="right_tool"/></group>
   <group name="branches"><joint name="left_j1"/><joint name="right_j1"/></group>
   <group name="ghost"><joint name="no_such_joint"/></group>
   <group name="dangling"><group name="missing"/></group>
@@ -164,15 +165,15 @@ def test_an_srdf_is_read_as_untrusted_input(files: tuple[Path, Path], tmp_path: 
         deltatol.load(urdf, srdf=srdf, group="left_arm")
     fifo = tmp_path / "pipe.srdf"
     os.mkfifo(fifo)
-    with pytest.raises(deltatol.DeltatolError, match="pipe.srdf"):
+    with pytest.raises(deltatol.DeltatolError, match=r"pipe\.srdf"):
         deltatol.load(urdf, srdf=fifo, group="left_arm")
     srdf.write_bytes(b"\xff\xfe\x00junk" * 10)
-    with pytest.raises(deltatol.DeltatolError, match="mobile.srdf"):
+    with pytest.raises(deltatol.DeltatolError, match=r"mobile\.srdf"):
         deltatol.load(urdf, srdf=srdf, group="left_arm")
     srdf.write_text("<launch/>")
     with pytest.raises(deltatol.ModelError, match=r"not an SRDF file \(its root element is <launch>"):
         deltatol.load(urdf, srdf=srdf, group="left_arm")
-    with pytest.raises(deltatol.DeltatolError, match="no_such.srdf"):
+    with pytest.raises(deltatol.DeltatolError, match=r"no_such\.srdf"):
         deltatol.load(urdf, srdf=tmp_path / "no_such.srdf", group="left_arm")
     for bad in ("", 3, b"x.srdf"):
         with pytest.raises(deltatol.InvalidParameterError, match="srdf"):

@@ -33,7 +33,8 @@ THIRD_PARTY = f"""<?xml version="1.0"?>
   <joint name="$(arg prefix)j1" type="revolute"><parent link="$(arg prefix)base_link"/><child link="$(arg prefix)l1"/>
     <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
   <joint name="$(arg prefix)j2" type="revolute"><parent link="$(arg prefix)l1"/><child link="$(arg prefix)l2"/>
-    <origin xyz="${{reach}} 0 0.02" rpy="0.1 0 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
+    <origin xyz="${{reach}} 0 0.02" rpy="0.1 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
   <xacro:if value="${{$(arg dof) == 3}}">
   <joint name="$(arg prefix)j3" type="revolute"><parent link="$(arg prefix)l2"/><child link="$(arg prefix)tool0"/>
     <origin xyz="$(arg wrist) 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint>
@@ -105,7 +106,8 @@ def test_a_third_party_xacro_has_joint_origins_as_parameters_whatever_its_numeri
 def test_a_setting_named_as_a_parameter_says_it_is_a_xacro_argument(third_party: Path) -> None:
     with pytest.raises(
         deltatol.InvalidParameterError,
-        match=r"'dof' is an argument of the xacro arm.urdf.xacro, not a parameter: give it with --arg dof:=VALUE.*<deltatol_parameter name=\"dof\"",
+        match=r"'dof' is an argument of the xacro arm\.urdf\.xacro, not a parameter: give it with --arg "
+        r"dof:=VALUE.*<deltatol_parameter name=\"dof\"",
     ):
         deltatol.load(third_party, dof="3m")
     robot = deltatol.load(third_party)
@@ -166,7 +168,7 @@ def test_a_plain_urdf_takes_no_xacro_arguments(tmp_path: Path) -> None:
         (tmp_path / "more_args.xacro").write_text(INCLUDED)
         (tmp_path / "arm.urdf.xacro").write_text(THIRD_PARTY)
         path.write_text(xacro.process_file(str(tmp_path / "arm.urdf.xacro")).toxml())
-    with pytest.raises(deltatol.InvalidParameterError, match="arm.urdf is a plain URDF: it takes no xacro arguments"):
+    with pytest.raises(deltatol.InvalidParameterError, match=r"arm\.urdf is a plain URDF: it takes no xacro arguments"):
         deltatol.load(path, xacro_args={"model": "big"})
 
 
