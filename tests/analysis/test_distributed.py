@@ -332,6 +332,27 @@ def test_recipe_rebuilds_the_robot_and_refuses_another_file(robot: deltatol.Robo
         mine.robot()
 
 
+def test_recipe_keeps_the_xacro_arguments_and_the_base(tmp_path: Path) -> None:
+    """A worker rebuilds the robot with the same xacro arguments and base link (else a third-party
+    xacro would expand with its defaults, and an uncut mobile base be refused)."""
+    path = tmp_path / "arm.urdf.xacro"
+    path.write_text(
+        '<robot name="arm" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:arg name="reach" default="0.3"/>'
+        '<link name="odom"/><link name="base_link"/><link name="l1"/><link name="tool0"/>'
+        '<joint name="drive" type="planar"><parent link="odom"/><child link="base_link"/></joint>'
+        '<joint name="j1" type="revolute"><parent link="base_link"/><child link="l1"/><axis xyz="0 0 1"/>'
+        '<limit lower="-3" upper="3" effort="0" velocity="1"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="l1"/><child link="tool0"/><origin xyz="$(arg reach) 0 0"/>'
+        '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="0" velocity="1"/></joint></robot>'
+    )
+    robot = deltatol.load(path, xacro_args={"reach": "0.45"}, base="base_link")
+    recipe = pickle.loads(pickle.dumps(distributed.ModelRecipe.of(robot, None)))
+    assert recipe.xacro_args == (("reach", "0.45"),) and recipe.base == "base_link"
+    rebuilt = recipe.robot()
+    assert np.array_equal(rebuilt.fk([0.2, 0.3]), robot.fk([0.2, 0.3]))
+    assert abs(rebuilt.fk([0.0, 0.0])[0] - 0.45) < 1e-15
+
+
 def _children() -> set[int]:
     """This process's children, but multiprocessing's resource tracker (one per parent, not a worker)."""
     return {p.pid for p in psutil.Process().children(recursive=True) if "resource_tracker" not in " ".join(p.cmdline())}
