@@ -4,12 +4,17 @@ Load a robot, state its tolerances and a workspace, then ask:
 
 ```python
 import deltatol
-robot = deltatol.load("delta_revolute")  # a bundled name, a URDF or a xacro
+robot = deltatol.load("delta_revolute")  # a bundled name, a URDF or a xacro, package://PKG/PATH
 spec = deltatol.ToleranceSpec.parse(["upper_arm_?=50um"], robot.description)
 poses = deltatol.joint_grid(robot, counts=5)  # or cartesian_grid, ...
 result = deltatol.analyze(robot, spec, poses.q[poses.ok])
 result.worst.error.max()  # the worst tool-point error [m]
 ```
+
+A ROS description takes its xacro arguments, a base link and an SRDF group:
+``deltatol.load("ur_description/urdf/ur.urdf.xacro", xacro_args={"ur_type": "ur5e", "name": "ur"})``,
+``deltatol.load("tiago.urdf", base="torso_lift_link")``, ``deltatol.load("panda.urdf", srdf="panda.srdf",
+group="arm")``.
 
 ``allocate`` finds the loosest tolerances that meet a requirement, ``compensate`` the joint commands
 that take an as-built robot's error back, ``identify`` the as-built parameters from measured tool
