@@ -212,3 +212,27 @@ def test_the_talos_right_arm_group_of_its_own_srdf() -> None:
     for q in rng.uniform(robot.lower, robot.upper, (10, 7)):
         expected = plain_fk(text, "wrist_right_ft_tool_link", dict(zip(robot.actuated, q, strict=True)))
         assert np.abs(robot.fk(q) - expected).max() < 1e-12
+
+
+def test_xacro_arguments_and_a_group_together(tmp_path: Path) -> None:
+    """A third-party xacro of the mobile manipulator (its one numeric argument a setting), expanded
+    with an argument, cut by a group: FK is plain Pinocchio on the hand-cut URDF written with that
+    value; the parameters are the kept joints' origins."""
+    text = mobile_manipulator().replace(
+        '<robot name="mobile">',
+        '<robot name="mobile" xmlns:xacro="http://www.ros.org/wiki/xacro"><xacro:arg name="upper" default="0.3"/>',
+    )
+    path = tmp_path / "mobile.urdf.xacro"
+    path.write_text(text.replace('xyz="0.3 -0.02 0.01"', 'xyz="$(arg upper) -0.02 0.01"'))
+    srdf = tmp_path / "mobile.srdf"
+    srdf.write_text(SRDF)
+    robot = deltatol.load(path, xacro_args={"upper": "0.35"}, srdf=srdf, group="left_arm")
+    assert robot.description.origins and robot.description.defaults["left_j3.x"] == 0.35
+    assert "torso_joint.x" not in robot.description.defaults and robot.description.settings == ("upper",)
+    reference = cut_subtree(mobile_manipulator().replace('xyz="0.3 -0.02 0.01"', 'xyz="0.35 -0.02 0.01"'), "torso_link")
+    rng = np.random.default_rng(9)
+    for q in rng.uniform(-1.5, 1.5, (10, 3)):
+        expected = plain_fk(reference, "left_tool", dict(zip(robot.actuated, q, strict=True)))
+        assert np.abs(robot.fk(q) - expected).max() < 1e-12
+    with pytest.raises(deltatol.InvalidParameterError, match="'upper' is an argument of the xacro"):
+        robot.variant(upper="0.4m")
