@@ -348,9 +348,10 @@ def describe(
         for el in root.iter()
         if _xacro_tag(el.tag) == "arg" and "name" in el.attrib
     }
-    defaults, derived = _numeric_arguments(path, raw)
+    declares = any(True for _ in root.iter("deltatol_parameter"))
+    defaults, derived = _numeric_arguments(path, raw, strict=declares)
     # deltatol-authored (a <deltatol_parameter> declared, and numeric arguments): they are its parameters
-    authored = bool(defaults) and any(True for _ in root.iter("deltatol_parameter"))
+    authored = declares and bool(defaults)
     _check_given(path, given, raw, defaults if authored else {}, paths, trusted)
     if not authored:  # a third-party xacro: the expansion's joint origins; numeric arguments are settings
         expanded = _expand(str(path), path.stat().st_mtime_ns, (), given, tuple(search_paths(paths)), trusted)[0]
@@ -381,9 +382,11 @@ def describe(
     return description
 
 
-def _numeric_arguments(path: Path, raw: dict[str, str]) -> tuple[dict[str, float], dict[str, str]]:
+def _numeric_arguments(path: Path, raw: dict[str, str], strict: bool) -> tuple[dict[str, float], dict[str, str]]:
     """The arguments with numeric defaults [m or rad], and those whose default is another's
-    (``$(arg other)``: name -> other), in declaration order."""
+    (``$(arg other)``: name -> other), in declaration order. ``strict`` (a deltatol-authored
+    xacro): a default following an argument declared later is refused; else that one is skipped
+    (xacro expands it if the other is given)."""
     defaults: dict[str, float] = {}
     derived: dict[str, str] = {}
     names = list(raw)
@@ -391,7 +394,7 @@ def _numeric_arguments(path: Path, raw: dict[str, str]) -> tuple[dict[str, float
         text = text.strip()
         if text.startswith(_ARG_REF) and text.endswith(")"):
             source = text[len(_ARG_REF) : -1].strip()
-            if source not in names[:index]:
+            if source not in names[:index] and strict:
                 raise ModelError(f"{path}: argument {key!r} follows {source!r}, declared later")
             if source in defaults:  # a string argument's follower is a string too
                 derived[key] = source
