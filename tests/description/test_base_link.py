@@ -4,6 +4,7 @@ cut with ElementTree in the test (``robot_fixtures.cut_subtree``)."""
 
 from __future__ import annotations
 
+import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -101,3 +102,22 @@ def test_a_cut_xacro_with_arguments_expands_then_cuts(tmp_path: Path) -> None:
         np.abs(robot.fk(q) - plain_fk(reference, "right_tool", dict(zip(robot.actuated, q, strict=True)))).max() < 1e-12
     )
     assert np.abs(robot.variant(upper="0.3m").fk(q) - robot.fk(q)).max() > 1e-3
+
+
+def test_tiago_cut_at_its_torso_lift_link() -> None:
+    """PAL's TIAGo from example-robot-data (nobody here wrote it): wheels, casters and the torso
+    lift cut away below ``torso_lift_link``; FK is plain Pinocchio on the hand-cut subtree."""
+    dist = importlib.metadata.distribution("example-robot-data")
+    urdf = Path(
+        str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots/tiago_description/robots/tiago.urdf"))
+    )
+    robot = deltatol.load(urdf, base="torso_lift_link", tool_frame="arm_tool_link")
+    assert robot.actuated == [f"arm_{i}_joint" for i in range(1, 8)]
+    cut = robot.description.cut()
+    assert cut is not None and {"wheel_left_joint", "torso_lift_joint", "base_footprint_joint"} <= set(cut.joints)
+    assert not any(name.startswith(("wheel_", "torso_lift_joint.")) for name in robot.description.defaults)
+    reference = cut_subtree(urdf.read_text(), "torso_lift_link")
+    rng = np.random.default_rng(2)
+    for q in rng.uniform(robot.lower, robot.upper, (10, 7)):
+        expected = plain_fk(reference, "arm_tool_link", dict(zip(robot.actuated, q, strict=True)))
+        assert np.abs(robot.fk(q) - expected).max() < 1e-12
