@@ -151,6 +151,9 @@ def load_robot(args: argparse.Namespace) -> Robot:
         getattr(args, "arg", []), "--arg", ":=", "NAME:=VALUE (xacro's syntax), e.g. ur_type:=ur5e", "given"
     )
     base, srdf, group = getattr(args, "base", None), getattr(args, "srdf", None), getattr(args, "group", None)
+    for option, value in (("--base", base), ("--srdf", srdf), ("--group", group), ("--tool", args.tool)):
+        if value is not None and not value.strip():  # named as typed; the API names its keyword
+            raise InvalidParameterError(option, value, "an empty name names nothing")
     if (srdf is None) != (group is None):
         given, missing = ("--srdf", "--group NAME") if group is None else ("--group", "--srdf FILE")
         raise InvalidParameterError(given, srdf if group is None else group, f"give {missing} too")

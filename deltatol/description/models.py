@@ -114,7 +114,10 @@ def _package_file(text: str, reference: str, package_paths: Sequence[str | Path]
     from deltatol.description.packages import check_package_name, inside_package
 
     package, _, rel = reference.partition("/")
-    check_package_name(package)
+    try:
+        check_package_name(package)
+    except DeltatolError as exc:  # name the robot as given: '' alone says nothing of package:///etc
+        raise RobotNotFoundError(text, f"{package!r} is not a ROS package name ({exc})") from None
     if not rel or description_format(rel) is None:
         raise RobotNotFoundError(
             text, f"{rel or '(nothing)'} in package {package} is not a description file by its name"
@@ -610,7 +613,12 @@ def _run_xacro(
             raise ModelError(f"xacro could not expand {path}: {exc}{hint}") from None
         if sandbox.failure is not None:  # refused, and the refusal swallowed on the way out
             raise sandbox.failure
-        return text, frozenset(mappings.asked)
+    try:  # an argument's text lands in names and attributes: a control character makes no XML
+        ET.fromstring(text)
+    except ET.ParseError as exc:
+        given = f" with xacro arguments {', '.join(sorted(mappings))}" if mappings else ""
+        raise ModelError(f"the expansion of {path}{given} is not well-formed XML ({exc})") from None
+    return text, frozenset(mappings.asked)
 
 
 def _description_name(value: object) -> str | os.PathLike[str]:

@@ -105,6 +105,8 @@ class Robot:
                     key, value, f"more than {MAX_COORDINATE:g} {unit} is no robot's dimension (a unit slip?)"
                 )
         self.urdf = description.urdf(self.overrides)
+        if description.base is not None and tool_frame is not None:
+            _check_tool_below_base(self.urdf, description.base, tool_frame)
         check_urdf(self.urdf, description.path, self.lock)
         built = build_model(self.urdf, self.lock)
         self.model = built.model
@@ -553,6 +555,20 @@ def _group_locks(urdf: str, chain: GroupChain, tool: str, lock: Mapping[str, obj
                 pass
         held[joint.name] = value
     return dict(reversed(list(held.items())))
+
+
+def _check_tool_below_base(urdf: str, base: str, tool_frame: str) -> None:
+    """A tool frame the cut at ``base`` removed is named as that, before the cut model's own
+    complaints (no movable joint, no such frame) would hide why."""
+    root = ET.fromstring(urdf)
+    names = {el.attrib.get("name") for el in (*root.findall("link"), *root.findall("joint"))}
+    if tool_frame not in names:
+        raise InvalidParameterError(
+            "tool_frame",
+            tool_frame,
+            f"not below the base link {base!r}: the model is cut there (--base, an SRDF group's base), "
+            "so the tool frame must be a link in the subtree below it",
+        )
 
 
 def _check_load_arguments(tool_frame: object, lock: object) -> tuple[str | None, dict[str, float | str]]:

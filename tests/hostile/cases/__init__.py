@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-MODULES = ["c_desc", "c_xacro", "c_options", "c_files", "c_output", "c_commands", "c_api", "c_proc"]
+MODULES = ["c_desc", "c_xacro", "c_options", "c_files", "c_output", "c_commands", "c_api", "c_proc", "c_ros"]
 
 
 def all_cases():

@@ -33,7 +33,8 @@ CODE = [
     ("import", "__import__('os').system('touch PWNED')", "__import__"),
     ("class-mro", "''.__class__.__mro__[1].__subclasses__()", "__class__"),
     ("format-attr", "'{0.__class__}'.format(1)", "format"),
-    ("str-method", "'a'.upper()", "upper"),
+    ("list-append", "[1].append(2)", "append"),
+    ("str-format-method", "'{}'.format(1)", "format"),
     ("lambda", "(lambda: 1)()", "lambda"),
     ("listcomp", "[x for x in range(3)]", "comprehension|listcomp"),
     ("genexp", "sum(x for x in range(3))", "generator|genexp"),
@@ -57,6 +58,7 @@ CODE = [
 
 SAFE = [
     ("math", "radians(90) + sqrt(4) + pi", "ok"),
+    ("str-method", "'a b'.split(' ')[0].upper()", "ok"),
     ("ifexp", "1 if 2 > 1 else 0", "ok"),
     ("slice", "[1,2,3][1:]", "ok"),
     ("dict", "dict(a=1)['a']", "ok"),
