@@ -53,6 +53,11 @@ def summary(analysis: Analysis) -> dict[str, object]:
     out: dict[str, object] = {
         "robot": robot.name,
         "description": str(robot.description.path),
+        # how the robot was chosen from its description, so that the folder says which robot it is
+        "xacro_args": dict(robot.description.xacro_args),
+        "base_link": robot.description.base,
+        "locked_joints": {name: str(value) for name, value in robot.lock.items()},
+        "package_paths": [str(folder) for folder in robot.description.package_paths],
         "tool_frame": robot.tool_name,
         "parameters": robot.parameters,
         "tolerances": [
