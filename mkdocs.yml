@@ -16,6 +16,7 @@ nav:
   - Home: index.md
   - Tutorial: tutorial.md
   - Your own robot: own-robot.md
+  - From a ROS workspace: ros.md
   - Tolerance files: tolerance-files.md
   - Methods: methods.md
   - The papers' studies: studies.md
