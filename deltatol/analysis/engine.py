@@ -23,7 +23,7 @@ from deltatol.analysis.contributions import Contributions, contributions
 from deltatol.analysis.error_model import ErrorModel
 from deltatol.analysis.failures import SHOWN, failures_text
 from deltatol.analysis.statistics import Moments, Probability, moments, probability
-from deltatol.analysis.worst_case import WorstCase, worst_case
+from deltatol.analysis.worst_case import WorstCase, rotation_is_zero, worst_case
 from deltatol.arrays import as_rows, check_count, check_seed
 from deltatol.errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
 from deltatol.kinematics.robot import Robot
@@ -243,7 +243,7 @@ def analyze(
         probability=prob,
         contributions=parts,
         requirement=requirement,
-        method={"error_model": method, "inexact_geometry": inexact},
+        method={"error_model": method, "inexact_geometry": inexact, "rotation_zero": rotation_is_zero(model)},
         timings=timings,
         rows=poses.rows,
         failed_rows=failed,

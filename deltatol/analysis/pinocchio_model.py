@@ -321,6 +321,21 @@ class PinocchioErrorModel:
         self._apply(np.zeros(len(self.names)))
         return worst
 
+    def cannot_rotate(self) -> str | None:
+        """Why the tool's rotation is unchanged by every toleranced parameter, or None.
+
+        An as-built placement is ``exp6(d_1 xi_1) ... M0``: where every parameter twist on the
+        tool's chain has a zero rotation part (its placement rates turn nothing, ``dw == 0``:
+        lengths along an axis), each factor is a pure translation, so no joint frame on the
+        chain turns and the tool's rotation error is exactly 0 at every pose and deviation.
+        """
+        if self._term_twist.size and np.any(self._term_twist[:, 3:]):
+            return None
+        return (
+            "0 at every pose: no toleranced parameter turns a placement on the tool's chain "
+            "(each placement rate's rotation part is 0, a translation only)"
+        )
+
     def inert(self) -> list[str]:
         """The parameters off the chain from the base to the tool frame: they cannot move the tool."""
         return self.jacobian.off_chain()

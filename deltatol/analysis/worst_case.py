@@ -85,6 +85,8 @@ def worst_case(
     on its poses, so the result is the same whoever runs them.
     """
     part = slice(3, 6) if rotation else slice(0, 3)
+    if rotation and rotation_is_zero(model) is not None:
+        return _zero(len(q), len(lower))
     g = (model.linear(q) if g is None else g)[:, part]
     solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
     run = InProcess(model) if map_chunks is None else map_chunks
@@ -95,6 +97,29 @@ def worst_case(
     for i, found in run(fn, [(q[s : s + chunk], g[s : s + chunk]) for s in starts]):
         parts[i] = found
     return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
+
+
+def rotation_is_zero(model: ErrorModel) -> str | None:
+    """Why the tool's rotation error is identically 0 for ``model``'s parameters (the model
+    proves it from its structure: ``cannot_rotate``), or None where it may not be."""
+    proof = getattr(model, "cannot_rotate", None)
+    return None if proof is None else proof()  # type: ignore[no-any-return]
+
+
+def _zero(n: int, k: int) -> WorstCase:
+    """The worst case of an error that is 0 at every corner of ``n`` poses and ``k`` parameters:
+    0, proven, no corner solved (every corner is worst; the upper one is reported)."""
+    zeros = np.zeros(n)
+    return WorstCase(
+        error=zeros,
+        vector=np.zeros((n, 3)),
+        signs=np.ones((n, k)),
+        linear=zeros.copy(),
+        remainder=zeros.copy(),
+        proven=np.ones(n, dtype=bool),
+        upper_bound=zeros.copy(),
+        candidates=np.zeros(n, dtype=np.int64),
+    )
 
 
 def _chunk(

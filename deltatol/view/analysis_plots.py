@@ -189,12 +189,12 @@ def worst_case_figure(analysis: Analysis) -> Figure:
 
 
 def contributions_figure(analysis: Analysis) -> Figure:
-    """Each parameter's part of the worst case at the worst pose [um], ranked, with its percent of
-    the variance over the workspace beside the bar."""
+    """Each parameter's effect alone at the worst pose [um] (``Contributions.effect``), ranked,
+    with its percent of the variance over the whole workspace beside the bar."""
     c = analysis.contributions
     names = analysis.spec.names
     order = np.argsort(c.rank)  # rank 1 first
-    values = c.worst_case[order] * UM
+    values = c.effect[order] * UM
     k = len(names)
     fig = Figure(figsize=(9, 0.38 * k + 2.0), layout="constrained")
     ax = fig.add_subplot()
@@ -214,11 +214,11 @@ def contributions_figure(analysis: Analysis) -> Figure:
             fontsize=8,
         )
     ax.axvline(0, color="k", lw=0.8)
-    ax.set_xlabel("part of the worst-case error at the worst pose, along its direction [um]")
+    ax.set_xlabel("tool point's move by the parameter alone at its worse bound, at the worst pose [um]")
     ax.set_title(
         f"{analysis.robot.name}: contributions at the worst pose (pose {c.pose}, "
         f"{analysis.worst.error[c.pose] * UM:.2f} um)\nranked; beside each bar: its percent of the "
-        "error variance over the workspace"
+        "error variance over the whole workspace"
     )
     ax.grid(axis="x", alpha=0.3)
     return fig

@@ -26,15 +26,17 @@ METHOD = (
     "The RSS is first order: sqrt(|mean|^2 + trace C) from the parameters' variances. With Monte Carlo, "
     "P(|error| <= requirement) is counted on the exact model (a sample the remainder bound cannot decide "
     "is solved), with its 95 % Wilson interval. A "
-    "parameter's contribution is its first-order part of the worst error at the worst pose, along the "
-    "error's direction (the parts add up to the first-order worst error), and its percent of the error "
-    "variance summed over the workspace."
+    "parameter's contribution, which ranks it, is what it alone moves the tool point at its worse bound "
+    "at the worst pose, |g_i| (|c_i| + w_i) to first order (the largest over poses tied with the worst): "
+    "it does not depend on which of several equally worst corners was found. Beside it: its first-order "
+    "part along the worst error of the corner found (these add up to the first-order worst error) and "
+    "its percent of the error variance summed over the whole workspace."
 )
 
 CAPTIONS = {
     "worst_case.png": "Worst-case position error over the workspace (x: above the requirement; star: worst pose).",
-    "contributions.png": "Each parameter's part of the worst case at the worst pose, ranked, with its percent of "
-    "the variance.",
+    "contributions.png": "Each parameter's effect alone at the worst pose, ranked, with its percent of "
+    "the variance over the whole workspace.",
     "probability.png": "Monte Carlo probability of meeting the requirement at each pose.",
 }
 
@@ -192,19 +194,26 @@ def _contributions(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
     c = analysis.contributions
     order = np.argsort(c.rank)
     contributions = _table(
-        ["rank", "parameter", "part of the worst case", "percent of variance"],
+        [
+            "rank",
+            "parameter",
+            "alone, at the worst pose",
+            "part of the worst error (corner found)",
+            "percent of variance (whole workspace)",
+        ],
         [
             [
                 int(c.rank[k]),
                 analysis.spec.names[k],
+                f"{c.effect[k] * UM:.2f} um",
                 f"{c.worst_case[k] * UM:.2f} um",
                 f"{c.percent_variance[k]:.1f} %",
             ]
             for k in order
         ],
-        [True, False, True, True],
+        [True, False, True, True, True],
     )
-    return f"<h2>Contributions (at the worst pose {c.pose})</h2>" + _pair(
+    return "<h2>Contributions</h2>" + _pair(
         contributions, _figure("contributions.png", pngs, len(analysis.robot.actuated))
     )
 
