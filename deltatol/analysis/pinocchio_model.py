@@ -15,7 +15,8 @@ prismatic joints, Pinocchio's for any other joint) and the parameter twists. The
 errors are the forward kinematics of the edited placements, each tabulated once per call
 where the deviations allow it (the same samples at every pose, or the corners of a box), and
 the remainder bound is closed form (second-order terms bounded per component, the rest by
-norms; see ``serial_kernels._remainder``). Nothing is cached between calls.
+norms; see ``serial_kernels._remainder``). Nothing is cached between calls but the
+check of a box's exactness and its mismatches, pure functions of the box.
 Pure math, no I/O.
 """
 
@@ -41,6 +42,11 @@ EXACT_TOLERANCE = 1e-12
 CORNER_TABLE_PARAMETERS = 12
 #: variants of a pose computed side by side (vectorised) in the exact errors
 LANES = 16
+#: the inexactness bound expands the description at every combination of the bounds of the
+#: parameters that share placements, up to this many parameters in one such group (2^n expansions)
+INEXACT_GROUP_PARAMETERS = 6
+#: a bound of the rotation vector's stretch by the log map at the tools' rotation errors
+ROTATION_VECTOR_FACTOR = 1.01
 
 #: Pinocchio joint models the kernels move in closed form: kind (see ``serial_kernels``), axis
 _REVOLUTE = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
@@ -97,6 +103,8 @@ class PinocchioErrorModel:
         self._frame_edits = self._edits([f.placement for f in model.frames], "frames")
         self._actuated = np.asarray(robot.solver.actuated_idx)
         self._home = robot.home.copy()
+        self._exactness: dict[tuple[bytes, bytes], list[str]] = {}
+        self._mismatches: dict[tuple[bytes, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self._chain_arrays()
 
     def _edits(self, placements: object, kind: str) -> list[_Edit]:
@@ -349,6 +357,12 @@ class PinocchioErrorModel:
         description per set and bound: each placement then sees one of them alone); only
         where such a set differs is each of its parameters expanded alone.
         """
+        key = (np.asarray(lower, dtype=float).tobytes(), np.asarray(upper, dtype=float).tobytes())
+        if key not in self._exactness:  # a pure function of the box: the analysis asks twice
+            self._exactness[key] = self._inexact(lower, upper)
+        return list(self._exactness[key])
+
+    def _inexact(self, lower: np.ndarray, upper: np.ndarray) -> list[str]:
         inexact: list[str] = []
         for group in self._disjoint_groups():
             for bound in (lower, upper):
@@ -370,6 +384,109 @@ class PinocchioErrorModel:
             ):
                 inexact.append("all parameters at once")
         return inexact
+
+    def inexactness(self, lower: np.ndarray, upper: np.ndarray, rotation: bool = False) -> float | None:
+        """A bound [m] of ``|this model's tool point - the description expanded there|`` at every
+        corner of the box ``[lower, upper]`` and every pose (with ``rotation``: of the tool's
+        rotation vector [rad]); 0 where the edits are exact (``exactness`` finds no difference);
+        None where it cannot be bounded (a group of more than ``INEXACT_GROUP_PARAMETERS``
+        parameters sharing placements, a joint moved by Pinocchio rather than the kernels).
+
+        Each placement ``A_e`` on the tool's chain is compared with the expanded one at every
+        combination of its parameters' bounds: ``A_true = A_e D_e``. Moving a point ``r`` (the
+        tool point in the frame after ``A_e``) by ``D_e`` moves it by at most ``theta_e |r| +
+        |t_e|`` (``|R - I| <= theta``), and ``|r|`` is at most the downstream placements'
+        translations (nominal, plus each parameter's reach times its twist's linear part, plus
+        their own mismatch) and prismatic travels. Swapping the true placements in one at a time,
+        the tool point moves by at most ``sum_e max (theta_e R_e + |t_e|)``; the tool's rotation
+        by at most ``sum_e max theta_e`` (the angle between rotations is a bi-invariant metric),
+        its rotation vector by that times ``ROTATION_VECTOR_FACTOR`` (the log map's stretch at
+        rotation errors under 0.3 rad: ``(phi/2) / sin(phi/2)`` < 1.004).
+        """
+        lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        if not self.exactness(lower, upper):
+            return 0.0
+        if any(j.motion == "other" for j in self._joints):
+            return None
+        chain = [("joint", j.joint) for j in self._joints] + [("frame", self._tool)]
+        groups = self._sharing_groups(chain)
+        if max(len(g) for g in groups) > INEXACT_GROUP_PARAMETERS:
+            return None
+        local = np.zeros(len(self.names), dtype=np.int64)
+        for members in groups:
+            local[members] = np.arange(len(members))
+        key = (lower.tobytes(), upper.tobytes())
+        if key not in self._mismatches:  # the point's and the rotation's bounds share the expansions
+            theta = np.zeros(len(chain))
+            moved = np.zeros(len(chain))
+            for combination in range(2 ** max(len(g) for g in groups)):
+                deviation = np.where((combination >> local) & 1, upper, lower)
+                for e, (a, b) in enumerate(self._chain_pairs(deviation, chain)):
+                    d = a.actInv(b)
+                    theta[e] = max(theta[e], float(np.linalg.norm(pin.log3(d.rotation))))
+                    moved[e] = max(moved[e], float(np.linalg.norm(d.translation)))
+            self._mismatches[key] = (theta, moved)
+        theta, moved = self._mismatches[key]
+        if rotation:
+            return float(np.sum(theta) * ROTATION_VECTOR_FACTOR + REMAINDER_FLOOR)
+        reach = np.maximum(np.abs(lower), np.abs(upper))
+        # each placement's translation bound, as built: |R_d t0 + V v d| <= |t0| + sum |d_k| |v_k|
+        size = np.linalg.norm(self._placements[:, [3, 7, 11]], axis=1) + moved
+        for e, k, twist in zip(self._term_place, self._term_param, self._term_twist, strict=True):
+            size[e] += reach[k] * float(np.linalg.norm(twist[:3]))
+        travel = np.zeros(len(chain))
+        for e, j in enumerate(self._joints):
+            if j.motion == "prismatic":
+                column = self._actuated[j.column] if j.column >= 0 else None
+                span = (
+                    max(
+                        abs(self.robot.model.lowerPositionLimit[column]),
+                        abs(self.robot.model.upperPositionLimit[column]),
+                    )
+                    if column is not None
+                    else abs(j.home)
+                )
+                travel[e] = float(span)
+        # R_e: from the frame after placement e to the tool point (the tool frame's own: 0)
+        radius = np.array([size[e + 1 :].sum() + travel[e:].sum() for e in range(len(chain))])
+        radius[-1] = 0.0
+        return float(np.sum(theta * radius + moved) * (1.0 + 1e-9) + REMAINDER_FLOOR)
+
+    def _sharing_groups(self, chain: list[tuple[str, int]]) -> list[list[int]]:
+        """The toleranced parameters in groups that share a placement of ``chain`` (connected)."""
+        parent = list(range(len(self.names)))
+
+        def root(k: int) -> int:
+            while parent[k] != k:
+                k = parent[k]
+            return k
+
+        for kind, index in chain:
+            on = [k for k, r in enumerate(self.jacobian.rates) if index in (r.joints if kind == "joint" else r.frames)]
+            for k in on[1:]:
+                parent[root(k)] = root(on[0])
+        groups: dict[int, list[int]] = {}
+        for k in range(len(self.names)):
+            groups.setdefault(root(k), []).append(k)
+        return list(groups.values())
+
+    def _chain_pairs(self, deviation: np.ndarray, chain: list[tuple[str, int]]) -> list[tuple[pin.SE3, pin.SE3]]:
+        """(edited, expanded) placements of ``chain`` at ``deviation`` [m or rad]."""
+        robot = self.robot
+        values = {
+            **robot.overrides,
+            **{n: robot.parameters[n] + float(v) for n, v in zip(self.names, deviation, strict=True) if v != 0.0},
+        }
+        expanded = build_model(robot.description.urdf(values), robot.lock).model
+        self._apply(deviation)
+        pairs = [
+            (self._model.jointPlacements[i].copy(), expanded.jointPlacements[i].copy())
+            if kind == "joint"
+            else (self._model.frames[i].placement.copy(), expanded.frames[i].placement.copy())
+            for kind, i in chain
+        ]
+        self._apply(np.zeros(len(self.names)))
+        return pairs
 
     def _disjoint_groups(self) -> list[list[int]]:
         """The parameters in groups whose members move disjoint sets of placements (first fit)."""

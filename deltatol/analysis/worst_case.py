@@ -14,6 +14,7 @@ Pure math, no I/O.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 from collections.abc import Callable
@@ -41,6 +42,11 @@ class WorstCase:
         upper_bound: (N,) an upper bound of the worst exact error [m] (equal to ``error``
             where proven).
         candidates: (N,) how many corners were solved exactly.
+        within: (N,) how far the model's exact errors may be from the description's as-built
+            forward kinematics at any corner [m, or rad with ``rotation``]: 0 where the model's
+            geometry edits are exact, the model's own bound where they are not
+            (``inexactness``), NaN where no bound is known (then nothing is ``proven``).
+            ``proven`` means the worst corner of the model, its error exact to within this.
     """
 
     error: np.ndarray
@@ -51,6 +57,21 @@ class WorstCase:
     proven: np.ndarray
     upper_bound: np.ndarray
     candidates: np.ndarray
+    within: np.ndarray
+
+    def claim(self, unit: str = "um") -> str:
+        """What is proven, for a person: ``proven``, with the model's inexactness where it is
+        not 0 (in ``unit``: um, nm, or deg for a rotation), or how many poses are proven."""
+        n, proven = len(self.proven), int(self.proven.sum())
+        state = "proven" if proven == n else f"{proven:,} of {n:,} poses proven"
+        within = float(np.nanmax(self.within)) if n and np.isfinite(self.within).any() else 0.0
+        if proven and within > 0:
+            scale = {"um": 1e6, "nm": 1e9, "deg": float(np.degrees(1.0))}[unit]
+            state += (
+                f" to within {within * scale:.3g} {unit} of the as-built description's forward kinematics "
+                "(first-order geometry edits)"
+            )
+        return state
 
 
 #: up to this many corners, every corner is solved exactly (beyond, the bounds cost less:
@@ -86,7 +107,7 @@ def worst_case(
     """
     part = slice(3, 6) if rotation else slice(0, 3)
     if rotation and rotation_is_zero(model) is not None:
-        return _zero(len(q), len(lower))
+        return _with_inexactness(_zero(len(q), len(lower)), model_inexactness(model, lower, upper, rotation))
     g = (model.linear(q) if g is None else g)[:, part]
     solve = _all_corners_exact if 2 ** len(lower) <= exact_corners else _bounded
     run = InProcess(model) if map_chunks is None else map_chunks
@@ -96,7 +117,35 @@ def worst_case(
     parts: list[WorstCase | None] = [None] * len(starts)
     for i, found in run(fn, [(q[s : s + chunk], g[s : s + chunk]) for s in starts]):
         parts[i] = found
-    return WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
+    joined = WorstCase(*(np.concatenate([getattr(p, f) for p in parts]) for f in WorstCase.__dataclass_fields__))
+    return _with_inexactness(joined, model_inexactness(model, lower, upper, rotation))
+
+
+def model_inexactness(model: ErrorModel, lower: np.ndarray, upper: np.ndarray, rotation: bool = False) -> float:
+    """How far ``model``'s exact errors may be from the description's as-built forward kinematics
+    at any corner of ``[lower, upper]`` [m] (with ``rotation``: of the tool's rotation [rad]): 0
+    where the model says its edits are exact (``exactness`` lists none), its ``inexactness`` bound
+    where it has one, NaN where it is unknown."""
+    check = getattr(model, "exactness", None)  # a model without it claims exact edits (test models)
+    if check is None or not check(lower, upper):
+        return 0.0
+    bound = getattr(model, "inexactness", None)
+    found = None if bound is None else bound(lower, upper, rotation=rotation)
+    return float("nan") if found is None else float(found)
+
+
+def _with_inexactness(found: WorstCase, within: float) -> WorstCase:
+    """``found`` with the model's inexactness: added to the upper bound, and nothing proven where
+    it is unknown (NaN)."""
+    if within == 0.0:
+        return found
+    known = np.isfinite(within)
+    return dataclasses.replace(
+        found,
+        within=np.full(len(found.error), within),
+        proven=found.proven & known,
+        upper_bound=np.where(found.proven & known, found.error, found.upper_bound) + (within if known else 0.0),
+    )
 
 
 def rotation_is_zero(model: ErrorModel) -> str | None:
@@ -119,6 +168,7 @@ def _zero(n: int, k: int) -> WorstCase:
         proven=np.ones(n, dtype=bool),
         upper_bound=zeros.copy(),
         candidates=np.zeros(n, dtype=np.int64),
+        within=zeros.copy(),
     )
 
 
@@ -157,6 +207,7 @@ def _all_corners_exact(
         proven=proven,
         upper_bound=np.where(proven, error, np.nan),
         candidates=ok.sum(axis=1),
+        within=np.zeros(len(q)),
     )
 
 
@@ -191,6 +242,7 @@ def _bounded(
         proven=proven,
         upper_bound=upper_bound,
         candidates=usable.sum(axis=1),
+        within=np.zeros(len(q)),
     )
 
 

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> None:
     out = analysis_files.write(result, args.out)
     pose = result.worst_pose
     w = result.worst
-    state = "proven" if w.proven.all() else f"{int(w.proven.sum())} of {len(w.proven)} poses proven"
+    state = w.claim()
     print(
         f"{robot.name}: {len(spec)} toleranced parameters over {len(result.q)} poses; worst case "
         f"{w.error[pose] * 1e6:.2f} um at pose {pose} ({state}); largest RSS {result.largest_rss * 1e6:.2f} um"

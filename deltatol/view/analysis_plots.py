@@ -129,7 +129,7 @@ def worst_case_figure(analysis: Analysis) -> Figure:
     req = analysis.requirement
     meets = analysis.meets_requirement
     exceed = ~meets if meets is not None else np.zeros(n, dtype=bool)
-    state = "proven" if analysis.worst.proven.all() else f"{int(analysis.worst.proven.sum())} of {n} poses proven"
+    state = analysis.worst.claim()
     headline = f"worst case {err[pose]:.2f} um ({state})"
     if req is not None:
         headline += f"; requirement {req * UM:.0f} um met at {n - int(exceed.sum()):,} of {n:,} poses"

@@ -105,7 +105,7 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
     pose = analysis.worst_pose
     proven = int(w.proven.sum())
     if proven == n:
-        state = "proven (exact worst corner at every pose)"
+        state = w.claim().replace("proven", "proven (exact worst corner at every pose)", 1)
     else:
         state = (
             f"proven at {proven:,} of {n:,} poses, an estimate with its bound at the others; "

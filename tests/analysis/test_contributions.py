@@ -31,6 +31,9 @@ def test_symmetric_pose_ranks_equal_arms_equally_in_any_parameter_order() -> Non
         by_name = dict(zip(order, c.effect, strict=True))
         arms = np.array([by_name[n] for n in ARMS])
         assert arms.min() > 0 and np.ptp(arms) <= 1e-9 * arms.max()  # equal to 1 ppb
+        # the tie is real: the part along the reported corner's error differs between the arms
+        along = np.array([dict(zip(order, c.worst_case, strict=True))[n] for n in ARMS])
+        assert np.ptp(along) > 0.1 * arms.max()
         effects.append(by_name)
         ranked = sorted(order, key=lambda n: c.rank[order.index(n)])
         assert set(ranked[:3]) == set(ARMS) or set(ranked[3:]) == set(ARMS)  # the arms side by side
