@@ -28,8 +28,8 @@ class Contributions:
             s_i w_i))``; the parts add up to the first-order worst error. Where several corners
             are equally worst (a symmetric pose) it follows the one reported: rank on ``effect``.
         percent_variance: its share of the error variance summed over the whole workspace [%].
-        rank: 1 for the parameter with the largest ``effect``, 2 for the next, ... (ties in
-            the order of the parameters).
+        rank: 1 for the parameter with the largest ``effect``, 2 for the next, ... (effects
+            equal to 1 ppb of the largest in the order of the parameters).
         pose: the index of the worst pose (the first of the tied ones).
         effect: its first-order effect alone at the worst pose [m]: the length of the tool
             point's move by the parameter at its worse bound, ``|g_i| (|c_i| + w_i)``, the
@@ -68,7 +68,9 @@ def contributions(
     worst = direction @ columns
     summed = variance_parts.sum(axis=0)
     percent = 100.0 * summed / max(float(summed.sum()), 1e-300)
-    order = np.argsort(-effect, kind="stable")
+    # effects equal to 1 ppb (symmetric parameters, equal but for rounding) rank in the parameters' order
+    scale = max(float(effect.max(initial=0.0)), 1e-300)
+    order = np.argsort(-np.round(effect / scale, 9), kind="stable")
     rank = np.empty(len(worst), dtype=int)
     rank[order] = np.arange(1, len(worst) + 1)
     return Contributions(worst, percent, rank, pose, effect, tied)

@@ -36,7 +36,8 @@ def test_symmetric_pose_ranks_equal_arms_equally_in_any_parameter_order() -> Non
         assert np.ptp(along) > 0.1 * arms.max()
         effects.append(by_name)
         ranked = sorted(order, key=lambda n: c.rank[order.index(n)])
-        assert set(ranked[:3]) == set(ARMS) or set(ranked[3:]) == set(ARMS)  # the arms side by side
+        arms_in_order = [n for n in order if n in ARMS]
+        assert ranked[:3] == arms_in_order or ranked[3:] == arms_in_order  # side by side, in the given order
     for other in effects[1:]:
         assert all(abs(other[n] - effects[0][n]) <= 1e-12 * effects[0][n] for n in bounds)
 
