@@ -1,9 +1,12 @@
 """An analysis written to a folder: CSV tables, summary.json, figures (all or nothing).
 
 Files: ``worst_case.csv`` (a row per pose: joint columns ``<joint>_deg`` or ``<joint>_mm``,
-``x_mm, y_mm, z_mm``, ``error_um``, ``proven``, ``bound_um``, the worst corner's signs),
+``x_mm, y_mm, z_mm``, ``error_um``, ``proven``, ``bound_um``, ``within_um`` (what "proven" is to within:
+the model's bound on its own inexactness), the worst corner's signs),
 ``statistics.csv`` (per pose: ``rss_um`` and, with Monte Carlo, ``p_within, p_low, p_high``),
-``contributions.csv`` (per parameter: ``parameter, worst_case_um, percent_variance, rank``)
+``contributions.csv`` (per parameter: ``parameter, effect_um`` (alone, at the worst pose: the ranking),
+``worst_case_um`` (its part of the worst error, along the corner found), ``percent_variance`` (over the
+whole workspace), ``rank``),
 ``summary.json`` (the robot, its parameters, the spec, the figures that matter) and, unless
 skipped, the figures (``deltatol.view.analysis_plots``) and ``report.html`` (``deltatol.view.analysis_report``).
 
@@ -77,6 +80,8 @@ def summary(analysis: Analysis) -> dict[str, object]:
         "worst_pose_joints": dict(zip(robot.actuated, analysis.q[pose].tolist(), strict=True)),
         "worst_corner": dict(zip(analysis.spec.names, worst.signs[pose].tolist(), strict=True)),
         "proven_poses": int(worst.proven.sum()),
+        "proven": worst.claim(),
+        "proven_within_um": float(np.nanmax(worst.within) * UM) if np.isfinite(worst.within).any() else None,
         "largest_upper_bound_um": float(np.nanmax(worst.upper_bound) * UM),
         "largest_rss_um": float(analysis.moments.rss.max() * UM),
         "worst_rotation_deg": (
@@ -116,11 +121,13 @@ def write(
     worst = analysis.worst
     turn = analysis.worst_rotation
     names = analysis.spec.names
-    rotation_header = ["rotation_deg", "rotation_proven", "rotation_bound_deg"] if turn is not None else []
+    rotation_header = (
+        ["rotation_deg", "rotation_proven", "rotation_bound_deg", "rotation_within_deg"] if turn is not None else []
+    )
     with atomic_dir(out_dir, "summary.json") as folder:
         write_csv(
             folder / "worst_case.csv",
-            [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", *rotation_header]
+            [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", "within_um", *rotation_header]
             + [f"sign_{n}" for n in names],
             (
                 [
@@ -129,9 +136,15 @@ def write(
                     worst.error[i] * UM,
                     bool(worst.proven[i]),
                     worst.upper_bound[i] * UM,
+                    worst.within[i] * UM,
                 ]
                 + (
-                    [np.degrees(turn.error[i]), bool(turn.proven[i]), np.degrees(turn.upper_bound[i])]
+                    [
+                        np.degrees(turn.error[i]),
+                        bool(turn.proven[i]),
+                        np.degrees(turn.upper_bound[i]),
+                        np.degrees(turn.within[i]),
+                    ]
                     if turn is not None
                     else []
                 )
@@ -153,9 +166,9 @@ def write(
         c = analysis.contributions
         write_csv(
             folder / "contributions.csv",
-            ["parameter", "worst_case_um", "percent_variance", "rank"],
+            ["parameter", "effect_um", "worst_case_um", "percent_variance", "rank"],
             (
-                [n, c.worst_case[k] * UM, c.percent_variance[k], int(c.rank[k])]
+                [n, c.effect[k] * UM, c.worst_case[k] * UM, c.percent_variance[k], int(c.rank[k])]
                 for k, n in sorted(enumerate(names), key=lambda kn: c.rank[kn[0]])
             ),
         )
