@@ -34,6 +34,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "deltatol._arguments",
             "deltatol._environment",
             "deltatol._signals",
+            "deltatol._compiled",
             "deltatol._choices",
             "deltatol._addresses",
             "deltatol._moved",

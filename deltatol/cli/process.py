@@ -198,6 +198,22 @@ def _flush(guard: _Stdout) -> bool:
     return True
 
 
+#: the commands that run deltatol's numba kernels: their first run says that it compiles them
+COMPILING = frozenset({"analyze", "allocate", "calibrate", "check", "compensate", "reproduce", "study", "variants"})
+
+
+def _announce_compiling(args: argparse.Namespace) -> bool:
+    """Start the first run's compile notice (:mod:`deltatol._compiled`) for a command that runs
+    kernels and is not ``--quiet``; True if it was started."""
+    func = getattr(args, "func", None)
+    if getattr(args, "quiet", False) or func is None or func.__module__.rsplit(".", 1)[-1] not in COMPILING:
+        return False
+    from deltatol import _compiled
+
+    _compiled.announce()
+    return True
+
+
 def _main(argv: Sequence[str] | None) -> int:
     import contextlib
 
@@ -215,9 +231,11 @@ def _main(argv: Sequence[str] | None) -> int:
             shown(message, category, *rest, **named)  # type: ignore[arg-type]
 
     warnings.showwarning = show
+    announced = False
     try:
         check_options(args)
         check_paths(args)
+        announced = _announce_compiling(args)
         # a command that writes a folder holds its lock for the whole run, computing included
         with lock_dir(args.out) if getattr(args, "out", None) else contextlib.nullcontext():
             args.func(args)
@@ -226,4 +244,8 @@ def _main(argv: Sequence[str] | None) -> int:
         return 2
     finally:
         warnings.showwarning = shown
+        if announced:
+            from deltatol import _compiled
+
+            _compiled.finish()
     return 0
