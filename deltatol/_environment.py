@@ -71,14 +71,28 @@ def dask_start_error(exc: BaseException) -> BaseException:
 _LIBRARY_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, FutureWarning)
 
 
-def import_quietly(name: str) -> ModuleType:
+def import_quietly(name: str, without: tuple[str, ...] = ()) -> ModuleType:
     """Import the third-party module ``name`` with its import-time deprecation warnings ignored
     (meshcat imports pyzmq's deprecated ``zmq.eventloop.ioloop``: under ``PYTHONWARNINGS=error``
-    every scene failed with a DeprecationWarning traceback). Later imports are cached."""
-    with warnings.catch_warnings():
-        for category in _LIBRARY_WARNINGS:
-            warnings.simplefilter("ignore", category)
-        return importlib.import_module(name)
+    every scene failed with a DeprecationWarning traceback). Later imports are cached.
+
+    ``without``: optional libraries ``name`` tries to import and deltatol does not use, hidden
+    from this import (a library that is not imported yet is, for its duration, an ImportError;
+    later imports find it again): ``pinocchio.visualize`` imports trimesh, and trimesh networkx
+    and scipy, for a viser viewer deltatol does not use, 1-4 s of every report.
+    """
+    hidden = [other for other in without if other not in sys.modules]
+    for other in hidden:
+        sys.modules[other] = None  # type: ignore[assignment]  # None in sys.modules: "import other" fails
+    try:
+        with warnings.catch_warnings():
+            for category in _LIBRARY_WARNINGS:
+                warnings.simplefilter("ignore", category)
+            return importlib.import_module(name)
+    finally:
+        for other in hidden:
+            if sys.modules.get(other, ...) is None:
+                del sys.modules[other]
 
 
 def drop_plot_backend() -> None:

@@ -244,11 +244,28 @@ def _example(dim: str) -> str:
     return "0.25mm or 50um" if dim == "length" else "0.01deg or 50urad"
 
 
+#: the usual units' SI values, as pint's registry gives them (tests/base/test_units.py compares
+#: them): a command that reads only these does not import pint and build its registry (0.5-1.5 s)
+_USUAL = {
+    **{u: (Decimal(v), "length") for u, v in (("m", "1"), ("mm", "0.001"), ("um", "0.000001"))},
+    **{u: (Decimal(v), "length") for u, v in (("µm", "0.000001"), ("nm", "1E-9"))},
+    **{u: (Decimal(v), "angle") for u, v in (("rad", "1"), ("mrad", "0.001"), ("urad", "0.000001"))},
+    **{u: (Decimal("0.01745329251994329576923690768"), "angle") for u in ("deg", "°")},
+}
+
+
 @functools.cache
 def _parse_unit(unit: str) -> tuple[Decimal, str] | None:
     """(SI value of the unit, its dimension: ``length``, ``angle`` or pint's name of another), or
     None if pint does not know it. pint has no angle dimension (radians are pure numbers): an
     angle unit is one whose root unit is the radian."""
+    if unit in _USUAL:
+        return _USUAL[unit]
+    return _parse_with_pint(unit)
+
+
+def _parse_with_pint(unit: str) -> tuple[Decimal, str] | None:
+    """:func:`_parse_unit` by pint's registry."""
     registry = _registry()
     try:
         parsed = registry.parse_units(unit)
@@ -264,6 +281,10 @@ def _parse_unit(unit: str) -> tuple[Decimal, str] | None:
 
 @functools.cache
 def _registry() -> Any:
-    import pint  # slow to import: only when a unit is first read
+    from deltatol._environment import import_quietly
+
+    # slow to import: only when a unit is first read; and without dask, which pint imports (0.4 s)
+    # only to handle dask arrays, which no quantity here is
+    pint = import_quietly("pint", without=("dask",))
 
     return pint.UnitRegistry(non_int_type=Decimal)

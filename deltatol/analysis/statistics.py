@@ -17,15 +17,15 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy import stats
 
 from deltatol.analysis.chunks import ChunkMap, InProcess, pose_step
 from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY, ErrorModel
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.tolerance.variants import monte_carlo
 
-#: z value of a two-sided 95 % interval
-Z95 = float(stats.norm.ppf(0.975))
+#: z value of a two-sided 95 % interval, ``scipy.stats.norm.ppf(0.975)`` (a constant: scipy.stats
+#: costs 1-3 s to import, and only truncated normal tolerances need it)
+Z95 = 1.959963984540054
 
 
 def variance(tol: Tolerance) -> float:
@@ -34,6 +34,8 @@ def variance(tol: Tolerance) -> float:
         return tol.half_width**2 / 3.0
     if tol.distribution == "normal":
         return tol.std**2
+    from scipy import stats  # here: its import costs 1-3 s that other distributions do not need
+
     a, b = (tol.lower - tol.centre) / tol.std, (tol.upper - tol.centre) / tol.std
     return float(stats.truncnorm.var(a, b, scale=tol.std))
 

@@ -12,7 +12,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import stats
 
 from deltatol._choices import MODES as MODES  # re-exported: defined without numpy for the CLI
 from deltatol.arrays import all_corners, check_seed
@@ -65,6 +64,8 @@ def monte_carlo(spec: ToleranceSpec, n: int, seed: int = 0) -> np.ndarray:
         elif tol.distribution == "normal":
             cols.append(rng.normal(tol.centre, tol.std, n))
         else:
+            from scipy import stats  # here: its import costs 1-3 s that other distributions do not need
+
             a, b = (tol.lower - tol.centre) / tol.std, (tol.upper - tol.centre) / tol.std
             cols.append(stats.truncnorm.rvs(a, b, loc=tol.centre, scale=tol.std, size=n, random_state=rng))
     return np.stack(cols, axis=1)

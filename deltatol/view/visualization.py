@@ -37,6 +37,9 @@ from deltatol.errors import DeltatolError
 from deltatol.io.output import GENERATOR_META, write_text
 from deltatol.kinematics.robot import Robot
 
+#: what pinocchio.visualize imports for the viewers deltatol does not use (see ``import_quietly``)
+TRIMESH = ("trimesh", "viser")
+
 #: edge of the box drawn in place of a mesh that cannot be found and has no collision shape [m]
 MISSING_MESH_BOX = 0.05
 
@@ -217,7 +220,9 @@ class Scene:
     ) -> None:
         meshcat = import_quietly("meshcat")  # its import-time DeprecationWarning is no error of the user's
         from meshcat.visualizer import ViewerWindow
-        from pinocchio.visualize import MeshcatVisualizer
+
+        # pinocchio.visualize imports trimesh (and with it networkx, scipy.ndimage) for its viser viewer
+        MeshcatVisualizer = import_quietly("pinocchio.visualize", without=TRIMESH).MeshcatVisualizer
 
         self.robot = robot
         # the robot's own package folders too (``--package-path`` at load): every scene (view, the

@@ -269,3 +269,21 @@ def test_pint_is_not_imported_by_the_cli() -> None:
     )
     result = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "False"
+
+
+def test_the_usual_units_read_without_pint_are_pints_own() -> None:
+    # units._USUAL spares pint's import for the usual units: each is what pint's registry gives
+    from deltatol import units
+
+    for unit, expected in units._USUAL.items():
+        assert units._parse_with_pint(unit) == expected, unit
+    assert set(units._USUAL) <= set(units.LENGTH_UNITS + units.ANGLE_UNITS + ("°",))
+
+
+def test_usual_units_do_not_import_pint() -> None:
+    code = (
+        "import sys; from deltatol.units import parse_quantity; "
+        "assert parse_quantity('30um', 'length') == 3e-5 and parse_quantity('1deg', 'angle') > 0; "
+        "assert 'pint' not in sys.modules; parse_quantity('1in', 'length'); assert 'pint' in sys.modules"
+    )
+    subprocess.run([sys.executable, "-P", "-c", code], check=True)

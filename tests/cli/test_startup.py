@@ -85,3 +85,46 @@ def test_help_exits_0(args: list[str], shown: str) -> None:
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("usage: deltatol") and shown in result.stdout
+
+
+#: libraries an ``analyze`` does not use unless asked: scipy.stats (truncated normal tolerances
+#: only), trimesh and networkx (pinocchio.visualize's viser viewer), dask (pint's dask arrays;
+#: a local cluster imports it itself)
+UNUSED_BY_ANALYZE = {"scipy.stats", "trimesh", "networkx", "dask", "viser"}
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import deltatol.analysis.engine, deltatol.folders.analysis, deltatol.cli.analyze",
+        "from deltatol.units import parse_quantity; parse_quantity('30um', 'length')",
+        "from deltatol._environment import import_quietly; import_quietly('pinocchio.visualize', ('trimesh', 'viser'))",
+    ],
+    ids=["analyze-modules", "units", "pinocchio-visualize"],
+)
+def test_analyze_does_not_import_what_it_does_not_use(code: str) -> None:
+    assert not _loaded(code) & UNUSED_BY_ANALYZE, sorted(_loaded(code) & UNUSED_BY_ANALYZE)
+
+
+def _loaded(code: str) -> set[str]:
+    """The modules in ``sys.modules`` after ``code`` in a fresh interpreter (``-X importtime``
+    also lists an import that was refused, so it cannot tell a hidden library from a loaded one)."""
+    probe = f"import deltatol; {code}; import sys; print(' '.join(m for m in sys.modules if sys.modules[m]))"
+    result = subprocess.run([sys.executable, "-P", "-c", probe], capture_output=True, text=True, check=True)
+    return set(result.stdout.split())
+
+
+def test_the_check_sees_trimesh_through_pinocchio_visualize() -> None:
+    # the test above is worth something only if a plain import of pinocchio.visualize brings trimesh
+    pytest.importorskip("trimesh")
+    assert {"trimesh", "networkx"} <= _loaded("import pinocchio.visualize")
+
+
+def test_hidden_libraries_import_again_afterwards() -> None:
+    code = (
+        "import sys; from deltatol._environment import import_quietly; "
+        "m = import_quietly('pinocchio.visualize', ('trimesh', 'viser')); assert m.MeshcatVisualizer; "
+        "assert 'trimesh' not in sys.modules; import trimesh; assert trimesh.creation"
+    )
+    pytest.importorskip("trimesh")
+    subprocess.run([sys.executable, "-P", "-c", code], check=True)
