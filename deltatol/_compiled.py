@@ -130,6 +130,7 @@ def finish() -> None:
     if listener is None:
         return
     line = listener.summary()
+    listener.started, listener.kernels, listener.seconds = None, 0, 0.0  # the next command's own (tests, API)
     if line is None:
         return
     if listener.live:

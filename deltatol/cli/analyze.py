@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 
 from deltatol.cli.arguments import (
     Subparsers,
@@ -41,6 +43,12 @@ def add_parser(sub: Subparsers[argparse.ArgumentParser]) -> None:
     ana.set_defaults(func=run)
 
 
+def _step(args: argparse.Namespace, text: str) -> None:
+    """One line on stderr saying what the command does now (none with ``--quiet``): no silent wait."""
+    if not args.quiet:
+        print(f"deltatol: {text}", file=sys.stderr, flush=True)
+
+
 def run(args: argparse.Namespace) -> None:
     """Analyze the tolerances over the workspace; write the folder ``--out``."""
     import numpy as np
@@ -62,10 +70,15 @@ def run(args: argparse.Namespace) -> None:
 
     seconds = distributed.analysis_seconds(len(q), args.samples, len(spec))
     with distributed.cluster(robot, spec, seconds, args.workers, args.in_process, args.scheduler) as chunks:
+        stages = "rates, first order, worst case" + (f", Monte Carlo ({args.samples} samples)" if args.samples else "")
+        _step(args, f"analysing {len(q)} poses, {len(spec)} tolerances: {stages}")
         bar = tqdm(total=len(q), desc="monte carlo", unit="pose", disable=args.quiet or not args.samples)
         result = analyze(robot, spec, q, requirement, args.samples, args.seed, progress=bar.update, map_chunks=chunks)
         bar.close()
+    _step(args, "done in " + ", ".join(f"{k} {v:.1f} s" for k, v in result.timings.items()) + "; writing the files")
+    started = time.perf_counter()
     out = analysis_files.write(result, args.out)
+    _step(args, f"wrote the tables, figures, scene and report in {time.perf_counter() - started:.1f} s")
     pose = result.worst_pose
     w = result.worst
     state = "proven" if w.proven.all() else f"{int(w.proven.sum())} of {len(w.proven)} poses proven"
