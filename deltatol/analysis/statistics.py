@@ -60,9 +60,34 @@ class Moments:
 def moments(g: np.ndarray, spec: ToleranceSpec) -> Moments:
     """Moments of ``e = G d`` with independent deviations ``d`` of the spec (``g``: (N, 3, k))."""
     var = np.array([variance(t) for t in spec.tolerances])
-    mean, covariance, parts = _moments(np.asarray(g, dtype=float), np.asarray(spec.centre, dtype=float), var)
+    g = np.asarray(g, dtype=float)
+    # a job of up to NUMPY_MOMENTS entries takes numpy's path: no compile on a first run (6-13 s
+    # on 2 loaded cores) and faster too (the parallel kernel's start is about 0.1 s)
+    small = g.shape[0] * g.shape[2] <= NUMPY_MOMENTS
+    mean, covariance, parts = (_moments_numpy if small else _moments)(g, np.asarray(spec.centre, dtype=float), var)
     rss = np.sqrt((mean**2).sum(axis=1) + parts.sum(axis=1))
     return Moments(mean, covariance, rss, parts)
+
+
+#: poses x parameters up to which :func:`moments` runs numpy's path, not the compiled kernel
+#: (the kernel is faster beyond: 0.29 s against 0.82 s at 10^5 poses x 50 parameters)
+NUMPY_MOMENTS = 1_000_000
+#: poses per block of numpy's path: temporaries of ``3 k`` floats a pose stay small
+_BLOCK = 1 << 14
+
+
+def _moments_numpy(g: np.ndarray, centre: np.ndarray, var: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_moments` by numpy, in blocks of :data:`_BLOCK` poses."""
+    n, _, k = g.shape
+    mean, covariance, parts = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, k))
+    for start in range(0, n, _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        g3 = g[rows, :3]
+        weighted = g3 * var
+        mean[rows] = g3 @ centre
+        covariance[rows] = weighted @ g3.transpose(0, 2, 1)
+        parts[rows] = np.einsum("pjk,pjk->pk", weighted, g3)
+    return mean, covariance, parts
 
 
 @numba.njit(parallel=True, cache=True)

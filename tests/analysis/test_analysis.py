@@ -60,9 +60,15 @@ def test_worst_case_is_the_brute_force_maximum(k: int, asymmetric: bool) -> None
     assert np.all(result.error >= np.linalg.norm(result.vector, axis=1) - 1e-15)
 
 
-def test_moments_kernel_against_numpy() -> None:
-    """The compiled moments (mean, covariance, variance shares) equal numpy's products of the
-    point rows of a (N, 6, k) Jacobian, with asymmetric bounds (a nonzero mean)."""
+@pytest.mark.parametrize(
+    ("limit", "block"), [(0, 16), (10**6, 16), (10**6, 1 << 14)], ids=["kernel", "numpy-blocks", "numpy"]
+)
+def test_moments_kernel_against_numpy(monkeypatch: pytest.MonkeyPatch, limit: int, block: int) -> None:
+    """The moments (mean, covariance, variance shares), compiled or by numpy's blocks (a small
+    job's path), equal numpy's products of the point rows of a (N, 6, k) Jacobian, with
+    asymmetric bounds (a nonzero mean)."""
+    monkeypatch.setattr(statistics, "NUMPY_MOMENTS", limit)
+    monkeypatch.setattr(statistics, "_BLOCK", block)  # 50 poses in 4 blocks, the last one short
     rng = np.random.default_rng(8)
     k = 7
     spec = ToleranceSpec(tuple(Tolerance(f"p{i}", -rng.uniform(1, 3), rng.uniform(1, 3)) for i in range(k)))
