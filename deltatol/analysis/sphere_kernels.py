@@ -93,6 +93,70 @@ def nominal(
     return p, ok
 
 
+#: poses up to which :func:`origins` runs numpy's path, not the compiled :func:`nominal`
+NUMPY_POSES = 200_000
+
+
+def origins(
+    q: np.ndarray,
+    w: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    length: np.ndarray,
+    prismatic: np.ndarray,
+    branch: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nominal`, by numpy up to :data:`NUMPY_POSES` poses: a small job's first run does
+    not compile the parallel kernel (about 20 s on 2 loaded cores), and it is as fast there."""
+    if len(q) > NUMPY_POSES:
+        return nominal(q, w, u, v, length, prismatic, branch)  # type: ignore[no-any-return]
+    return nominal_numpy(q, w, u, v, length, prismatic, branch)
+
+
+def nominal_numpy(
+    q: np.ndarray,
+    w: np.ndarray,
+    u: np.ndarray,
+    v: np.ndarray,
+    length: np.ndarray,
+    prismatic: np.ndarray,
+    branch: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`nominal` on whole arrays: the same operations as :func:`_centre` and
+    :func:`_trilaterate`, in the same order, per pose."""
+    q = np.asarray(q, dtype=float)
+    slide = np.asarray(prismatic, dtype=bool)
+    c = np.where(slide, q, np.cos(q))[:, :, None]  # (N, 3 actuators, 1)
+    s = np.where(slide, 0.0, np.sin(q))[:, :, None]
+    centres = w + c * u + s * v  # (N, 3 actuators, 3)
+    with np.errstate(all="ignore"):  # a pose whose spheres miss is NaN and not ok, as in the kernel
+        ex = centres[:, 1] - centres[:, 0]
+        d = np.sqrt(ex[:, 0] * ex[:, 0] + ex[:, 1] * ex[:, 1] + ex[:, 2] * ex[:, 2])
+        ex = ex / d[:, None]
+        vv = centres[:, 2] - centres[:, 0]
+        i = ex[:, 0] * vv[:, 0] + ex[:, 1] * vv[:, 1] + ex[:, 2] * vv[:, 2]
+        ey = vv - i[:, None] * ex
+        j = np.sqrt(ey[:, 0] * ey[:, 0] + ey[:, 1] * ey[:, 1] + ey[:, 2] * ey[:, 2])
+        ey = ey / j[:, None]
+        ez = np.stack(
+            [
+                ex[:, 1] * ey[:, 2] - ex[:, 2] * ey[:, 1],
+                ex[:, 2] * ey[:, 0] - ex[:, 0] * ey[:, 2],
+                ex[:, 0] * ey[:, 1] - ex[:, 1] * ey[:, 0],
+            ],
+            axis=1,
+        )
+        r1, r2, r3 = float(length[0]), float(length[1]), float(length[2])
+        x = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d)
+        y = (r1 * r1 - r3 * r3 + i * i + j * j - 2.0 * i * x) / (2.0 * j)
+        h2 = r1 * r1 - x * x - y * y
+        ok = (d > 0.0) & (j > 0.0) & (h2 >= 0.0)
+        z = np.sqrt(h2) * branch
+        p = centres[:, 0] + x[:, None] * ex + y[:, None] * ey + z[:, None] * ez
+    p[~ok] = np.nan
+    return p, ok
+
+
 @numba.njit(cache=True)
 def _inverse3(a: np.ndarray, out: np.ndarray) -> bool:  # pragma: no cover - compiled
     """Inverse of ``a`` (3, 3) into ``out`` by cofactors; False when singular to rounding."""

@@ -126,7 +126,7 @@ class SphereErrorModel:
         key = q.tobytes()
         if self._last is None or self._last[0] != key:
             f = self.form
-            p, ok = kernels.nominal(q, f.w, f.u, f.v, f.radius, self._prismatic, self.geometry.branch)
+            p, ok = kernels.origins(q, f.w, f.u, f.v, f.radius, self._prismatic, self.geometry.branch)
             jac, _, sums = self._derivatives(q, p, ok, second=False, weights=self._weights)
             full = np.zeros((len(q), 6, jac.shape[2]))
             full[:, :3] = jac

@@ -126,3 +126,28 @@ def test_analyze_gives_the_six_rod_numbers() -> None:
     reference = worst_case(rods, q, spec.lower, spec.upper)
     assert result.worst.proven.all() and reference.proven.all()
     assert np.abs(result.worst.error - reference.error).max() < 1e-12
+
+
+@pytest.mark.parametrize(("name", "names"), [("delta_revolute", ARMS), ("delta_prismatic", ARMS[3:])])
+def test_numpy_origins_equal_the_kernel_and_the_closed_form(name: str, names: list[str]) -> None:
+    """A small job's numpy path (sphere_kernels.nominal_numpy) gives the compiled kernel's
+    platform origins, NaN and not ok at the same poses (spheres that miss), and the closed form's."""
+    from deltatol.analysis import sphere_kernels
+
+    robot = deltatol.load(name)
+    spheres, _ = _models(robot, names)
+    f = spheres.form
+    inside = workspace.joint_grid(robot, counts=5).q
+    q = np.ascontiguousarray(np.vstack([inside, inside * 3.0]))  # some beyond the joint ranges
+    for radius in (f.radius, f.radius * np.array([1.0, 0.3, 1.0])):  # rods too short: spheres that miss
+        args = (f.w, f.u, f.v, radius, spheres._prismatic, spheres.geometry.branch)
+        p, ok = sphere_kernels.nominal_numpy(q, *args)
+        p_kernel, ok_kernel = sphere_kernels.nominal(q, *args)
+        assert (ok == ok_kernel).all()
+        assert np.isnan(p[~ok]).all() and not np.isnan(p[ok]).any()
+        assert np.abs(p[ok] - p_kernel[ok]).max(initial=0.0) < 1e-14
+    assert not ok.all()  # the short rods missed somewhere
+    p, ok = sphere_kernels.origins(inside, f.w, f.u, f.v, f.radius, spheres._prismatic, spheres.geometry.branch)
+    tool, solved = closed_form.forward(robot.closed_form(), inside)
+    assert (ok == solved).all() and ok.mean() > 0.5  # a prismatic grid's corners are out of reach
+    assert np.abs(p[ok] + f.tool - tool[ok]).max() < 1e-12
