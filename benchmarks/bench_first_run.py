@@ -18,6 +18,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -86,16 +87,18 @@ def run_job(args: list[str], cache: Path, out: Path, source: str | None = None) 
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
     if source is not None:
         env["PYTHONPATH"] = source
-    start = time.perf_counter()
+    start, before = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     done = subprocess.run(
         [*deltatol_command(), "analyze", *args, "--out", str(out)], env=env, capture_output=True, text=True
     )
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime  # less noisy than wall under load
     if done.returncode:
         raise SystemExit(f"deltatol analyze {' '.join(args)} failed:\n{done.stderr[-3000:]}")
     stages = json.loads((out / "summary.json").read_text())["timings_s"]
     found = re.search(r"compiled (\d+) numba kernels in (\d+) s", done.stderr)
-    return {"wall": wall, "stages": stages, "compile": float(found.group(2)) if found else 0.0}
+    return {"wall": wall, "cpu": cpu, "stages": stages, "compile": float(found.group(2)) if found else 0.0}
 
 
 def write_delta_poses(grid: int, path: Path) -> None:
@@ -154,7 +157,9 @@ def main() -> None:
         poses = root / "poses.npz"
         write_delta_poses(args.grid, poses)
         run_baseline(poses)  # the file cache, numpy's .pyc
-        print(f"{'job':<16} {'code':<5} {'run':<5} {'wall s':>7} {'baseline s':>10} {'ratio':>6}  stages [s]")
+        print(
+            f"{'job':<16} {'code':<5} {'run':<5} {'wall s':>7} {'cpu s':>6} {'baseline s':>10} {'ratio':>6}  stages [s]"
+        )
         wanted = [w.strip() for w in args.jobs.split(",")]
         for name, job in jobs(args.grid, args.samples).items():
             if not any(name.startswith(w) for w in wanted):
@@ -176,7 +181,8 @@ def main() -> None:
                     if kind == "warm":
                         walls[code].append(wall)
                     print(
-                        f"{name:<16} {code:<5} {kind:<5} {wall:7.2f} {base_wall:10.2f} {wall / base_wall:6.1f}  "
+                        f"{name:<16} {code:<5} {kind:<5} {wall:7.2f} {row['cpu']:6.1f} {base_wall:10.2f} "
+                        f"{wall / base_wall:6.1f}  "
                         f"{_stages(row)}",
                         flush=True,
                     )
