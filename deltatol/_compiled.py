@@ -110,7 +110,8 @@ _active: _Listener | None = None
 def announce(stream: TextIO | None = None) -> None:
     """From now on, say so when numba compiles a deltatol kernel (once per process)."""
     global _active
-    if _active is not None:
+    if _active is not None:  # a command before this one in the process (tests, the API): its counts go
+        _active.started, _active.kernels, _active.seconds = None, 0, 0.0
         return
     from numba.core import event
 

@@ -231,7 +231,6 @@ def _main(argv: Sequence[str] | None) -> int:
             shown(message, category, *rest, **named)  # type: ignore[arg-type]
 
     warnings.showwarning = show
-    announced = False
     try:
         check_options(args)
         check_paths(args)
@@ -239,13 +238,13 @@ def _main(argv: Sequence[str] | None) -> int:
         # a command that writes a folder holds its lock for the whole run, computing included
         with lock_dir(args.out) if getattr(args, "out", None) else contextlib.nullcontext():
             args.func(args)
+        if announced:  # the total of a command that ran to its end (none after an error or a signal)
+            from deltatol import _compiled
+
+            _compiled.finish()
     except DeltatolError as exc:
         print(f"deltatol: error: {exc}", file=sys.stderr)
         return 2
     finally:
         warnings.showwarning = shown
-        if announced:
-            from deltatol import _compiled
-
-            _compiled.finish()
     return 0

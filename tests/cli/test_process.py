@@ -39,7 +39,7 @@ LONG = {
                 "--samples", "3000", "--require", "0.1mm", "--quiet", "--in-process"],
     "allocate": ["allocate", "delta_revolute", "--free", "upper_arm_?=2um:300um", "--free", "lower_arm_?=2um:300um",
                  "--require", "0.1mm", "--grid", "70", "--quiet", "--in-process"],
-    "compensate": ["compensate", "delta_revolute", "--as-built-set", "upper_arm_1=400.05mm"],
+    "compensate": ["compensate", "delta_revolute", "--as-built-set", "upper_arm_1=400.05mm", "--quiet"],
 }  # fmt: skip
 MARKERS = {"analyze": "summary.json", "allocate": "summary.json", "compensate": "summary.json"}
 
