@@ -17,15 +17,15 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy import stats
 
 from deltatol.analysis.chunks import ChunkMap, InProcess, pose_step
 from deltatol.analysis.error_model import REMAINDER_FLOOR, REMAINDER_SAFETY, ErrorModel
 from deltatol.tolerance.spec import Tolerance, ToleranceSpec
 from deltatol.tolerance.variants import monte_carlo
 
-#: z value of a two-sided 95 % interval
-Z95 = float(stats.norm.ppf(0.975))
+#: z value of a two-sided 95 % interval, ``scipy.stats.norm.ppf(0.975)`` (a constant: scipy.stats
+#: costs 1-3 s to import, and only truncated normal tolerances need it)
+Z95 = 1.959963984540054
 
 
 def variance(tol: Tolerance) -> float:
@@ -34,6 +34,8 @@ def variance(tol: Tolerance) -> float:
         return tol.half_width**2 / 3.0
     if tol.distribution == "normal":
         return tol.std**2
+    from scipy import stats  # here: its import costs 1-3 s that other distributions do not need
+
     a, b = (tol.lower - tol.centre) / tol.std, (tol.upper - tol.centre) / tol.std
     return float(stats.truncnorm.var(a, b, scale=tol.std))
 
@@ -58,9 +60,34 @@ class Moments:
 def moments(g: np.ndarray, spec: ToleranceSpec) -> Moments:
     """Moments of ``e = G d`` with independent deviations ``d`` of the spec (``g``: (N, 3, k))."""
     var = np.array([variance(t) for t in spec.tolerances])
-    mean, covariance, parts = _moments(np.asarray(g, dtype=float), np.asarray(spec.centre, dtype=float), var)
+    g = np.asarray(g, dtype=float)
+    # a job of up to NUMPY_MOMENTS entries takes numpy's path: no compile on a first run (6-13 s
+    # on 2 loaded cores) and faster too (the parallel kernel's start is about 0.1 s)
+    small = g.shape[0] * g.shape[2] <= NUMPY_MOMENTS
+    mean, covariance, parts = (_moments_numpy if small else _moments)(g, np.asarray(spec.centre, dtype=float), var)
     rss = np.sqrt((mean**2).sum(axis=1) + parts.sum(axis=1))
     return Moments(mean, covariance, rss, parts)
+
+
+#: poses x parameters up to which :func:`moments` runs numpy's path, not the compiled kernel
+#: (the kernel is faster beyond: 0.29 s against 0.82 s at 10^5 poses x 50 parameters)
+NUMPY_MOMENTS = 1_000_000
+#: poses per block of numpy's path: temporaries of ``3 k`` floats a pose stay small
+_BLOCK = 1 << 14
+
+
+def _moments_numpy(g: np.ndarray, centre: np.ndarray, var: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_moments` by numpy, in blocks of :data:`_BLOCK` poses."""
+    n, _, k = g.shape
+    mean, covariance, parts = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, k))
+    for start in range(0, n, _BLOCK):
+        rows = slice(start, start + _BLOCK)
+        g3 = g[rows, :3]
+        weighted = g3 * var
+        mean[rows] = g3 @ centre
+        covariance[rows] = weighted @ g3.transpose(0, 2, 1)
+        parts[rows] = np.einsum("pjk,pjk->pk", weighted, g3)
+    return mean, covariance, parts
 
 
 @numba.njit(parallel=True, cache=True)

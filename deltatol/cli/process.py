@@ -198,6 +198,22 @@ def _flush(guard: _Stdout) -> bool:
     return True
 
 
+#: the commands that run deltatol's numba kernels: their first run says that it compiles them
+COMPILING = frozenset({"analyze", "allocate", "calibrate", "check", "compensate", "reproduce", "study", "variants"})
+
+
+def _announce_compiling(args: argparse.Namespace) -> bool:
+    """Start the first run's compile notice (:mod:`deltatol._compiled`) for a command that runs
+    kernels and is not ``--quiet``; True if it was started."""
+    func = getattr(args, "func", None)
+    if getattr(args, "quiet", False) or func is None or func.__module__.rsplit(".", 1)[-1] not in COMPILING:
+        return False
+    from deltatol import _compiled
+
+    _compiled.announce()
+    return True
+
+
 def _main(argv: Sequence[str] | None) -> int:
     import contextlib
 
@@ -218,9 +234,14 @@ def _main(argv: Sequence[str] | None) -> int:
     try:
         check_options(args)
         check_paths(args)
+        announced = _announce_compiling(args)
         # a command that writes a folder holds its lock for the whole run, computing included
         with lock_dir(args.out) if getattr(args, "out", None) else contextlib.nullcontext():
             args.func(args)
+        if announced:  # the total of a command that ran to its end (none after an error or a signal)
+            from deltatol import _compiled
+
+            _compiled.finish()
     except DeltatolError as exc:
         print(f"deltatol: error: {exc}", file=sys.stderr)
         return 2
