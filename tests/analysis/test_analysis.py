@@ -40,10 +40,12 @@ def _model(n: int, k: int, curvature: float, seed: int) -> QuadraticModel:
     return QuadraticModel(a, 0.5 * (b + np.swapaxes(b, 2, 3)))
 
 
-@pytest.mark.parametrize(("k", "asymmetric"), [(6, False), (10, True), (12, False)])
-def test_worst_case_is_the_brute_force_maximum(k: int, asymmetric: bool) -> None:
+# the curvature leaves up to 46, 99 and 148 corners within the margin: every one listed (at most
+# ``search.KEEP[-1]`` are; wider ties are estimates, tests/analysis/test_scaling.py)
+@pytest.mark.parametrize(("k", "asymmetric", "curvature"), [(6, False, 0.5), (10, True, 0.1), (12, False, 0.1)])
+def test_worst_case_is_the_brute_force_maximum(k: int, asymmetric: bool, curvature: float) -> None:
     n = 60
-    model = _model(n, k, curvature=0.5, seed=k)
+    model = _model(n, k, curvature=curvature, seed=k)
     lower = -np.full(k, 0.05)
     upper = np.full(k, 0.05) + (0.03 if asymmetric else 0.0)
     q = np.arange(n)

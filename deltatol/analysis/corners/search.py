@@ -50,8 +50,13 @@ BRUTE_FORCE_MAX_PARAMETERS = 16
 #: most parameters the branch and bound takes (corners are 64-bit codes)
 BRANCH_MAX_PARAMETERS = 62
 #: corners kept per pose (candidates within the margin of the linear maximum); poses with
-#: more are searched again keeping more, up to the last figure
-KEEP = (32, 512, 4096)
+#: more are searched again keeping more, up to the last figure. A pose with more than the last
+#: figure within the margin (a tie over many corners: parameters that barely move the tool,
+#: or none that does) keeps only its largest linear corner, unproven with its bound: listing
+#: and solving thousands of corners per pose cost minutes and gigabytes (15 origin lengths of
+#: a UR5, whose rotation none of them moves: 2^14 corners per pose), and the exact solves stay
+#: at most ``2 KEEP[-1]`` per pose whatever the parameters
+KEEP = (32, 256)
 #: a generator under this fraction of a pose's total at every pose is null (no first-order
 #: effect): its signs are listed, not searched
 NEGLIGIBLE = 1e-12
@@ -122,8 +127,17 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
     count = np.zeros(n, dtype=np.int64)
     complete = np.zeros(n, dtype=bool)
     upper = np.zeros(n)
-    rows = np.arange(n)
+    # a pose whose generators together span less than the margin has every corner within it: a
+    # tie over all 2^k (2^(k-1) mirrored) corners, more than KEEP lists; its estimate up front,
+    # without walking them
+    tied = (2.0 * norms.sum(axis=1) <= margins) & ((1 << (k - 1)) > KEEP[-1])
+    if tied.any():
+        codes[tied, 0], sq[tied, 0], upper[tied] = _tied_corner(zs[tied], g0[tied])
+        count[tied] = 1
+    rows = np.flatnonzero(~tied)
     for keep in KEEP:  # poses with more candidates than kept are searched again, keeping more
+        if not rows.size:
+            break
         if gray:
             part = gray_search(zs[rows], g0[rows], threshold[rows], margins[rows], keep, symmetric)
         else:
@@ -139,8 +153,8 @@ def search(z: np.ndarray, g0: np.ndarray, margin: np.ndarray | float, method: st
             part_sq = np.pad(part_sq, ((0, 0), (0, fill)), mode="edge")
         codes[rows], sq[rows], count[rows], complete[rows], upper[rows] = part_codes, part_sq, *part[2:5]
         rows = rows[~part[3] & ~part[5]]  # keeping more helps where the list overflowed, not where unresolved
-        if not rows.size:
-            break
+    # too many ties to list (see KEEP): the largest linear corner alone, an estimate
+    count[~complete & (count >= KEEP[-1])] = 1
     width = max(1, int(count.max()))
     codes, sq = codes[:, :width], sq[:, :width]
     # with symmetric bounds each kept corner stands for its mirror too (same linear error, an
@@ -174,6 +188,21 @@ def _decode(
                     signs[p, slot, order[p, i]] = flip * (2 * ((codes[p, c] >> i) & 1) - 1)
                 linear[p, slot] = size if slot < real else np.nan
     return signs, linear
+
+
+def _tied_corner(z: np.ndarray, g0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For poses (N, 3, k) whose corners all tie within the margin: one corner's code (bit i set
+    for s_i = +1, s_i = sign(u . z_i) along ``u`` = g0's direction, else the largest
+    generator's), its squared linear error, and the bound ``|g0| + sum |z_i|`` of the largest."""
+    norms = np.linalg.norm(z, axis=1)
+    size = np.linalg.norm(g0, axis=1)
+    largest = np.take_along_axis(z, np.argmax(norms, axis=1)[:, None, None], axis=2)[:, :, 0]
+    u = np.where((size > 0.0)[:, None], g0, largest)
+    plus = np.einsum("nd,ndk->nk", u, z) >= 0.0
+    signs = np.where(plus, 1.0, -1.0)
+    e = g0 + np.einsum("ndk,nk->nd", z, signs)
+    codes = (plus.astype(np.int64) << np.arange(z.shape[2], dtype=np.int64)).sum(axis=1)
+    return codes, (e**2).sum(axis=1), size + norms.sum(axis=1)
 
 
 def _with_null(found: CornerSearch, null: np.ndarray, moved: np.ndarray) -> CornerSearch:
