@@ -4,9 +4,9 @@ The limits live here, with their reasons, so that every guard (workspace grids, 
 variant files, the studies) refuses with the same figures:
 
 - **memory**: half of the memory available now (``MemAvailable`` of ``/proc/meminfo``, else
-  ``os.sysconf``'s available pages, else 4 GiB). The machines deltatol runs on are shared and
-  numpy needs headroom for temporaries; beyond half of what is free a run swaps or is killed
-  part-way, after minutes of work, which is worse than a refusal up front.
+  ``os.sysconf``'s available pages, else 4 GiB), or ``MEMORY_LIMIT`` [bytes] when set. The
+  machines deltatol runs on are shared and numpy needs headroom for temporaries; beyond half of
+  what is free a run swaps or is killed part-way, after minutes of work, which is worse than a refusal up front.
 - **disk**: half of the free space of the output folder's file system, so that a run never
   fills a disk (other processes, the atomic rename's temporary copy, the user's own files).
 - **time**: ``TIME_LIMIT`` (10 min) for one call of the Python API that works row by row (a
@@ -21,12 +21,16 @@ variant files, the studies) refuses with the same figures:
   corner search proves them up to 62 parameters without writing a file per corner).
 
 Estimates are upper bounds of the big arrays only (8 bytes per float), stated in the errors.
+A job that is cut into chunks (an analysis's poses) is planned with :func:`plan_chunks`: the
+arrays it holds whole plus one chunk's working arrays must fit; the chunk shrinks until they
+do, and only a job whose held arrays alone (with one unit of work) exceed the limit is refused.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from deltatol.errors import TooLargeError
@@ -37,6 +41,9 @@ MEMORY_FRACTION = 0.5
 DISK_FRACTION = 0.5
 #: files one command may write into one folder
 MAX_FILES = 2**16
+#: [bytes] the memory limit itself, when set (a test's small limit, a batch system's quota);
+#: None: ``MEMORY_FRACTION`` of the memory available now
+MEMORY_LIMIT: int | None = None
 #: [bytes] assumed available when the system does not say
 FALLBACK_MEMORY = 4 * 2**30
 #: [bytes] one float64
@@ -66,8 +73,74 @@ def available_memory() -> int:
 
 
 def memory_limit() -> int:
-    """[bytes] the most memory one command may plan to use: ``MEMORY_FRACTION`` of what is available."""
+    """[bytes] the most memory one command may plan to use: ``MEMORY_FRACTION`` of what is available
+    (``MEMORY_LIMIT`` instead when set)."""
+    if MEMORY_LIMIT is not None:
+        return int(MEMORY_LIMIT)
     return int(MEMORY_FRACTION * available_memory())
+
+
+def _limit_text(limit: int) -> str:
+    """Where the memory limit comes from, for messages."""
+    if MEMORY_LIMIT is not None:
+        return f"{amount(limit)} (deltatol.limits.MEMORY_LIMIT)"
+    return f"{amount(limit)} ({MEMORY_FRACTION:.0%} of the memory available now)"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A job's size, estimated before it runs.
+
+    Attributes:
+        what: the job in words ("an analysis of 10,000 poses, 15 parameters").
+        units: how many units of work (poses) the job has.
+        held: [bytes] the arrays held whole for the whole job (results per unit, shared inputs).
+        per_unit: [bytes] the working arrays of one unit of a chunk (upper estimate).
+        chunk: the units per chunk the job would use unconstrained.
+        seconds: [s] rough time in this process.
+    """
+
+    what: str
+    units: int
+    held: float
+    per_unit: float
+    chunk: int
+    seconds: float
+
+    @property
+    def peak(self) -> float:
+        """[bytes] the estimated peak: the held arrays and one unconstrained chunk's."""
+        return self.held + self.per_unit * min(self.units, self.chunk)
+
+    def text(self) -> str:
+        """One line for people: the estimate of memory and time."""
+        return (
+            f"{self.what}: about {amount(self.peak)} of memory ({amount(self.held)} held, "
+            f"{amount(self.per_unit)} per unit in chunks of {min(self.units, self.chunk):,}) "
+            f"and roughly {self.seconds:.2g} s"
+        )
+
+
+def plan_chunks(estimate: Estimate, advice: str) -> int:
+    """Units per chunk that keep ``estimate`` within :func:`memory_limit`: its own chunk when the
+    peak fits, else fewer; refused (:class:`TooLargeError`, with the estimate and ``advice``)
+    when the held arrays and a chunk of one unit do not fit."""
+    limit = memory_limit()
+    chunk = max(1, min(estimate.units, estimate.chunk))
+    if estimate.peak <= limit:
+        return chunk
+    room = limit - estimate.held
+    fitting = int(room // estimate.per_unit) if estimate.per_unit > 0 else chunk
+    if fitting < 1:
+        need = estimate.held + estimate.per_unit
+        raise TooLargeError(
+            f"{estimate.text()}; even in chunks of one it needs {amount(need)}, over the limit of "
+            f"{_limit_text(limit)}; {advice}",
+            need,
+            limit,
+            "bytes",
+        )
+    return min(chunk, fitting)
 
 
 def disk_limit(folder: str | Path) -> int:
@@ -97,8 +170,7 @@ def check_memory(nbytes: float, what: str, advice: str) -> None:
     limit = memory_limit()
     if nbytes > limit:
         raise TooLargeError(
-            f"{what} needs about {amount(nbytes)} of memory; the limit is {amount(limit)} "
-            f"({MEMORY_FRACTION:.0%} of the memory available now); {advice}",
+            f"{what} needs about {amount(nbytes)} of memory; the limit is {_limit_text(limit)}; {advice}",
             nbytes,
             limit,
             "bytes",

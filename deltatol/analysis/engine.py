@@ -20,18 +20,28 @@ import numpy as np
 
 from deltatol.analysis.chunks import ChunkMap
 from deltatol.analysis.contributions import Contributions, contributions
+from deltatol.analysis.corners.search import KEEP
 from deltatol.analysis.error_model import ErrorModel
 from deltatol.analysis.failures import SHOWN, failures_text
 from deltatol.analysis.statistics import Moments, Probability, moments, probability
-from deltatol.analysis.worst_case import WorstCase, worst_case
+from deltatol.analysis.worst_case import CHUNK, WorstCase, worst_case
 from deltatol.arrays import as_rows, check_count, check_seed
 from deltatol.errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
 from deltatol.kinematics.robot import Robot
-from deltatol.limits import analysis_bytes, check_memory
+from deltatol.limits import Estimate, analysis_bytes, plan_chunks
 from deltatol.tolerance.spec import ToleranceSpec
 from deltatol.units import is_number
 
 Progress = Callable[[int], None]
+
+#: rough costs in this process, measured warm on 2 cores (benchmarks/bench_scaling.py): per pose
+#: and parameter of the first order and the worst case [s] (twice on a serial arm: point and
+#: rotation), and per (pose, Monte Carlo sample) [s] on the exact model (a Delta decides most
+#: samples by its remainder bound, a serial arm solves every one)
+POSE_PARAMETER_SECONDS = 1e-6
+SAMPLE_SECONDS = {True: 3e-8, False: 3e-7}
+#: the advice of a refused analysis
+ADVICE = "use fewer poses (a smaller --grid, or a pose CSV), fewer parameters or fewer --samples"
 _T = TypeVar("_T", WorstCase, Probability)
 
 
@@ -83,6 +93,7 @@ class Analysis:
     failed_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     failed_reasons: tuple[str, ...] = ()
     inert: tuple[str, ...] = ()
+    estimate: Estimate | None = None
 
     @property
     def worst_pose(self) -> int:
@@ -156,6 +167,23 @@ def error_model(
     return RodPlatformErrorModel(robot, names, geometry, rates, box), "rod-platform"
 
 
+def analysis_estimate(poses: int, k: int, samples: int, closed_loop: bool) -> Estimate:
+    """``analyze``'s size before it runs: memory held whole (``limits.analysis_bytes``: results per
+    pose, the Monte Carlo's deviations and chunk), per pose of a worst-case chunk (at most
+    ``2 KEEP[-1]`` candidate corners: their signs, deviations and exact errors, about 9 k + 80
+    bytes each) and rough time [s] in this process (``POSE_PARAMETER_SECONDS``, ``SAMPLE_SECONDS``)."""
+    rounds = 1 if closed_loop else 2  # a serial arm's rotation too
+    seconds = poses * (rounds * k * POSE_PARAMETER_SECONDS + samples * SAMPLE_SECONDS[closed_loop])
+    return Estimate(
+        what=f"an analysis of {poses:,} poses, {k} parameters and {samples:,} samples per pose",
+        units=poses,
+        held=analysis_bytes(poses, k, samples),
+        per_unit=2.0 * KEEP[-1] * (9.0 * k + 80.0),
+        chunk=CHUNK,
+        seconds=seconds,
+    )
+
+
 def analyze(
     robot: Robot,
     spec: ToleranceSpec,
@@ -181,6 +209,10 @@ def analyze(
             robot's description); default: this process. The results are the same bit for bit.
     """
     q, samples, seed = _checked(robot, spec, q, requirement, samples, seed)
+    # planned before anything is allocated: chunks of poses small enough for the memory limit,
+    # or refused with the estimate
+    estimate = analysis_estimate(len(q), len(spec), samples, robot.is_closed_loop)
+    block = plan_chunks(estimate, ADVICE)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     model, method = error_model(robot, spec.names, (spec.centre, spec.half_width))
@@ -201,9 +233,16 @@ def analyze(
     timings["first order"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     qs = poses.q
-    worst = worst_case(model, qs, spec.lower, spec.upper, g=g_full, map_chunks=map_chunks)
+    worst = _in_blocks(
+        block, qs, g_full, lambda q_, g_: worst_case(model, q_, spec.lower, spec.upper, g=g_, map_chunks=map_chunks)
+    )
     rotation = (
-        worst_case(model, qs, spec.lower, spec.upper, g=g_full, rotation=True, map_chunks=map_chunks)
+        _in_blocks(
+            block,
+            qs,
+            g_full,
+            lambda q_, g_: worst_case(model, q_, spec.lower, spec.upper, g=g_, rotation=True, map_chunks=map_chunks),
+        )
         if method == "pinocchio-serial"
         else None
     )
@@ -250,6 +289,7 @@ def analyze(
         failed_q=q[failed],
         failed_reasons=tuple(str(r) for r in poses.reason[failed]),
         inert=tuple(inert),
+        estimate=estimate,
     )
 
 
@@ -274,12 +314,17 @@ def _checked(
     seed = check_seed(seed)
     if samples and requirement is None:
         raise InvalidParameterError("samples", samples, "Monte Carlo needs a requirement (--require 0.1mm)")
-    check_memory(
-        analysis_bytes(len(q), len(spec), samples),
-        f"an analysis of {len(q):,} poses, {len(spec)} parameters and {samples:,} samples per pose",
-        "use fewer poses (a smaller --grid, or a pose CSV) or fewer --samples",
-    )
     return q, samples, seed
+
+
+def _in_blocks(
+    block: int, q: np.ndarray, g: np.ndarray, solve: Callable[[np.ndarray, np.ndarray], WorstCase]
+) -> WorstCase:
+    """``solve(q, g)`` over blocks of at most ``block`` poses (the memory plan), joined."""
+    if block >= len(q):
+        return solve(q, g)
+    parts = [solve(q[s : s + block], g[s : s + block]) for s in range(0, len(q), block)]
+    return WorstCase(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(WorstCase)))
 
 
 class _Poses:
