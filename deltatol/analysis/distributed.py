@@ -14,15 +14,20 @@ the result is the same bit for bit whatever the number of workers, and a chunk l
 worker is recomputed by the scheduler. Ctrl-C cancels the futures and closes the local
 cluster (no worker process is left).
 
-The size rule (``distribute``), one for every job: a job goes to a cluster when it would take
-at least ``DISTRIBUTE_SECONDS`` (10 s) in this process, against the 2-5 s a local cluster
-takes to start and to rebuild the model in each worker: an analysis at ``SOLVE_SECONDS``
-per exact solve (poses x (Monte Carlo samples + worst-case corners), ``analysis_seconds``),
-URDF variants at ``EXPANSION_SECONDS`` per xacro expansion (``variants_seconds``), an
-allocation's certificates as ``CERTIFICATES`` analyses (``allocation_seconds``), a design
-sweep's sensitivity maps per plane point and Sobol sample (``design_seconds``).
-``--workers N`` and ``--in-process`` force the choice, and a scheduler address always uses
-its cluster.
+The size rule (``distribute``), one for every job, a pure function of estimates: a job goes
+to a local cluster only when its time in this process is over ``MARGIN`` times what it would take
+with a cluster: the cluster's start (``CLUSTER_START_SECONDS``: scheduler, workers, their imports
+and each one's error model), the work that stays in this process whoever runs the chunks, and the
+chunks' work at the cluster's speed-up over this process (``speedup``: the in-process kernels
+already run a thread per core, so workers gain little; measured on 2 cores). A job's work is a
+:class:`Work` (the chunks' part and the part that stays); a bare number of seconds is all
+chunks. An analysis (``analysis_work``): the worst cases' chunks, and a serial arm's Monte Carlo
+(a Delta decides its Monte Carlo in this process by its remainder bound: that stays, and never
+starts a cluster); URDF variants at ``EXPANSION_SECONDS`` per xacro expansion
+(``variants_seconds``), an allocation's certificates as ``CERTIFICATES`` analyses
+(``allocation_seconds``), a design sweep's sensitivity maps per plane point and Sobol sample
+(``design_seconds``). ``--workers N`` and ``--in-process`` force the choice, and a scheduler
+address always uses its cluster.
 """
 
 from __future__ import annotations
@@ -57,10 +62,14 @@ if TYPE_CHECKING:
 
 #: the environment variable naming a scheduler (``tcp://HOST:PORT``) to send the work to
 SCHEDULER_VARIABLE = "DELTATOL_SCHEDULER"
-#: the time in one process from which a job goes to a local cluster [s]
-DISTRIBUTE_SECONDS = 10.0
-#: rough cost of one exact solve (pose, variant) on the serial kernels [s]
-SOLVE_SECONDS = 1e-6
+#: [s] a local cluster's start on this 2-core machine: the scheduler and a worker per core up,
+#: each worker's imports and error model (benchmarks/bench_distributed.py: 6-7 s, loaded)
+CLUSTER_START_SECONDS = 6.6
+#: the cluster's speed-up over this process, per core beyond the first (2 workers gave
+#: 1.15-1.31x one worker, and one worker is about this process: its kernels use a thread per core)
+GAIN_PER_CORE = 0.2
+#: a cluster starts only when this process would take this many times longer than the cluster
+MARGIN = 1.25
 #: rough cost of one xacro expansion (a URDF variant of a xacro description) [s]
 EXPANSION_SECONDS = 0.1
 #: rough cost of one plane point of a sensitivity map, and of each Saltelli base sample of its
@@ -269,20 +278,67 @@ class DaskChunks:
                 self.client.cancel(futures, force=True)
 
 
-def distribute(seconds: float, workers: int | None, in_process: bool, scheduler: str | None) -> bool:
-    """Whether a job of about ``seconds`` in this process runs on a cluster (the module's size rule)."""
+@dataclass(frozen=True)
+class Work:
+    """A job's rough time in this process [s]: ``chunks`` the part its chunks carry (a cluster can
+    take it), ``stays`` the part that runs in this process whoever runs the chunks."""
+
+    chunks: float
+    stays: float = 0.0
+
+    @property
+    def seconds(self) -> float:
+        """[s] the whole job in this process."""
+        return self.chunks + self.stays
+
+
+def speedup(cores: int) -> float:
+    """A local cluster's speed over this process on ``cores`` cores (``GAIN_PER_CORE``)."""
+    return 1.0 + GAIN_PER_CORE * max(0, cores - 1)
+
+
+def cluster_seconds(work: Work, cores: int) -> float:
+    """[s] the job with a local cluster: its start, the work that stays, the chunks sped up."""
+    return CLUSTER_START_SECONDS + work.stays + work.chunks / speedup(cores)
+
+
+def distribute(
+    work: Work | float, workers: int | None, in_process: bool, scheduler: str | None, cores: int | None = None
+) -> bool:
+    """Whether a job runs on a cluster (the module's size rule): forced by ``in_process``,
+    ``workers`` or ``scheduler``; else only when this process would take ``MARGIN`` times the
+    cluster's time (``cluster_seconds`` on ``cores``, default this machine's). A bare number is
+    seconds of chunks."""
     if in_process:
         return False
     if scheduler or workers:
         return True
-    return seconds >= DISTRIBUTE_SECONDS and (os.cpu_count() or 1) > 1
+    work = work if isinstance(work, Work) else Work(float(work))
+    cores = (os.cpu_count() or 1) if cores is None else cores
+    if cores < 2 or work.chunks <= 0.0:
+        return False  # nothing a cluster would take
+    return work.seconds > MARGIN * cluster_seconds(work, cores)
 
 
-def analysis_seconds(poses: int, samples: int, parameters: int) -> float:
-    """Rough time [s] of an analysis in this process: its exact solves, the Monte Carlo's and
-    the worst cases' corners (all up to 16 corners, else about as many candidates the bound
-    keeps), twice for a serial arm (point and rotation)."""
-    return poses * (samples + 2 * min(2**parameters, 16)) * SOLVE_SECONDS
+def analysis_work(poses: int, samples: int, parameters: int, closed_loop: bool) -> Work:
+    """Rough time of an analysis in this process, split (``engine``'s rates): the first order
+    stays, the worst cases (point, and a serial arm's rotation) are chunks; the Monte Carlo is
+    chunks on a serial arm, and stays on a Delta (decided in this process by its remainder bound)."""
+    from deltatol.analysis import engine
+
+    first = poses * parameters * engine.FIRST_ORDER_SECONDS
+    worst = (1 if closed_loop else 2) * poses * parameters * engine.WORST_CASE_SECONDS
+    carlo = poses * samples * engine.SAMPLE_SECONDS[closed_loop]
+    return Work(chunks=worst + (0.0 if closed_loop else carlo), stays=first + (carlo if closed_loop else 0.0))
+
+
+def analysis_seconds(poses: int, samples: int, parameters: int, closed_loop: bool = False) -> float:
+    """Rough time [s] of an analysis in this process (``analysis_work``'s sum)."""
+    return analysis_work(poses, samples, parameters, closed_loop).seconds
+
+
+#: rough cost of one exact solve (pose, variant) on the serial kernels [s] (an allocation's)
+SOLVE_SECONDS = 1e-6
 
 
 def allocation_seconds(poses: int, samples: int, parameters: int) -> float:
@@ -339,7 +395,7 @@ def _spawned_ignore_interrupt() -> Iterator[None]:
 def cluster(
     robot: Robot,
     spec: ToleranceSpec | None,
-    seconds: float,
+    seconds: Work | float,
     workers: int | None = None,
     in_process: bool = False,
     scheduler: str | None = None,
@@ -349,8 +405,9 @@ def cluster(
     Args:
         robot, spec: the analysis's robot and tolerances (the workers rebuild their model; no
             spec for tasks on the robot alone).
-        seconds: the job's rough time in this process, for the size rule (``analysis_seconds``,
-            ``allocation_seconds``, ``variants_seconds``, ``design_seconds``).
+        seconds: the job's rough time in this process, for the size rule: a :class:`Work`
+            (``analysis_work``) or seconds of chunks (``allocation_seconds``, ``variants_seconds``,
+            ``design_seconds``).
         workers: worker processes of a local cluster (default: one per core).
         in_process: no cluster, whatever the size.
         scheduler: address of an existing cluster's scheduler (default: ``DELTATOL_SCHEDULER``).

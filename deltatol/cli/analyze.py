@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> None:
     requirement = typed_quantity(args.require, "length", "--require") if args.require else None
     from deltatol.analysis import distributed
 
-    seconds = distributed.analysis_seconds(len(q), args.samples, len(spec))
+    seconds = distributed.analysis_work(len(q), args.samples, len(spec), robot.is_closed_loop)
     with distributed.cluster(robot, spec, seconds, args.workers, args.in_process, args.scheduler) as chunks:
         bar = tqdm(total=len(q), desc="monte carlo", unit="pose", disable=args.quiet or not args.samples)
         result = analyze(robot, spec, q, requirement, args.samples, args.seed, progress=bar.update, map_chunks=chunks)

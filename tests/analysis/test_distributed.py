@@ -288,11 +288,10 @@ def test_size_rule_and_flags(
 ) -> None:
     monkeypatch.delenv(distributed.SCHEDULER_VARIABLE, raising=False)
     small = distributed.analysis_seconds(100, 100, 5)
-    assert small == pytest.approx(100 * (100 + 2 * 16) * distributed.SOLVE_SECONDS)  # 16 corners at most, twice
-    assert distributed.analysis_seconds(1000, 0, 3) == pytest.approx(1000 * 2 * 8 * distributed.SOLVE_SECONDS)
     assert not distributed.distribute(small, None, False, None)
-    big = distributed.analysis_seconds(10**4, 10**3, 5)  # 10^7 solves
-    assert distributed.distribute(big, None, False, None) == ((os.cpu_count() or 1) > 1)
+    # a serial arm's Monte Carlo is chunks; the size rule is left to test_scaling_rule.py
+    big = distributed.analysis_work(10**4, 10**3, 5, closed_loop=False)
+    assert big.chunks >= 10**7 * 3e-7 and big.stays < 0.1 * big.chunks
     assert distributed.variants_seconds(robot, 300) == pytest.approx(300 * distributed.EXPANSION_SECONDS)  # xacro
     assert not robot.description.origins  # a xacro with arguments; a plain URDF is edited, not expanded:
     assert distributed.variants_seconds(_plain_urdf(robot, tmp_path), 10**6) == 0.0
