@@ -326,7 +326,7 @@ def analysis_work(poses: int, samples: int, parameters: int, closed_loop: bool) 
     chunks on a serial arm, and stays on a Delta (decided in this process by its remainder bound)."""
     from deltatol.analysis import engine
 
-    first = poses * parameters * engine.FIRST_ORDER_SECONDS
+    first = poses * (engine.POSE_SECONDS + parameters * engine.FIRST_ORDER_SECONDS)
     worst = (1 if closed_loop else 2) * poses * parameters * engine.WORST_CASE_SECONDS
     carlo = poses * samples * engine.SAMPLE_SECONDS[closed_loop]
     return Work(chunks=worst + (0.0 if closed_loop else carlo), stays=first + (carlo if closed_loop else 0.0))

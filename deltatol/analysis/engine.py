@@ -34,12 +34,14 @@ from deltatol.units import is_number
 
 Progress = Callable[[int], None]
 
-#: rough costs in this process, measured warm on 2 cores (benchmarks/bench_scaling.py): per pose
-#: and parameter of the first order and of the worst case [s] (twice on a serial arm: point and
-#: rotation), and per (pose, Monte Carlo sample) [s] on the exact model (a Delta decides most
-#: samples by its remainder bound, a serial arm solves every one)
-FIRST_ORDER_SECONDS = 5e-7
-WORST_CASE_SECONDS = 5e-7
+#: rough costs in this process, measured warm on 2 loaded cores (benchmarks/bench_scaling.py,
+#: within 2-3x of its cases): per pose [s], per pose and parameter of the first order and of the
+#: worst case [s] (twice on a serial arm: point and rotation), and per (pose, Monte Carlo
+#: sample) [s] on the exact model (a Delta decides most samples by its remainder bound, a
+#: serial arm solves every one: bench_analysis.py, bench_serial.py)
+POSE_SECONDS = 3e-5
+FIRST_ORDER_SECONDS = 2e-6
+WORST_CASE_SECONDS = 2e-6
 SAMPLE_SECONDS = {True: 3e-8, False: 3e-7}
 #: the advice of a refused analysis
 ADVICE = "use fewer poses (a smaller --grid, or a pose CSV), fewer parameters or fewer --samples"
@@ -172,10 +174,11 @@ def analysis_estimate(poses: int, k: int, samples: int, closed_loop: bool) -> Es
     """``analyze``'s size before it runs: memory held whole (``limits.analysis_bytes``: results per
     pose, the Monte Carlo's deviations and chunk), per pose of a worst-case chunk (at most
     ``2 KEEP[-1]`` candidate corners: their signs, deviations and exact errors, about 9 k + 80
-    bytes each) and rough time [s] in this process (``FIRST_ORDER_SECONDS``,
+    bytes each) and rough time [s] in this process (``POSE_SECONDS``, ``FIRST_ORDER_SECONDS``,
     ``WORST_CASE_SECONDS``, ``SAMPLE_SECONDS``)."""
     rounds = 1 if closed_loop else 2  # a serial arm's rotation too
-    seconds = poses * (k * (FIRST_ORDER_SECONDS + rounds * WORST_CASE_SECONDS) + samples * SAMPLE_SECONDS[closed_loop])
+    per_pose = POSE_SECONDS + k * (FIRST_ORDER_SECONDS + rounds * WORST_CASE_SECONDS)
+    seconds = poses * (per_pose + samples * SAMPLE_SECONDS[closed_loop])
     return Estimate(
         what=f"an analysis of {poses:,} poses, {k} parameters and {samples:,} samples per pose",
         units=poses,

@@ -291,7 +291,7 @@ def test_size_rule_and_flags(
     assert not distributed.distribute(small, None, False, None)
     # a serial arm's Monte Carlo is chunks; the size rule is left to test_scaling_rule.py
     big = distributed.analysis_work(10**4, 10**3, 5, closed_loop=False)
-    assert big.chunks >= 10**7 * 3e-7 and big.stays < 0.1 * big.chunks
+    assert big.chunks >= 10**7 * 3e-7 and big.stays < 0.2 * big.chunks
     assert distributed.variants_seconds(robot, 300) == pytest.approx(300 * distributed.EXPANSION_SECONDS)  # xacro
     assert not robot.description.origins  # a xacro with arguments; a plain URDF is edited, not expanded:
     assert distributed.variants_seconds(_plain_urdf(robot, tmp_path), 10**6) == 0.0
