@@ -258,13 +258,13 @@ def check_deviations(rows: int, k: int, what: str) -> None:
 MONTE_CARLO_CHUNK = 2_000_000
 
 
-def analysis_bytes(poses: int, k: int, samples: int) -> float:
+def analysis_bytes(poses: int, k: int, samples: int, chunk: int = MONTE_CARLO_CHUNK) -> float:
     """[bytes] upper estimate of ``analysis.engine.analyze``'s big arrays: per pose the first-order
     error (6 x k), the worst corner, the contributions and moments (about 10 k + 40 floats); with
     Monte Carlo the shared deviations (3 copies of samples x k), and one chunk of (pose, sample)
-    cases (at least one pose's samples) solved exactly, about k + 20 floats each."""
+    cases (``chunk``, at least one pose's samples) solved exactly, about k + 20 floats each."""
     total = FLOAT * float(poses) * (10 * k + 40)
     if samples:
-        cases = min(float(poses) * samples, max(float(samples), MONTE_CARLO_CHUNK))
+        cases = min(float(poses) * samples, max(float(samples), chunk))
         total += FLOAT * float(samples) * (3 * k + 2) + FLOAT * cases * (k + 20)
     return total

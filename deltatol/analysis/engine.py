@@ -28,7 +28,7 @@ from deltatol.analysis.worst_case import CHUNK, WorstCase, worst_case
 from deltatol.arrays import as_rows, check_count, check_seed
 from deltatol.errors import AssemblyError, DeltatolWarning, InvalidParameterError, ModelError
 from deltatol.kinematics.robot import Robot
-from deltatol.limits import Estimate, analysis_bytes, plan_chunks
+from deltatol.limits import MONTE_CARLO_CHUNK, Estimate, analysis_bytes, memory_limit, plan_chunks
 from deltatol.tolerance.spec import ToleranceSpec
 from deltatol.units import is_number
 
@@ -170,19 +170,19 @@ def error_model(
     return RodPlatformErrorModel(robot, names, geometry, rates, box), "rod-platform"
 
 
-def analysis_estimate(poses: int, k: int, samples: int, closed_loop: bool) -> Estimate:
+def analysis_estimate(poses: int, k: int, samples: int, closed_loop: bool, cases: int = MONTE_CARLO_CHUNK) -> Estimate:
     """``analyze``'s size before it runs: memory held whole (``limits.analysis_bytes``: results per
-    pose, the Monte Carlo's deviations and chunk), per pose of a worst-case chunk (at most
-    ``2 KEEP[-1]`` candidate corners: their signs, deviations and exact errors, about 9 k + 80
-    bytes each) and rough time [s] in this process (``POSE_SECONDS``, ``FIRST_ORDER_SECONDS``,
-    ``WORST_CASE_SECONDS``, ``SAMPLE_SECONDS``)."""
+    pose, the Monte Carlo's deviations and its chunk of ``cases`` (pose, sample) cases), per pose
+    of a worst-case chunk (at most ``2 KEEP[-1]`` candidate corners: their signs, deviations and
+    exact errors, about 9 k + 80 bytes each) and rough time [s] in this process
+    (``POSE_SECONDS``, ``FIRST_ORDER_SECONDS``, ``WORST_CASE_SECONDS``, ``SAMPLE_SECONDS``)."""
     rounds = 1 if closed_loop else 2  # a serial arm's rotation too
     per_pose = POSE_SECONDS + k * (FIRST_ORDER_SECONDS + rounds * WORST_CASE_SECONDS)
     seconds = poses * (per_pose + samples * SAMPLE_SECONDS[closed_loop])
     return Estimate(
         what=f"an analysis of {poses:,} poses, {k} parameters and {samples:,} samples per pose",
         units=poses,
-        held=analysis_bytes(poses, k, samples),
+        held=analysis_bytes(poses, k, samples, cases),
         per_unit=2.0 * KEEP[-1] * (9.0 * k + 80.0),
         chunk=CHUNK,
         seconds=seconds,
@@ -216,7 +216,11 @@ def analyze(
     q, samples, seed = _checked(robot, spec, q, requirement, samples, seed)
     # planned before anything is allocated: chunks of poses small enough for the memory limit,
     # or refused with the estimate
-    estimate = analysis_estimate(len(q), len(spec), samples, robot.is_closed_loop)
+    cases = MONTE_CARLO_CHUNK
+    estimate = analysis_estimate(len(q), len(spec), samples, robot.is_closed_loop, cases)
+    while samples and estimate.peak > memory_limit() and cases > samples:
+        cases = max(samples, cases // 4)  # fewer (pose, sample) cases at once, down to one pose's
+        estimate = analysis_estimate(len(q), len(spec), samples, robot.is_closed_loop, cases)
     block = plan_chunks(estimate, ADVICE)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
@@ -264,7 +268,9 @@ def analyze(
     if samples:
         t0 = time.perf_counter()
         limit = float(requirement)  # type: ignore[arg-type]  # samples need a requirement (checked above)
-        prob = probability(model, poses.q, spec, limit, samples, seed, progress=progress, map_chunks=map_chunks)
+        prob = probability(
+            model, poses.q, spec, limit, samples, seed, chunk=cases, progress=progress, map_chunks=map_chunks
+        )
         timings["monte carlo"] = time.perf_counter() - t0
         undecided = prob.samples == 0
         if undecided.any():

@@ -65,3 +65,27 @@ def test_analysis_too_large_for_the_limit_is_refused_with_its_estimate(monkeypat
     assert "an analysis of 300 poses, 6 parameters" in message
     assert "fewer poses" in message and "deltatol.limits.MEMORY_LIMIT" in message
     assert refused.value.limit == 200_000 and refused.value.estimate > 200_000
+
+
+def test_monte_carlo_chunk_shrinks_to_the_limit_with_the_same_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A limit under the default Monte Carlo chunk (2*10^6 cases, about 420 MB for 6 lengths) but
+    over the analysis's other arrays: fewer (pose, sample) cases at once, the same probabilities."""
+    robot = deltatol.load("delta_revolute")
+    q = np.random.default_rng(4).uniform(robot.lower, robot.upper, size=(200, 3))
+    spec = ToleranceSpec.symmetric({n: 50e-6 for n in ARMS})
+    whole = engine.analyze(robot, spec, q, requirement=150e-6, samples=500)
+    chunks: list[int] = []
+    original = engine.probability
+
+    def recorded(*args: object, **kwargs: object) -> object:
+        chunks.append(int(kwargs["chunk"]))  # type: ignore[call-overload]
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(engine, "probability", recorded)
+    small = engine.analysis_estimate(200, 6, 500, True, cases=500)
+    monkeypatch.setattr(limits, "MEMORY_LIMIT", int(small.peak + 40_000 * 8 * 26))  # about 40,000 cases
+    chunked = engine.analyze(robot, spec, q, requirement=150e-6, samples=500)
+    assert chunks and 500 <= chunks[0] < 100_000  # 200 x 500 cases would be one chunk unlimited
+    assert whole.probability is not None and chunked.probability is not None
+    assert np.array_equal(chunked.probability.p_within, whole.probability.p_within, equal_nan=True)
+    assert np.array_equal(chunked.probability.samples, whole.probability.samples)
