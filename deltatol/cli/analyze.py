@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> None:
     requirement = typed_quantity(args.require, "length", "--require") if args.require else None
     from deltatol.analysis import distributed
 
-    seconds = distributed.analysis_seconds(len(q), args.samples, len(spec))
+    seconds = distributed.analysis_work(len(q), args.samples, len(spec), robot.is_closed_loop)
     with distributed.cluster(robot, spec, seconds, args.workers, args.in_process, args.scheduler) as chunks:
         stages = "rates, first order, worst case" + (f", Monte Carlo ({args.samples} samples)" if args.samples else "")
         _step(args, f"analysing {len(q)} poses, {len(spec)} tolerances: {stages}")
