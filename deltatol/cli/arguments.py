@@ -230,7 +230,8 @@ def add_tolerance_arguments(parser: argparse.ArgumentParser, file: bool = True) 
 
 def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
     where = parser.add_argument_group(
-        "where the work runs (default: this process for small jobs, else a local Dask cluster on all cores)"
+        "where the work runs (default: this process, unless a local Dask cluster on all cores would finish "
+        "sooner with its start counted)"
     ).add_mutually_exclusive_group()
     where.add_argument(
         "--scheduler",
