@@ -27,6 +27,7 @@ from deltatol.errors import (
     InvalidParameterError,
     ModelError,
     PackageNotFoundError,
+    PackageReferenceError,
     UnknownParameterError,
     UnknownRobotError,
 )
@@ -116,8 +117,8 @@ def _package_file(text: str, reference: str, package_paths: Sequence[str | Path]
     package, _, rel = reference.partition("/")
     try:
         check_package_name(package)
-    except DeltatolError as exc:  # name the robot as given: '' alone says nothing of package:///etc
-        raise RobotNotFoundError(text, f"{package!r} is not a ROS package name ({exc})") from None
+    except PackageReferenceError as exc:  # name the robot as given: '' alone says nothing of package:///etc
+        raise PackageReferenceError(text, f"{package!r} is {exc.reason}") from None
     if not rel or description_format(rel) is None:
         raise RobotNotFoundError(
             text, f"{rel or '(nothing)'} in package {package} is not a description file by its name"

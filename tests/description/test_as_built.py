@@ -255,9 +255,12 @@ def test_the_written_kinematics_yaml_holds_floats_pyyaml_reads_as_floats() -> No
 
 
 def _ur_xacro(tmp_path: Path) -> Path:
-    """The hand-made UR URDF as a xacro whose arguments set the forearm and the upper arm."""
+    """The hand-made UR URDF as a deltatol-authored xacro (it declares its parameters) whose arguments
+    set the forearm and the upper arm."""
     text = ur_urdf().replace('<robot name="ur5e">', '<robot name="ur_args" xmlns:xacro="http://www.ros.org/wiki/xacro">'
-        '<xacro:arg name="forearm" default="0.425"/><xacro:arg name="shoulder_height" default="0.1625"/>')  # fmt: skip
+        '<xacro:arg name="forearm" default="0.425"/><xacro:arg name="shoulder_height" default="0.1625"/>'
+        '<deltatol_parameter name="forearm" kind="length"/>'
+        '<deltatol_parameter name="shoulder_height" kind="length"/>')  # fmt: skip
     text = text.replace('xyz="-0.425 0 0"', 'xyz="${-$(arg forearm)} 0 0"', 1)
     text = text.replace('xyz="0 0 0.1625"', 'xyz="0 0 $(arg shoulder_height)"', 1)
     path = tmp_path / "ur_args.urdf.xacro"
