@@ -50,15 +50,32 @@ def _where(folder: Path) -> str:
 class _Listener:
     """Counts and times the compiles of deltatol's kernels (a kernel's own callees compile inside it)."""
 
-    def __init__(self, stream: TextIO) -> None:
-        self.stream = stream
+    def __init__(self) -> None:
+        #: where the notice goes while a command runs (:func:`announce` .. :func:`finish`), else None:
+        #: a compile outside a command (the API, a later test) says nothing to a stale stream
+        self.stream: TextIO | None = None
         self.started: float | None = None
         self.outer = 0.0  # when the kernel being compiled (not one of its callees) started [s]
         self.seconds = 0.0  # compiling so far [s]
         self.kernels = 0
         self.depth = 0
         self.lock = threading.Lock()
-        self.live = bool(getattr(stream, "isatty", lambda: False)())
+        self.live = False
+
+    def start(self, stream: TextIO) -> None:
+        """Counts from zero, told to ``stream``."""
+        with self.lock:
+            self.stream, self.started, self.kernels, self.seconds = stream, None, 0, 0.0
+            self.live = bool(getattr(stream, "isatty", lambda: False)())
+
+    def stop(self) -> str | None:
+        """The total line (None if nothing compiled); nothing is told after this."""
+        with self.lock:
+            line = self.summary()
+            if line is not None and self.live:
+                _write(self.stream, "\r\033[K")
+            self.stream, self.started, self.kernels, self.seconds = None, None, 0, 0.0
+            return line
 
     def on_start(self, event: Any) -> None:
         name = _kernel_name(event.data.get("dispatcher"))
@@ -67,20 +84,18 @@ class _Listener:
             if self.depth > 1:
                 return
             self.outer = time.perf_counter()
-            if name is None:
+            if name is None or self.stream is None:
                 return
             if self.started is None:
                 self.started = time.perf_counter()
-                print(
+                _write(
+                    self.stream,
                     f"deltatol: compiling the numba kernels this job needs, once ({USUAL} on 2 cores); "
-                    f"later runs load them from {_where(cache_folder())}",
-                    file=self.stream,
-                    flush=True,
+                    f"later runs load them from {_where(cache_folder())}\n",
                 )
             self.kernels += 1
             if self.live:
-                self.stream.write(f"\r  compiling {name} ({self.kernels} kernels, {self.seconds:.0f} s)\033[K")
-                self.stream.flush()
+                _write(self.stream, f"\r  compiling {name} ({self.kernels} kernels, {self.seconds:.0f} s)\033[K")
 
     def on_end(self, event: Any) -> None:
         with self.lock:
@@ -93,6 +108,17 @@ class _Listener:
         if self.started is None:
             return None
         return f"deltatol: compiled {self.kernels} numba kernels in {self.seconds:.0f} s; later runs load them"
+
+
+def _write(stream: TextIO | None, text: str) -> None:
+    """``text`` to ``stream``; a closed or broken stream never breaks a compile."""
+    if stream is None:
+        return
+    try:
+        stream.write(text)
+        stream.flush()
+    except (OSError, ValueError):
+        pass
 
 
 def _kernel_name(dispatcher: Any) -> str | None:
@@ -108,32 +134,29 @@ _active: _Listener | None = None
 
 
 def announce(stream: TextIO | None = None) -> None:
-    """From now on, say so when numba compiles a deltatol kernel (once per process)."""
+    """Until :func:`finish`, say so when numba compiles a deltatol kernel (to ``stream``, default
+    the current ``sys.stderr``); the listener is registered with numba once per process."""
     global _active
-    if _active is not None:  # a command before this one in the process (tests, the API): its counts go
-        _active.started, _active.kernels, _active.seconds = None, 0, 0.0
-        return
-    from numba.core import event
+    if _active is None:
+        from numba.core import event
 
-    listener = _Listener(stream if stream is not None else sys.stderr)
-    adapter = type(
-        "_NumbaListener",
-        (event.Listener,),
-        {"on_start": lambda s, e: listener.on_start(e), "on_end": lambda s, e: listener.on_end(e)},
-    )()
-    event.register("numba:compile", adapter)  # type: ignore[no-untyped-call]
-    _active = listener
+        listener = _Listener()
+        adapter = type(
+            "_NumbaListener",
+            (event.Listener,),
+            {"on_start": lambda s, e: listener.on_start(e), "on_end": lambda s, e: listener.on_end(e)},
+        )()
+        event.register("numba:compile", adapter)  # type: ignore[no-untyped-call]
+        _active = listener
+    _active.start(stream if stream is not None else sys.stderr)
 
 
-def finish() -> None:
-    """End the compile notice: a terminal's running line closed and the total printed."""
-    listener = _active
-    if listener is None:
+def finish(total: bool = True) -> None:
+    """End the compile notice: a terminal's running line closed and, with ``total``, the total
+    printed (a command that ran to its end; none after an error or a signal)."""
+    if _active is None:
         return
-    line = listener.summary()
-    listener.started, listener.kernels, listener.seconds = None, 0, 0.0  # the next command's own (tests, API)
-    if line is None:
-        return
-    if listener.live:
-        listener.stream.write("\r\033[K")
-    print(line, file=listener.stream, flush=True)
+    stream = _active.stream
+    line = _active.stop()
+    if total and line is not None:
+        _write(stream, line + "\n")

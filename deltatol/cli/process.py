@@ -231,6 +231,7 @@ def _main(argv: Sequence[str] | None) -> int:
             shown(message, category, *rest, **named)  # type: ignore[arg-type]
 
     warnings.showwarning = show
+    announced = completed = False
     try:
         check_options(args)
         check_paths(args)
@@ -238,13 +239,14 @@ def _main(argv: Sequence[str] | None) -> int:
         # a command that writes a folder holds its lock for the whole run, computing included
         with lock_dir(args.out) if getattr(args, "out", None) else contextlib.nullcontext():
             args.func(args)
-        if announced:  # the total of a command that ran to its end (none after an error or a signal)
-            from deltatol import _compiled
-
-            _compiled.finish()
+        completed = True
     except DeltatolError as exc:
         print(f"deltatol: error: {exc}", file=sys.stderr)
         return 2
     finally:
         warnings.showwarning = shown
+        if announced:  # the notice ends with its command; the total only for one that ran to its end
+            from deltatol import _compiled
+
+            _compiled.finish(total=completed)
     return 0

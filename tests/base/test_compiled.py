@@ -28,7 +28,8 @@ def _event(module: str, name: str = "kernel") -> SimpleNamespace:
 
 def test_one_line_at_the_first_deltatol_kernel_and_the_total_at_the_end() -> None:
     stream = io.StringIO()
-    listener = _compiled._Listener(stream)
+    listener = _compiled._Listener()
+    listener.start(stream)
     listener.on_start(_event("numba.cpython.unicode"))  # another library's compile: no word
     listener.on_end(None)
     assert stream.getvalue() == "" and listener.summary() is None
@@ -43,6 +44,27 @@ def test_one_line_at_the_first_deltatol_kernel_and_the_total_at_the_end() -> Non
     assert len(lines) == 1 and "compiling the numba kernels this job needs, once" in lines[0]
     assert listener.kernels == 2
     assert listener.summary() is not None and "compiled 2 numba kernels" in str(listener.summary())
+
+
+def test_no_word_outside_a_command_and_a_closed_stream_breaks_nothing() -> None:
+    """The listener lives for the process, the notice only from announce to finish: a compile
+    after a command (the API, the next test) writes to no stale stream, and a stream closed under
+    a command (a test's captured stderr) never breaks the compile."""
+    listener = _compiled._Listener()
+    kernel = _event("deltatol.analysis.statistics", "_moments")
+    listener.on_start(kernel)  # before any command: nothing to tell, nothing raised
+    listener.on_end(None)
+    assert listener.summary() is None
+    stream = io.StringIO()
+    listener.start(stream)
+    stream.close()
+    listener.on_start(kernel)  # the stream is closed: the compile goes on
+    listener.on_end(None)
+    assert listener.kernels == 1
+    assert listener.stop() is not None and listener.stream is None
+    listener.on_start(kernel)  # after the command: counted by nobody
+    listener.on_end(None)
+    assert listener.kernels == 0
 
 
 def test_cache_folder_follows_numba_cache_dir(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
