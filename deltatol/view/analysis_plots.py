@@ -2,7 +2,7 @@
 matplotlib :class:`~matplotlib.figure.Figure` (the object API, no pyplot state; Agg canvas).
 
 - :func:`worst_case_figure`: the workspace's worst-case error (3 actuators: a 3-D scatter of the
-  nominal tool points and the XZ projection, coloured by error; others: a histogram over the
+  nominal tool points and an x-z map of the largest error over y, coloured by error; others: a histogram over the
   poses and the worst poses), poses that exceed the requirement marked.
 - :func:`contributions_figure`: each parameter's part of the worst case [um], ranked, with its
   percent of the variance.
@@ -13,12 +13,14 @@ matplotlib :class:`~matplotlib.figure.Figure` (the object API, no pyplot state; 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.layout_engine import ConstrainedLayoutEngine
 from matplotlib.ticker import MaxNLocator
 
 from deltatol.analysis.engine import Analysis
+from deltatol.view.report_page import pose_name
 
 UM = 1e6
 MM = 1e3
@@ -26,6 +28,8 @@ MM = 1e3
 WORST_LISTED = 10
 #: at most this many points in a 3-D scatter (a coarser subset beyond; the worst are always kept)
 SCATTER_LIMIT = 8000
+#: at most this many cells along x and z in the map over the hidden axis
+MAP_CELLS = 30
 
 
 def _spec_text(analysis: Analysis) -> str:
@@ -35,12 +39,21 @@ def _spec_text(analysis: Analysis) -> str:
 
 
 def _joint_text(analysis: Analysis, i: int) -> str:
+    """Pose ``i`` by its joint values: ``motor_1 = 40.0 deg, ...`` up to three joints, beyond the
+    values in the order of :func:`_joint_order` (``(10.0, -20.0, ...) deg``)."""
     robot = analysis.robot
+    if len(robot.actuated) <= 3:
+        return pose_name(robot, analysis.q[i])
     parts = []
     for v, prismatic in zip(analysis.q[i], robot.solver.prismatic, strict=True):
         parts.append(f"{v * MM:.1f}" if prismatic else f"{np.degrees(v):.1f}")
     unit = "mm" if all(robot.solver.prismatic) else ("deg" if not any(robot.solver.prismatic) else "deg/mm")
     return f"({', '.join(parts)}) {unit}"
+
+
+def _joint_order(analysis: Analysis) -> str:
+    """The joints in the order :func:`_joint_text` lists their values."""
+    return "(" + ", ".join(analysis.robot.actuated) + ")"
 
 
 def _failed_text(analysis: Analysis) -> str:
@@ -59,6 +72,26 @@ def _subset(n: int, keep: np.ndarray) -> np.ndarray:
     return np.union1d(np.arange(0, n, step), keep)
 
 
+def _hidden_axis_map(
+    ax: Axes, p: np.ndarray, values: np.ndarray, worse: str, cmap: str, vmin: float, vmax: float
+) -> None:
+    """The tool points [mm] on an x-z grid, each cell coloured by the largest (``worse="max"``) or
+    lowest (``"min"``) value over y among the points in it: every pose counts, none hides another."""
+    cells = int(np.clip(np.sqrt(len(p)), 8, MAP_CELLS))
+    x_edges = np.linspace(p[:, 0].min(), p[:, 0].max(), cells + 1)
+    z_edges = np.linspace(p[:, 2].min(), p[:, 2].max(), cells + 1)
+    ix = np.clip(np.searchsorted(x_edges, p[:, 0], side="right") - 1, 0, cells - 1)
+    iz = np.clip(np.searchsorted(z_edges, p[:, 2], side="right") - 1, 0, cells - 1)
+    grid = np.full((cells, cells), -np.inf if worse == "max" else np.inf)
+    flat = iz * cells + ix
+    if worse == "max":
+        np.maximum.at(grid.reshape(-1), flat, values)
+    else:
+        np.minimum.at(grid.reshape(-1), flat, values)
+    shown = np.ma.masked_invalid(np.where(np.isfinite(grid), grid, np.nan))
+    ax.pcolormesh(x_edges, z_edges, shown, cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True)
+
+
 def _workspace_panels(
     fig: Figure,
     analysis: Analysis,
@@ -72,7 +105,8 @@ def _workspace_panels(
     star: int,
     star_label: str,
 ) -> None:
-    """3-D scatter and XZ projection of the nominal tool points [mm] coloured by ``values``."""
+    """3-D scatter of the nominal tool points [mm] coloured by ``values``, and beside it the x-z
+    map of the worst value over y (:func:`_hidden_axis_map`); the worst pose a white star, labelled."""
     p = analysis.points * MM
     ok = np.isfinite(p).all(axis=1) & np.isfinite(values)
     marked = marked & ok
@@ -102,21 +136,35 @@ def _workspace_panels(
     ax3.set_title("nominal tool points (3-D)")
     ax3.view_init(elev=22, azim=-60)
     ax2: Axes = fig.add_subplot(1, 2, 2)
-    ax2.scatter(p[order, 0], p[order, 2], c=values[order], cmap=cmap, vmin=vmin, vmax=vmax, s=size, rasterized=True)
+    worse = "min" if cmap == "RdYlGn" else "max"
+    _hidden_axis_map(ax2, p[ok], values[ok], worse, cmap, vmin, vmax)
     m = np.flatnonzero(marked)
-    cross = {"marker": "x", "c": "k", "s": 18, "linewidths": 0.8, "label": marked_label}
-    star_style = {"marker": "*", "s": 220, "c": "none", "edgecolors": "k", "linewidths": 1.4, "label": star_label}
+    # white with a black edge: legible on the dark and the light ends of the colour map alike
+    halo = [patheffects.withStroke(linewidth=2.2, foreground="k")]
+    cross = {"marker": "x", "c": "w", "s": 22, "linewidths": 1.0, "label": marked_label}
+    star_style = {"marker": "*", "s": 320, "c": "w", "edgecolors": "k", "linewidths": 1.3, "label": star_label}
     if m.size:
-        ax3.scatter(p[m, 0], p[m, 1], p[m, 2], **cross)  # type: ignore[arg-type]
-        ax2.scatter(p[m, 0], p[m, 2], **cross)  # type: ignore[arg-type]
+        ax3.scatter(p[m, 0], p[m, 1], p[m, 2], path_effects=halo, **cross)  # type: ignore[arg-type]
+        ax2.scatter(p[m, 0], p[m, 2], path_effects=halo, zorder=3, **cross)  # type: ignore[arg-type]
     ax3.scatter(p[star, 0:1], p[star, 1:2], p[star, 2:3], **star_style)  # type: ignore[arg-type]
-    ax2.scatter(p[star, 0:1], p[star, 2:3], **star_style)  # type: ignore[arg-type]
+    ax2.scatter(p[star, 0:1], p[star, 2:3], zorder=4, **star_style)  # type: ignore[arg-type]
+    ax2.annotate(
+        star_label,
+        (p[star, 0], p[star, 2]),
+        xytext=(12, 12),
+        textcoords="offset points",
+        fontsize=9,
+        bbox={"boxstyle": "round", "fc": "w", "ec": "k", "alpha": 0.9},
+        arrowprops={"arrowstyle": "-", "color": "k"},
+        zorder=5,
+    )
     ax2.set_xlabel("x [mm]")
     ax2.set_ylabel("z [mm]")
-    ax2.set_title("XZ projection (all y)")
+    ax2.set_title(f"{'largest' if worse == 'max' else 'lowest'} over y in each x-z cell (no overlap)")
     ax2.set_aspect("equal", adjustable="datalim")
     ax2.grid(alpha=0.3)
-    ax2.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    if m.size or star_label:
+        ax2.legend(loc="lower left", fontsize=8, framealpha=0.9)
     fig.colorbar(sc, ax=[ax3, ax2], shrink=0.8, pad=0.02, label=label)
 
 
@@ -171,9 +219,7 @@ def worst_case_figure(analysis: Analysis) -> Figure:
     worst = np.argsort(-np.nan_to_num(err, nan=-np.inf))[:WORST_LISTED]
     colors = ["tab:red" if exceed[i] else "tab:blue" for i in worst]
     ax2.barh(range(len(worst))[::-1], err[worst], color=colors)
-    ax2.set_yticks(
-        list(range(len(worst))[::-1]), [f"pose {i}: q = {_joint_text(analysis, i)}" for i in worst], fontsize=8
-    )
+    ax2.set_yticks(list(range(len(worst))[::-1]), [f"q = {_joint_text(analysis, i)}" for i in worst], fontsize=8)
     for k, i in enumerate(worst):
         ax2.text(0.01 * err[worst[0]], len(worst) - 1 - k, f"{err[i]:.2f} um", va="center", fontsize=8, color="white")
     if req is not None:
@@ -182,7 +228,7 @@ def worst_case_figure(analysis: Analysis) -> Figure:
     top = max(float(np.nanmax(err[worst])), req * UM if req is not None else 0.0)
     ax2.set_xlim(0, top * 1.05 if top > 0 else 1.0)  # every error 0 (zero tolerances): a 1 um axis
     ax2.set_xlabel("worst-case position error [um]" + (" (red: above the requirement)" if exceed.any() else ""))
-    ax2.set_title(f"the {len(worst)} worst poses")
+    ax2.set_title(f"the {len(worst)} worst poses, q = {_joint_order(analysis)}", fontsize=9)
     ax2.grid(axis="x", alpha=0.3)
     fig.suptitle(title)
     return fig
@@ -216,7 +262,7 @@ def contributions_figure(analysis: Analysis) -> Figure:
     ax.axvline(0, color="k", lw=0.8)
     ax.set_xlabel("tool point's move by the parameter alone at its worse bound, at the worst pose [um]")
     ax.set_title(
-        f"{analysis.robot.name}: contributions at the worst pose (pose {c.pose}, "
+        f"{analysis.robot.name}: contributions at the worst pose ({_joint_text(analysis, c.pose)}, "
         f"{analysis.worst.error[c.pose] * UM:.2f} um)\nranked; beside each bar: its percent of the "
         "error variance over the whole workspace"
     )
@@ -236,7 +282,8 @@ def probability_figure(analysis: Analysis) -> Figure | None:
     title = (
         f"{analysis.robot.name}: P(|error| <= {req_um:.0f} um) over {n:,} poses{_failed_text(analysis)}, "
         f"{int(np.median(prob.samples))} Monte Carlo samples per pose\n"
-        f"lowest: {p[low]:.3f} at pose {low} (95 % interval {prob.p_low[low]:.3f} - {prob.p_high[low]:.3f}); "
+        f"lowest: {p[low]:.3f} at {_joint_text(analysis, low)}\n"
+        f"(95 % interval {prob.p_low[low]:.3f} - {prob.p_high[low]:.3f}); "
         f"mean {p.mean():.3f}" + ("; every sample within the requirement" if p.min() == 1.0 else "")
     )
     if _three_actuators(analysis):
@@ -255,7 +302,7 @@ def probability_figure(analysis: Analysis) -> Figure | None:
             low,
             f"lowest: {p[low]:.3f} [{prob.p_low[low]:.3f}, {prob.p_high[low]:.3f}]",
         )
-        fig.axes[1].set_title(f"XZ projection (all y); {int(below.sum()):,} poses below 1")
+        fig.axes[1].set_title(f"lowest over y in each x-z cell; {int(below.sum()):,} poses below 1")
         fig.suptitle(title)
         return fig
     fig = Figure(figsize=(9, 5), layout="constrained")

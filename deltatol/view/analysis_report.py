@@ -4,14 +4,17 @@ contributions, the method). Pure function of the result and the PNGs' bytes."""
 
 from __future__ import annotations
 
-import base64
 import html
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 
 from deltatol._format import length
 from deltatol.analysis.engine import Analysis
+from deltatol.view.report_page import e as _e
+from deltatol.view.report_page import figure, pair, pose_name, robot_block
+from deltatol.view.report_page import page as html_page
+from deltatol.view.report_page import table as _table
 
 UM = 1e6
 MM = 1e3
@@ -34,36 +37,12 @@ METHOD = (
 )
 
 CAPTIONS = {
-    "worst_case.png": "Worst-case position error over the workspace (x: above the requirement; star: worst pose).",
+    "worst_case.png": "Worst-case position error over the workspace: left the tool points in 3-D, right the "
+    "largest error over y in each x-z cell (white x: above the requirement; white star: the worst pose).",
     "contributions.png": "Each parameter's effect alone at the worst pose, ranked, with its percent of "
     "the variance over the whole workspace.",
     "probability.png": "Monte Carlo probability of meeting the requirement at each pose.",
 }
-
-STYLE = (
-    "body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;color:#222}"
-    "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;padding:3px 8px;font-size:13px}"
-    "td.n{text-align:right;font-variant-numeric:tabular-nums}th{background:#f3f4f6}"
-    "dl.head{display:grid;grid-template-columns:max-content auto;gap:4px 16px;font-size:15px}"
-    "dl.head dt{font-weight:bold}dl.head dd{margin:0}figure{margin:1em 0}figcaption{font-size:13px;color:#555}"
-    ".bad{color:#b91c1c}.ok{color:#15803d}p.note{font-size:13px;color:#444}"
-    "div.pair{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}div.pair>div{flex:1 1 460px;min-width:0}"
-)
-
-
-def _e(value: object) -> str:
-    return html.escape(str(value))
-
-
-def _table(header: Sequence[str], rows: Sequence[Sequence[object]], numeric: Sequence[bool]) -> str:
-    head = "".join(f"<th>{_e(h)}</th>" for h in header)
-    body = "".join(
-        "<tr>"
-        + "".join(f"<td class='n'>{_e(v)}</td>" if n else f"<td>{_e(v)}</td>" for v, n in zip(r, numeric, strict=True))
-        + "</tr>"
-        for r in rows
-    )
-    return f"<table><tr>{head}</tr>{body}</table>"
 
 
 def _mm(value: float) -> str:
@@ -112,7 +91,7 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
             f"largest bound {np.nanmax(w.upper_bound) * UM:.2f} um"
         )
     out = [
-        ("Worst case", f"{w.error[pose] * UM:.2f} um at pose {pose}, {state}", ""),
+        ("Worst case", f"{w.error[pose] * UM:.2f} um at {pose_name(analysis.robot, analysis.q[pose])}; {state}", ""),
         ("Largest RSS", f"{analysis.largest_rss * UM:.2f} um (first order)", ""),
     ]
     meets = analysis.meets_requirement
@@ -133,7 +112,8 @@ def headline(analysis: Analysis) -> list[tuple[str, str, str]]:
         out.append(
             (
                 "Lowest P(|error| <= requirement)",
-                f"{prob.p_within[low]:.4f} at pose {low} (95 % interval {prob.p_low[low]:.4f} - "
+                f"{prob.p_within[low]:.4f} at {pose_name(analysis.robot, analysis.q[low])} "
+                f"(95 % interval {prob.p_low[low]:.4f} - "
                 f"{prob.p_high[low]:.4f}, {int(prob.samples[low]):,} samples); mean over the poses "
                 f"{prob.p_within.mean():.4f}",
                 "",
@@ -146,23 +126,12 @@ def _figure(name: str, pngs: Mapping[str, bytes], robot_actuated: int) -> str:
     """One figure inlined as a data URI (empty when it was not drawn)."""
     if name not in pngs:
         return ""
-    uri = "data:image/png;base64," + base64.b64encode(pngs[name]).decode("ascii")
     caption = CAPTIONS.get(name, name)
     if name == "worst_case.png" and robot_actuated != 3:
         caption = (
             "Worst-case position error: histogram over the poses and the worst poses (red: above the requirement)."
         )
-    return (
-        f"<figure><img src='{uri}' alt='{_e(caption)}' data-file='{_e(name)}' style='max-width:100%'>"
-        f"<figcaption>{_e(caption)} ({_e(name)} in this folder)</figcaption></figure>"
-    )
-
-
-def _pair(left: str, right: str) -> str:
-    """A table (or text) with its figure beside it; the figure goes below on a narrow page."""
-    if not right:
-        return left
-    return f"<div class='pair'><div>{left}</div><div>{right}</div></div>"
+    return figure(name, pngs[name], caption)
 
 
 def _results(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
@@ -175,18 +144,14 @@ def _results(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
     for label, value, css in headline(analysis):
         head.append(f"<dt>{_e(label)}</dt><dd class='{css}'>{_e(value)}</dd>")
     head.append("</dl>")
-    q = analysis.q[pose]
-    joints = ", ".join(
-        f"{n} = {v * MM:.2f} mm" if pr else f"{n} = {np.degrees(v):.2f} deg"
-        for n, v, pr in zip(robot.actuated, q, robot.solver.prismatic, strict=True)
-    )
+    joints = pose_name(robot, analysis.q[pose])
     corner = ", ".join(f"{n} {'+' if s > 0 else '-'}" for n, s in zip(analysis.spec.names, w.signs[pose], strict=True))
     head.append(
-        f"<p class='note'>Worst pose {pose}: {_e(joints)}; tool point "
+        f"<p class='note'>Worst pose: {_e(joints)}; tool point "
         f"({', '.join(_mm(v) for v in p[pose])}) mm; worst corner (each parameter at its upper + or lower "
         f"- bound): {_e(corner)}.</p>"
     )
-    return "<h2>Results</h2>" + _pair("".join(head), _figure("worst_case.png", pngs, len(robot.actuated)))
+    return "<h2>Results</h2>" + pair("".join(head), _figure("worst_case.png", pngs, len(robot.actuated)))
 
 
 def _contributions(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
@@ -213,7 +178,7 @@ def _contributions(analysis: Analysis, pngs: Mapping[str, bytes]) -> str:
         ],
         [True, False, True, True, True],
     )
-    return "<h2>Contributions</h2>" + _pair(
+    return "<h2>Contributions</h2>" + pair(
         contributions, _figure("contributions.png", pngs, len(analysis.robot.actuated))
     )
 
@@ -226,7 +191,7 @@ def _probability(analysis: Analysis, pngs: Mapping[str, bytes]) -> list[str]:
     low = int(np.argmin(prob.p_within))
     rows = [
         [
-            "lowest, at pose " + str(low),
+            "lowest, at " + pose_name(analysis.robot, analysis.q[low]),
             f"{prob.p_within[low]:.4f}",
             f"{prob.p_low[low]:.4f} - {prob.p_high[low]:.4f}",
         ],
@@ -236,15 +201,24 @@ def _probability(analysis: Analysis, pngs: Mapping[str, bytes]) -> list[str]:
     table = _table(["", "P(|error| <= requirement)", "95 % interval"], rows, [False, True, True])
     return [
         f"<h2>Probability of meeting {length(analysis.requirement)}</h2>"
-        + _pair(table, _figure("probability.png", pngs, len(analysis.robot.actuated)))
+        + pair(table, _figure("probability.png", pngs, len(analysis.robot.actuated)))
     ]
 
 
-def _inputs(analysis: Analysis) -> list[str]:
-    """What was analysed: the tolerances, the workspace [mm] and the robot."""
-    robot = analysis.robot
+def _workspace_kind(analysis: Analysis) -> str:
+    """What the poses look like: a grid of joint values, or poses sampled or given."""
+    counts = [len(np.unique(np.round(analysis.q[:, j], 9))) for j in range(analysis.q.shape[1])]
+    n = len(analysis.q)
+    if all(c > 1 for c in counts) and int(np.prod(counts)) <= 2 * n + len(analysis.failed_rows):
+        return f"a grid of joint values ({' x '.join(map(str, counts))}, the reachable ones)"
+    return "poses sampled or given (not a grid)"
+
+
+def _settings(analysis: Analysis) -> list[str]:
+    """What was analysed, at the top: the robot, the tolerances, the workspace [mm], the requirement."""
     p = analysis.points * MM
-    parts = [f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>"]
+    parts = [robot_block(analysis.robot)]
+    parts.append(f"<h2>Tolerances ({len(analysis.spec)} parameters)</h2>")
     parts.append(
         _table(
             ["parameter", "kind", "lower", "upper", "distribution"],
@@ -255,23 +229,14 @@ def _inputs(analysis: Analysis) -> list[str]:
     ok = np.isfinite(p).all(axis=1)
     ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
     left_out = f" ({len(analysis.failed_rows):,} more given, not solved: left out)" if len(analysis.failed_rows) else ""
-    parts.append(f"<h2>Workspace</h2><p>{len(analysis.q):,} poses{left_out}; nominal tool points {_e(ext)}.</p>")
+    requirement = length(analysis.requirement) if analysis.requirement is not None else "none given"
+    parts.append(
+        f"<h2>Workspace and requirement</h2><p>{len(analysis.q):,} poses{left_out}: {_e(_workspace_kind(analysis))}; "
+        f"nominal tool points {_e(ext)}. Requirement on the position error: {_e(requirement)}; error model: "
+        f"{_e(analysis.method.get('error_model'))}.</p>"
+    )
     parts.append(
         _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
-    )
-    parts.append("<h2>Robot</h2>")
-    parts.append(
-        _table(
-            ["", "robot"],
-            [
-                ["name", robot.name],
-                ["description file", str(robot.description.path)],
-                ["tool frame", robot.tool_name],
-                ["actuated joints", ", ".join(robot.actuated)],
-                ["error model", str(analysis.method.get("error_model"))],
-            ],
-            [False, False],
-        )
     )
     inexact = analysis.method.get("inexact_geometry") or []
     if inexact:
@@ -282,9 +247,10 @@ def _inputs(analysis: Analysis) -> list[str]:
 
 
 def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None = None) -> str:
-    """The page, read from the top: the headline results beside the worst-case figure, the
-    contributions beside theirs, the probability, the robot at its worst pose, then what was
-    analysed (robot, tolerances, workspace) and how. ``pngs``: figure file name -> PNG bytes,
+    """The page, read from the top: what was analysed (the robot and its geometry with the changed
+    values marked, the tolerances, the workspace, the requirement), the headline results beside the
+    worst-case figure, the contributions beside theirs, the probability, the robot at its worst
+    pose, and how. ``pngs``: figure file name -> PNG bytes,
     inlined as data URIs (other names are appended at the end); ``scene``: a self-contained
     meshcat page of the robot at its worst pose, inlined as an iframe's srcdoc."""
     robot = analysis.robot
@@ -293,17 +259,18 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
         f"<p class='note'>{len(analysis.spec)} toleranced parameters over {len(analysis.q):,} poses; the "
         "tables of this page are in worst_case.csv, statistics.csv, contributions.csv and summary.json.</p>"
     )
+    parts += _settings(analysis)
     parts.append(_results(analysis, pngs))
     parts.append(_contributions(analysis, pngs))
     parts += _probability(analysis, pngs)
     if scene is not None:
         parts.append(
-            f"<h2>The robot at its worst pose (pose {analysis.worst_pose})</h2><p class='note'>meshcat scene: drag "
+            f"<h2>The robot at its worst pose ({_e(pose_name(robot, analysis.q[analysis.worst_pose]))})</h2>"
+            "<p class='note'>meshcat scene: drag "
             "to orbit, scroll to zoom; the tool points coloured by the worst-case error [um].</p>"
             f"<iframe title='robot at its worst pose' srcdoc=\"{html.escape(scene, quote=True)}\" "
             "style='width:100%;height:560px;border:1px solid #ccc'></iframe>"
         )
-    parts += _inputs(analysis)
     shown = {"worst_case.png", "contributions.png", "probability.png"}
     parts += [_figure(name, pngs, len(robot.actuated)) for name in pngs if name not in shown]
     parts.append(f"<h2>Method</h2><p class='note'>{_e(METHOD)}</p>")
@@ -312,7 +279,4 @@ def report_html(analysis: Analysis, pngs: Mapping[str, bytes], scene: str | None
             "<p class='note'>Timings: " + _e(", ".join(f"{k} {v:.2f} s" for k, v in analysis.timings.items())) + ".</p>"
         )
     title = f"deltatol: tolerance analysis of {robot.name}"
-    return (
-        f"<!doctype html><html><head><meta charset='utf-8'><title>{_e(title)}</title><style>{STYLE}</style>"
-        f"</head><body>{''.join(parts)}</body></html>\n"
-    )
+    return html_page(title, parts)

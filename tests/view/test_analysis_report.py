@@ -52,8 +52,8 @@ def test_report_html_headline_spec_and_figures(delta_folder: Path, delta_analysi
     assert f"{summary['worst_error_um']:.2f} um" in page and "proven" in page  # digits that mean something, units
     text = re.sub(r"base64,[^']+", "", page)
     assert not re.search(r"\d\.\d{7,}", text)  # no raw floats such as 0.000356200312
-    for name in delta_analysis.spec.names:  # the spec table and the contributions table
-        assert page.count(f"<td>{name}</td>") == 2
+    for name in delta_analysis.spec.names:  # the geometry, the spec and the contributions tables
+        assert page.count(f"<td>{name}</td>") == 3
     assert "<td class='n'>-30 um</td>" in page and "<td class='n'>30 um</td>" in page
     low = summary["lowest_probability"]
     assert f"95 % interval {low['p_low']:.4f} - {low['p_high']:.4f}" in page
