@@ -35,7 +35,7 @@ from deltatol.analysis.allocation import STATISTICAL, UNIT_VARIANCE, Allocation,
 from deltatol.description.models import Description
 from deltatol.errors import DeltatolError, InvalidParameterError, ToleranceFileError
 from deltatol.folders.analysis import robot_joint_columns
-from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json
+from deltatol.io.output import atomic_dir, save_figure, write_csv, write_json, write_text
 from deltatol.tolerance.spec import expand_pattern, parse_quantity, read_toml
 from deltatol.tolerance.toml_file import DEFAULT_KEYS, TABLES
 from deltatol.units import is_number, typed_quantity
@@ -302,7 +302,8 @@ def _worst(design: Design, kind: str) -> dict[str, float]:
 
 
 def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> Path:
-    """Write the allocation's folder whole (built beside, swapped in at the end)."""
+    """Write the allocation's folder whole (built beside, swapped in at the end); with ``figures``
+    also ``tolerances.png``, ``workspace.png`` and ``report.html`` (one page, the figures inlined)."""
     design = allocation.design
     names = allocation.names
     asym = _asymmetric(design)
@@ -346,10 +347,11 @@ def write(allocation: Allocation, out_dir: str | Path, figures: bool = True) -> 
         _write_poses(allocation, folder)
         write_json(folder / "summary.json", summary(allocation))
         if figures:
-            from deltatol.view import allocation_plots
+            from deltatol.view import allocation_plots, allocation_report
 
-            for name, fig in allocation_plots.figures(allocation).items():
-                save_figure(fig, folder / name)
+            written = [save_figure(fig, folder / name) for name, fig in allocation_plots.figures(allocation).items()]
+            pngs = {p.name: p.read_bytes() for p in written}
+            write_text(folder / "report.html", allocation_report.report_html(allocation, pngs))
     return Path(out_dir)
 
 

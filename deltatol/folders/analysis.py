@@ -229,9 +229,12 @@ def _um(value: float | None) -> float | None:
     return None if value is None else value * UM
 
 
-def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float]) -> Path:
+def write_compensation(
+    result: Compensation, robot: Robot, out_dir: str | Path, as_built: dict[str, float], figures: bool = True
+) -> Path:
     """``compensation.csv`` (per pose: nominal and compensated commands, errors before and after,
-    reason) and ``summary.json``, written whole."""
+    reason) and ``summary.json``, with ``figures`` also ``compensation.png`` and ``report.html``
+    (``deltatol.folders.report_pages.write_compensation_report``), written whole."""
     names, values = robot_joint_columns(robot, result.q)
     scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
     after = result.residual
@@ -272,4 +275,8 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
             "failed": {str(i): result.reasons[i] for i in np.flatnonzero(~result.ok)[:50]},
         }
         write_json(folder / "summary.json", summary)
+        if figures:
+            from deltatol.folders.report_pages import write_compensation_report
+
+            write_compensation_report(folder, result, robot, as_built)
     return Path(out_dir)

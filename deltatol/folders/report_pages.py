@@ -1,14 +1,20 @@
-"""The pages of ``deltatol reproduce``'s report: its sections as ``index.html`` and ``report.md``."""
+"""The pages of ``deltatol reproduce``'s report (its sections as ``index.html`` and ``report.md``)
+and ``compensate``'s ``report.html`` with its figure."""
 
 from __future__ import annotations
 
 import html
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from deltatol._format import seconds
-from deltatol.io.output import GENERATOR_META
+from deltatol.io.output import GENERATOR_META, save_figure, write_text
+
+if TYPE_CHECKING:
+    from deltatol.analysis.compensation import Compensation
+    from deltatol.kinematics.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -101,3 +107,15 @@ def markdown_page(sections: Sequence[Section], settings: dict[str, str], timings
     md += "## Settings\n\n" + "".join(f"- {k}: {v}\n" for k, v in settings.items())
     md += "\n## Timings\n\n" + "".join(f"- {k}: {seconds(v)}\n" for k, v in timings.items())
     return md
+
+
+def write_compensation_report(
+    folder: Path, result: Compensation, robot: Robot, as_built: Mapping[str, float]
+) -> list[Path]:
+    """``compensation.png`` and ``report.html`` (the figure inlined) of a compensation in ``folder``;
+    ``as_built``: parameter -> as-built value [m or rad]."""
+    from deltatol.view import compensation_report
+
+    png = save_figure(compensation_report.compensation_figure(result, robot), folder / "compensation.png")
+    page = compensation_report.report_html(result, robot, as_built, png.read_bytes())
+    return [png, write_text(folder / "report.html", page)]

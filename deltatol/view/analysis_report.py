@@ -12,7 +12,7 @@ import numpy as np
 from deltatol._format import length
 from deltatol.analysis.engine import Analysis
 from deltatol.view.report_page import e as _e
-from deltatol.view.report_page import figure, pair, pose_name, robot_block
+from deltatol.view.report_page import figure, joint_ranges, pair, pose_name, robot_block, workspace_kind
 from deltatol.view.report_page import page as html_page
 from deltatol.view.report_page import table as _table
 
@@ -64,16 +64,6 @@ def _spec_rows(analysis: Analysis) -> list[list[object]]:
         kind = description.kind(t.name)
         dist = t.distribution if t.distribution == "uniform" else f"{t.distribution} (sigma {_bound(t.std, kind)})"
         rows.append([t.name, kind, _bound(t.lower, kind), _bound(t.upper, kind), dist])
-    return rows
-
-
-def _joint_ranges(analysis: Analysis) -> list[list[object]]:
-    robot = analysis.robot
-    rows: list[list[object]] = []
-    for j, (name, prismatic) in enumerate(zip(robot.actuated, robot.solver.prismatic, strict=True)):
-        v = analysis.q[:, j] * (MM if prismatic else np.degrees(1.0))
-        unit = "mm" if prismatic else "deg"
-        rows.append([name, f"{v.min():.2f} {unit}", f"{v.max():.2f} {unit}", len(np.unique(np.round(v, 9)))])
     return rows
 
 
@@ -205,15 +195,6 @@ def _probability(analysis: Analysis, pngs: Mapping[str, bytes]) -> list[str]:
     ]
 
 
-def _workspace_kind(analysis: Analysis) -> str:
-    """What the poses look like: a grid of joint values, or poses sampled or given."""
-    counts = [len(np.unique(np.round(analysis.q[:, j], 9))) for j in range(analysis.q.shape[1])]
-    n = len(analysis.q)
-    if all(c > 1 for c in counts) and int(np.prod(counts)) <= 2 * n + len(analysis.failed_rows):
-        return f"a grid of joint values ({' x '.join(map(str, counts))}, the reachable ones)"
-    return "poses sampled or given (not a grid)"
-
-
 def _settings(analysis: Analysis) -> list[str]:
     """What was analysed, at the top: the robot, the tolerances, the workspace [mm], the requirement."""
     p = analysis.points * MM
@@ -230,14 +211,13 @@ def _settings(analysis: Analysis) -> list[str]:
     ext = ", ".join(f"{a} {p[ok, i].min():.1f} .. {p[ok, i].max():.1f} mm" for i, a in enumerate("xyz"))
     left_out = f" ({len(analysis.failed_rows):,} more given, not solved: left out)" if len(analysis.failed_rows) else ""
     requirement = length(analysis.requirement) if analysis.requirement is not None else "none given"
+    kind = workspace_kind(analysis.q, len(analysis.failed_rows))
     parts.append(
-        f"<h2>Workspace and requirement</h2><p>{len(analysis.q):,} poses{left_out}: {_e(_workspace_kind(analysis))}; "
+        f"<h2>Workspace and requirement</h2><p>{len(analysis.q):,} poses{left_out}: {_e(kind)}; "
         f"nominal tool points {_e(ext)}. Requirement on the position error: {_e(requirement)}; error model: "
         f"{_e(analysis.method.get('error_model'))}.</p>"
     )
-    parts.append(
-        _table(["joint", "lowest", "highest", "distinct values"], _joint_ranges(analysis), [False, True, True, True])
-    )
+    parts.append(joint_ranges(analysis.robot, analysis.q))
     inexact = analysis.method.get("inexact_geometry") or []
     if inexact:
         parts.append(

@@ -185,6 +185,25 @@ def robot_block(robot: Robot) -> str:
     return "".join(parts)
 
 
+def workspace_kind(q: np.ndarray, failed: int = 0) -> str:
+    """What poses ``q`` (N, n) look like: a grid of joint values (``failed`` more given, not
+    solved), or poses sampled or given."""
+    counts = [len(np.unique(np.round(q[:, j], 9))) for j in range(q.shape[1])]
+    if len(q) > 1 and all(c > 1 for c in counts) and int(np.prod(counts)) <= 2 * len(q) + failed:
+        return f"a grid of joint values ({' x '.join(map(str, counts))}, the reachable ones)"
+    return "poses sampled or given (not a grid)"
+
+
+def joint_ranges(robot: Robot, q: np.ndarray) -> str:
+    """The table of each actuated joint's lowest and highest value over poses ``q`` [rad or m]."""
+    rows: list[list[object]] = []
+    for j, (name, prismatic) in enumerate(zip(robot.actuated, robot.solver.prismatic, strict=True)):
+        v = q[:, j] * (MM if prismatic else np.degrees(1.0))
+        unit = "mm" if prismatic else "deg"
+        rows.append([name, f"{v.min():.2f} {unit}", f"{v.max():.2f} {unit}", len(np.unique(np.round(v, 9)))])
+    return table(["joint", "lowest", "highest", "distinct values"], rows, [False, True, True, True])
+
+
 def settings_table(rows: Mapping[str, str]) -> str:
     """A two-column table of a command's settings."""
     return table(["setting", "value"], [[k, v] for k, v in rows.items()], [False, False])
