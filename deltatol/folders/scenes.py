@@ -251,6 +251,29 @@ def _read_worst_case(table: Path, poses: int) -> tuple[np.ndarray, np.ndarray, n
     return values[:, :3] * 1e-3, values[:, 3], values[:, 4]
 
 
+#: at most this many tool points in a scene (the robot stays readable among them)
+SCENE_POINTS = 3000
+
+
+def _cloud_subset(points: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Indices of at most ``SCENE_POINTS`` points, evenly strided, plus the 100 with the largest values."""
+    n = len(points)
+    if n <= SCENE_POINTS:
+        return np.arange(n)
+    worst = np.argsort(-np.nan_to_num(values, nan=-np.inf))[:100]
+    return np.union1d(np.arange(0, n, int(np.ceil(n / (SCENE_POINTS - 100)))), worst)
+
+
+def _point_size(points: np.ndarray) -> float:
+    """A point's size [m]: a fraction of the spacing of ``points`` spread over their box, so that a
+    cloud of thousands of points leaves the robot in it visible (3 to 12 mm)."""
+    finite = points[np.isfinite(points).all(axis=1)]
+    if not len(finite):
+        return 0.01
+    spacing = float(np.ptp(finite, axis=0).max()) / len(finite) ** (1 / 3)
+    return float(np.clip(0.3 * spacing, 0.003, 0.012))
+
+
 def analysis_scene(
     robot: Robot,
     analysis: dict[str, object],
@@ -269,8 +292,10 @@ def analysis_scene(
         joints = meta.get("worst_pose_joints") or {}
         q = np.array([float(joints[n]) for n in robot.actuated]) if isinstance(joints, dict) and joints else None  # type: ignore[arg-type]
     scene.show(q if q is not None else robot.home[robot.solver.actuated_idx])
-    size = float(np.clip(0.01 * np.ptp(points, axis=0).max(), 0.004, 0.02)) if len(points) else 0.01
-    scene.point_cloud("error", points, error, size=size, label="worst-case position error [um]")
+    shown = _cloud_subset(points, error)
+    scene.point_cloud(
+        "error", points[shown], error[shown], size=_point_size(points[shown]), label="worst-case position error [um]"
+    )
     finite = points[np.isfinite(points).all(axis=1)]
     if len(finite):  # look at the workspace and the robot's base from the front, a little above
         box = np.vstack([finite, np.zeros((1, 3))])

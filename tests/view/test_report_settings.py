@@ -143,3 +143,17 @@ def test_chromium_draws_the_report(changed_folder: Path, tmp_path: Path) -> None
     # the page is drawn top to bottom, not a blank band under a heading
     rows = ink.mean(axis=1)
     assert (rows[:900] > 0).mean() > 0.3 and (rows[900:] > 0).mean() > 0.3
+
+
+def test_a_large_cloud_is_thinned_and_its_points_kept_small() -> None:
+    from deltatol.folders import scenes
+
+    rng = np.random.default_rng(2)
+    points = rng.uniform(-1.6, 1.6, size=(10_000, 3))  # a serial arm's reach [m]
+    values = rng.uniform(0.0, 1.0, size=10_000)
+    shown = scenes._cloud_subset(points, values)
+    assert len(shown) <= scenes.SCENE_POINTS and len(np.unique(shown)) == len(shown)
+    assert set(np.argsort(-values)[:100]) <= set(shown.tolist())  # the worst are always drawn
+    assert 0.003 <= scenes._point_size(points[shown]) <= 0.012  # a centimetre at most beside the robot
+    small = rng.uniform(-0.1, 0.1, size=(50, 3))
+    assert np.array_equal(scenes._cloud_subset(small, values[:50]), np.arange(50))
