@@ -72,12 +72,18 @@ def _subset(n: int, keep: np.ndarray) -> np.ndarray:
     return np.union1d(np.arange(0, n, step), keep)
 
 
+def map_cells(n: int) -> int:
+    """Cells along x and z of the map of ``n`` tool points: about the points per axis of a grid of
+    them (``n^(1/3)``, a little finer), so that a cell seldom falls between the points."""
+    return int(np.clip(round(1.3 * n ** (1 / 3)), 8, MAP_CELLS))
+
+
 def _hidden_axis_map(
     ax: Axes, p: np.ndarray, values: np.ndarray, worse: str, cmap: str, vmin: float, vmax: float
 ) -> None:
     """The tool points [mm] on an x-z grid, each cell coloured by the largest (``worse="max"``) or
     lowest (``"min"``) value over y among the points in it: every pose counts, none hides another."""
-    cells = int(np.clip(np.sqrt(len(p)), 8, MAP_CELLS))
+    cells = map_cells(len(p))
     x_edges = np.linspace(p[:, 0].min(), p[:, 0].max(), cells + 1)
     z_edges = np.linspace(p[:, 2].min(), p[:, 2].max(), cells + 1)
     ix = np.clip(np.searchsorted(x_edges, p[:, 0], side="right") - 1, 0, cells - 1)

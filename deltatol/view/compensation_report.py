@@ -108,7 +108,8 @@ def report_html(result: Compensation, robot: Robot, as_built: Mapping[str, float
     ]
     parts = [
         f"<h1>Compensation: {e(robot.name)}</h1>",
-        "<p class='note'>Every pose's commands and errors are in compensation.csv, the headline numbers in summary.json.</p>",
+        "<p class='note'>Every pose's commands and errors are in compensation.csv, the headline numbers in "
+        "summary.json.</p>",
         robot_block(robot),
         "<h2>As built (the values that differ from the nominal robot)</h2>",
         table(

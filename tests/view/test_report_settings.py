@@ -96,7 +96,7 @@ def test_the_map_takes_the_largest_error_over_y_and_marks_the_worst_pose_white(c
     assert cells.max() == pytest.approx(err.max(), rel=1e-12)
     assert cells.min() >= err.min() - 1e-9
     p = changed.points * 1e3
-    bins = int(np.clip(np.sqrt(len(p)), 8, analysis_plots.MAP_CELLS))
+    bins = analysis_plots.map_cells(len(p))
     x_cell = np.minimum(((p[:, 0] - p[:, 0].min()) / np.ptp(p[:, 0]) * bins).astype(int), bins - 1)
     z_cell = np.minimum(((p[:, 2] - p[:, 2].min()) / np.ptp(p[:, 2]) * bins).astype(int), bins - 1)
     expected = {}
