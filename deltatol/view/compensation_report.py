@@ -47,9 +47,12 @@ def compensation_figure(result: Compensation, robot: Robot) -> Figure:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=9)
     n_ok = int(result.ok.sum())
+    largest, residual = result.largest_error_before, result.largest_residual
     ax.set_title(
         f"{robot.name}: {n_ok:,} of {len(result.q):,} poses compensated; largest error before "
-        f"{np.nanmax(before):.2f} um, largest residual {np.nanmax(after) if n_ok else float('nan'):.3g} um",
+        + ("-" if largest is None else f"{largest * UM:.2f} um")
+        + ", largest residual "
+        + ("-" if residual is None else f"{residual * UM:.3g} um"),
         fontsize=10,
     )
     return fig
