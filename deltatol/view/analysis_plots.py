@@ -268,7 +268,7 @@ def contributions_figure(analysis: Analysis) -> Figure:
     ax.axvline(0, color="k", lw=0.8)
     ax.set_xlabel("tool point's move by the parameter alone at its worse bound, at the worst pose [um]")
     ax.set_title(
-        f"{analysis.robot.name}: contributions at the worst pose ({_joint_text(analysis, c.pose)}, "
+        f"{analysis.robot.name}: contributions at the worst pose, {_joint_text(analysis, c.pose)} ("
         f"{analysis.worst.error[c.pose] * UM:.2f} um)\nranked; beside each bar: its percent of the "
         "error variance over the whole workspace"
     )

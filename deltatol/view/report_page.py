@@ -139,7 +139,9 @@ def robot_block(robot: Robot) -> str:
     rows, changed = geometry_rows(robot)
     n_changed = sum(changed)
     origin = "bundled with deltatol" if bundled else "your description"
-    geometry = "nominal geometry, as the description gives it" if not n_changed else f"{n_changed} values changed"
+    geometry = f"{n_changed} value{'s' if n_changed != 1 else ''} changed"
+    if not n_changed:
+        geometry = "nominal geometry, as the description gives it"
     settings = [
         ["description", f"{description.path} ({origin})"],
         ["xacro arguments", ", ".join(f"{k}:={v}" for k, v in description.xacro_args) or "none"],
