@@ -24,7 +24,7 @@ import numpy as np
 from deltatol.analysis.compensation import Compensation
 from deltatol.analysis.engine import Analysis
 from deltatol.io.measurements import AXES, JOINT_PREFIX
-from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_json, write_text
+from deltatol.io.output import FIGURE_DPI, atomic_dir, save_figure, write_csv, write_csv_columns, write_json, write_text
 from deltatol.kinematics.robot import Robot
 
 UM = 1e6
@@ -125,42 +125,41 @@ def write(
         ["rotation_deg", "rotation_proven", "rotation_bound_deg", "rotation_within_deg"] if turn is not None else []
     )
     with atomic_dir(out_dir, "summary.json") as folder:
-        write_csv(
+        n = len(analysis.q)
+        write_csv_columns(
             folder / "worst_case.csv",
             [*joints, "x_mm", "y_mm", "z_mm", "error_um", "proven", "bound_um", "within_um", *rotation_header]
             + [f"sign_{n}" for n in names],
-            (
-                [
-                    *values[i],
-                    *(analysis.points[i] * MM),
-                    worst.error[i] * UM,
-                    bool(worst.proven[i]),
-                    worst.upper_bound[i] * UM,
-                    worst.within[i] * UM,
-                ]
-                + (
+            [
+                *values.T,
+                *(analysis.points * MM).T,
+                worst.error * UM,
+                np.asarray(worst.proven, dtype=bool),
+                worst.upper_bound * UM,
+                worst.within * UM,
+                *(
                     [
-                        np.degrees(turn.error[i]),
-                        bool(turn.proven[i]),
-                        np.degrees(turn.upper_bound[i]),
-                        np.degrees(turn.within[i]),
+                        np.degrees(turn.error),
+                        np.asarray(turn.proven, dtype=bool),
+                        np.degrees(turn.upper_bound),
+                        np.degrees(turn.within),
                     ]
                     if turn is not None
                     else []
-                )
-                + [int(s) for s in worst.signs[i]]
-                for i in range(len(analysis.q))
-            ),
+                ),
+                *np.asarray(worst.signs).reshape(n, len(names)).astype(int).T,
+            ],
         )
         prob = analysis.probability
         header = [*joints, "rss_um"] + (["p_within", "p_low", "p_high", "samples"] if prob is not None else [])
-        write_csv(
+        write_csv_columns(
             folder / "statistics.csv",
             header,
-            (
-                [*values[i], analysis.moments.rss[i] * UM]
-                + ([prob.p_within[i], prob.p_low[i], prob.p_high[i], int(prob.samples[i])] if prob is not None else [])
-                for i in range(len(analysis.q))
+            [*values.T, analysis.moments.rss * UM]
+            + (
+                [prob.p_within, prob.p_low, prob.p_high, np.asarray(prob.samples).astype(int)]
+                if prob is not None
+                else []
             ),
         )
         c = analysis.contributions
@@ -236,7 +235,7 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
     scale = np.where(robot.solver.prismatic, MM, np.degrees(1.0))
     after = result.residual
     with atomic_dir(out_dir, "summary.json") as folder:
-        write_csv(
+        write_csv_columns(
             folder / "compensation.csv",
             [
                 *names,
@@ -249,18 +248,15 @@ def write_compensation(result: Compensation, robot: Robot, out_dir: str | Path, 
                 "ok",
                 "reason",
             ],
-            (
-                [
-                    *values[i],
-                    *(result.desired[i] * MM),
-                    result.error_before[i] * UM,
-                    *(result.commands[i] * scale),
-                    after[i] * UM,
-                    bool(result.ok[i]),
-                    result.reasons[i],
-                ]
-                for i in range(len(result.q))
-            ),
+            [
+                *values.T,
+                *(result.desired * MM).T,
+                result.error_before * UM,
+                *(result.commands * scale).T,
+                after * UM,
+                np.asarray(result.ok, dtype=bool),
+                list(result.reasons),
+            ],
         )
         summary = {
             "robot": robot.name,
