@@ -71,8 +71,8 @@ class ParameterRates:
 def parameter_rates(robot: Mechanism, names: list[str] | None = None) -> ParameterRates:
     """Rates of the geometry vector w.r.t. description parameters, from the geometry re-extracted
     from models built at stepped values: where they enter affinely (the rates are then exact;
-    the bundled lengths all do), for 10 or more parameters that each move few entries a sparse
-    recovery from 5 probes that move them all (``_sparse_rates``), else forward differences,
+    the bundled lengths all do), for 4 or more parameters that each move few entries a sparse
+    recovery from 3 or 5 probes that move them all (``_sparse_rates``), else forward differences,
     each followed by one probe of all parameters at once that must land on the affine
     prediction; else each parameter's central differences and a second difference telling
     which are affine. Computed once per robot and parameter."""
@@ -101,8 +101,12 @@ def _moved(robot: Mechanism, geom: RodPlatform, changes: dict[str, float]) -> np
     return _difference(geometry_of(robot, build_model(urdf, robot.lock).model), geom)
 
 
-#: the sparse recovery is tried from this many parameters (below, it would save little)
+#: the sparse recovery is tried from this many parameters, each geometry entry moved by at most
+#: ``SPARSE_SUPPORT`` of them (below, it would save little)
 SPARSE_FROM = 10
+#: from this many parameters it is tried with each entry moved by one of them (a Delta's arm
+#: lengths, each its own arm): 3 probes and the check, 4 expansions instead of k + 1
+SPARSE_ONE_FROM = 4
 #: random probes of the sparse recovery: every geometry entry moved by at most
 #: ``SPARSE_SUPPORT`` = (probes - 1) // 2 parameters is then determined
 SPARSE_PROBES = 5
@@ -112,14 +116,16 @@ SPARSE_SUPPORT = (SPARSE_PROBES - 1) // 2
 def _sparse_rates(
     robot: Mechanism, geom: RodPlatform, names: list[str]
 ) -> dict[str, tuple[np.ndarray, bool, float]] | None:
-    """The rates from ``SPARSE_PROBES`` expansions that move every parameter at once (random
-    signs and sizes), where each geometry entry depends on at most ``SPARSE_SUPPORT`` of them
-    (a Delta's leg lengths move their own leg: at most 2 of 15 per entry), then one more probe
-    that must land on the affine prediction (to ``_AFFINE_TOL``), as ``_affine_rates``'s does:
-    6 expansions instead of k + 1. None (the caller takes ``_affine_rates``) for fewer than
-    ``SPARSE_FROM`` parameters, denser entries, or a probe off the prediction."""
-    if len(names) < SPARSE_FROM:
+    """The rates from expansions that move every parameter at once (random signs and sizes):
+    3 probes where each geometry entry depends on one parameter (from ``SPARSE_ONE_FROM``
+    parameters), else 2 more where each depends on at most ``SPARSE_SUPPORT`` of them (from
+    ``SPARSE_FROM`` parameters: a Delta's leg lengths move their own leg, at most 2 of 15 per
+    entry); then one more probe that must land on the affine prediction (to ``_AFFINE_TOL``),
+    as ``_affine_rates``'s does: 4 or 6 expansions instead of k + 1. None (the caller takes
+    ``_affine_rates``) for fewer parameters, denser entries, or a probe off the prediction."""
+    if len(names) < SPARSE_ONE_FROM:
         return None
+    largest = SPARSE_SUPPORT if len(names) >= SPARSE_FROM else min(1, SPARSE_SUPPORT)
     steps = np.array([_RATE_STEP[robot.description.kind(n)] for n in names])
     values = np.array([robot.parameters[n] for n in names])
     rng = np.random.default_rng(len(names) + 1)
@@ -131,15 +137,20 @@ def _sparse_rates(
     def at(delta: np.ndarray) -> np.ndarray:
         return _moved(robot, geom, {n: float(v + d) for n, v, d in zip(names, values, delta, strict=True)})
 
-    deltas = np.array([probe() for _ in range(SPARSE_PROBES)])
-    moved = np.array([at(d) for d in deltas]).T  # (m, P)
-    rates = sparse_rows(deltas, moved, SPARSE_SUPPORT, _AFFINE_TOL)
-    if rates is None:
-        return None
-    check = probe()
-    if np.abs(at(check) - rates @ check).max() > _AFFINE_TOL:
-        return None
-    return {n: (rates[:, j].copy(), True, 0.0) for j, n in enumerate(names)}
+    deltas: list[np.ndarray] = []
+    moved: list[np.ndarray] = []
+    for support in range(1, largest + 1):
+        while len(deltas) < 2 * support + 1:  # the probes of a smaller support are kept
+            deltas.append(probe())
+            moved.append(at(deltas[-1]))
+        rates = sparse_rows(np.array(deltas), np.array(moved).T, support, _AFFINE_TOL)
+        if rates is None:
+            continue
+        check = probe()
+        if np.abs(at(check) - rates @ check).max() > _AFFINE_TOL:
+            return None
+        return {n: (rates[:, j].copy(), True, 0.0) for j, n in enumerate(names)}
+    return None
 
 
 def sparse_rows(deltas: np.ndarray, moved: np.ndarray, support: int, tol: float) -> np.ndarray | None:
