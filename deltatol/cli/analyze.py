@@ -79,12 +79,15 @@ def run(args: argparse.Namespace) -> None:
     started = time.perf_counter()
     out = analysis_files.write(result, args.out)
     _step(args, f"wrote the tables, figures, scene and report in {time.perf_counter() - started:.1f} s")
+    from deltatol.view.report_page import pose_name
+
     pose = result.worst_pose
     w = result.worst
     state = w.claim()
     print(
         f"{robot.name}: {len(spec)} toleranced parameters over {len(result.q)} poses; worst case "
-        f"{w.error[pose] * 1e6:.2f} um at pose {pose} ({state}); largest RSS {result.largest_rss * 1e6:.2f} um"
+        f"{w.error[pose] * 1e6:.2f} um at {pose_name(robot, result.q[pose])} (pose {pose} of worst_case.csv; "
+        f"{state}); largest RSS {result.largest_rss * 1e6:.2f} um"
     )
     if len(result.failed_rows):
         print(result.failures())
