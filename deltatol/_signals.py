@@ -37,9 +37,16 @@ class Interrupted(KeyboardInterrupt):
 
 def _raise(signum: int, frame: object) -> None:
     """The first signal: unwind (:class:`Interrupted`); any further one: :func:`_exit_now`."""
+    global _received
+    _received = signum
     for number in SIGNALS:
         signal.signal(number, _exit_now)
     raise Interrupted(signum)
+
+
+#: the signal whose :class:`Interrupted` was raised during this command, if any: C code that calls
+#: back into Python (matplotlib's renderer) can replace it by an error of its own, unchained
+_received: int | None = None
 
 
 def _exit_now(signum: int, frame: object) -> None:
@@ -63,6 +70,8 @@ def install() -> dict[int, Handler]:
     """
     if threading.current_thread() is not threading.main_thread():
         return {}
+    global _received
+    _received = None
     previous: dict[int, Handler] = {number: signal.getsignal(number) for number in SIGNALS}
     for number in SIGNALS:
         signal.signal(number, _raise)
@@ -93,7 +102,8 @@ def _unraisable(info: Any) -> None:
 def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     """The interrupt behind ``exc``, if a signal caused it. A signal whose handler raises while a
     compiled function returns (numba's dispatcher) surfaces as a ``SystemError`` whose cause is
-    the interrupt."""
+    the interrupt; one raised inside C code that calls back into Python (matplotlib's Agg
+    renderer: "Invalid bounding box") as an error with no link to it, told by :data:`_received`."""
     seen: set[int] = set()
     current: BaseException | None = exc
     while current is not None and id(current) not in seen:
@@ -101,6 +111,8 @@ def interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
             return current
         seen.add(id(current))
         current = current.__cause__ or current.__context__
+    if _received is not None:  # raised after the signal, which some C code turned into its own error
+        return Interrupted(_received)
     return None
 
 
@@ -114,7 +126,10 @@ def until_exit() -> None:
 
 
 def restore(previous: dict[int, Handler]) -> None:
-    """Put back the handlers :func:`install` replaced (those set from C, ``None``, stay)."""
+    """Put back the handlers :func:`install` replaced (those set from C, ``None``, stay); the
+    command's signal is forgotten."""
+    global _received
+    _received = None
     for number, handler in previous.items():
         if handler is not None:
             signal.signal(number, handler)

@@ -509,6 +509,22 @@ def test_an_interrupt_behind_a_system_error_is_an_interrupt(
     assert _signals.interrupt_in(ValueError("x")) is None  # any other error is no interrupt
 
 
+def test_an_error_c_code_makes_of_the_signal_is_the_signal() -> None:
+    """matplotlib's Agg renderer, interrupted mid-draw, raises "Invalid bounding box" with no link
+    to the interrupt: after the handler has raised, any error is the signal's; restore() forgets it."""
+    from deltatol import _signals
+
+    previous = _signals.install()
+    try:
+        with contextlib.suppress(KeyboardInterrupt):  # swallowed by the C code
+            _signals._raise(int(signal.SIGINT), None)
+        found = _signals.interrupt_in(ValueError("Invalid bounding box"))
+        assert isinstance(found, _signals.Interrupted) and found.signum == signal.SIGINT
+    finally:
+        _signals.restore(previous)
+    assert _signals.interrupt_in(ValueError("Invalid bounding box")) is None
+
+
 _ENDS_HERE = """
 import atexit, sys
 atexit.register(lambda: print("exit hook ran", flush=True))
